@@ -1,0 +1,306 @@
+//! The error type of `mdp-core`: every way a model, a feature map, a start
+//! distribution or a dataset can be malformed, each naming what and where.
+
+use std::path::PathBuf;
+
+/// Result alias for this crate.
+pub type Result<T, E = MdpError> = std::result::Result<T, E>;
+
+/// What is wrong with a model or with data checked against it.
+///
+/// Each variant carries the numbers needed to find the fault: the state and
+/// action of a transition row, the position of a bad entry, the expected and
+/// found sizes.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MdpError {
+    /// A model must have at least one state and one action.
+    #[error("empty model: {n_states} states and {n_actions} actions (both must be at least 1)")]
+    EmptyModel {
+        /// Number of states given.
+        n_states: usize,
+        /// Number of actions given.
+        n_actions: usize,
+    },
+    /// The model is larger than `u32` column indices can address.
+    #[error("{n_states} states exceed the u32 index limit of {limit}")]
+    TooManyStates {
+        /// Number of states given.
+        n_states: usize,
+        /// Largest supported number of states.
+        limit: usize,
+    },
+    /// The CSR row pointer has the wrong length.
+    #[error("indptr has length {found}, expected S*A + 1 = {expected}")]
+    IndptrLength {
+        /// `n_rows + 1`.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// The CSR row pointer does not start at zero.
+    #[error("indptr[0] is {found}, expected 0")]
+    IndptrStart {
+        /// The first entry.
+        found: usize,
+    },
+    /// The CSR row pointer decreases somewhere.
+    #[error("indptr is not monotone at row {row}: indptr[{row}] = {start} > indptr[{row}+1] = {end}")]
+    IndptrNotMonotone {
+        /// The row whose end lies before its start.
+        row: usize,
+        /// `indptr[row]`.
+        start: usize,
+        /// `indptr[row + 1]`.
+        end: usize,
+    },
+    /// The last row pointer is not the number of stored entries.
+    #[error("indptr ends at {last} but there are {nnz} stored entries (indices and values)")]
+    IndptrEnd {
+        /// `indptr[n_rows]`.
+        last: usize,
+        /// Length of `indices` (and `values`).
+        nnz: usize,
+    },
+    /// `indices` and `values` differ in length.
+    #[error("indices has {indices} entries but values has {values}")]
+    IndicesValuesLength {
+        /// Length of `indices`.
+        indices: usize,
+        /// Length of `values`.
+        values: usize,
+    },
+    /// A successor index is not a state.
+    #[error("transition row (state {state}, action {action}) names successor {successor}, but there are only {n_states} states")]
+    SuccessorOutOfRange {
+        /// State of the row.
+        state: usize,
+        /// Action of the row.
+        action: usize,
+        /// The offending successor.
+        successor: u64,
+        /// Number of states.
+        n_states: usize,
+    },
+    /// Successors within a row must be strictly increasing (sorted, no repeats).
+    #[error("transition row (state {state}, action {action}) has unsorted or repeated successors at entry {position}: {previous} then {next} (sort each row and merge repeats, or use TransitionBuilder)")]
+    SuccessorsNotSorted {
+        /// State of the row.
+        state: usize,
+        /// Action of the row.
+        action: usize,
+        /// Position within the row.
+        position: usize,
+        /// Successor before.
+        previous: u32,
+        /// Successor at `position`.
+        next: u32,
+    },
+    /// A transition probability is negative, NaN or infinite.
+    #[error("transition P(s'={successor} | s={state}, a={action}) = {value} is not a finite non-negative probability")]
+    BadProbability {
+        /// State of the row.
+        state: usize,
+        /// Action of the row.
+        action: usize,
+        /// Successor.
+        successor: usize,
+        /// The bad value.
+        value: f64,
+    },
+    /// A transition row does not sum to one.
+    #[error("transition row (state {state}, action {action}) sums to {sum}, not 1 (tolerance {tolerance:e}); make absorbing states self-loops")]
+    RowNotStochastic {
+        /// State of the row.
+        state: usize,
+        /// Action of the row.
+        action: usize,
+        /// The row sum.
+        sum: f64,
+        /// Allowed deviation from one.
+        tolerance: f64,
+    },
+    /// A state index given to the builder, a dataset or a start list is out of range.
+    #[error("{context}: state {state} out of range (there are {n_states} states)")]
+    StateOutOfRange {
+        /// Where the index appeared.
+        context: String,
+        /// The index.
+        state: u64,
+        /// Number of states.
+        n_states: usize,
+    },
+    /// An action index is out of range.
+    #[error("{context}: action {action} out of range (there are {n_actions} actions)")]
+    ActionOutOfRange {
+        /// Where the index appeared.
+        context: String,
+        /// The index.
+        action: u64,
+        /// Number of actions.
+        n_actions: usize,
+    },
+    /// A feature matrix has the wrong number of rows for the model.
+    #[error("feature matrix has {found} rows, expected {expected} ({support} features for {n_states} states x {n_actions} actions)")]
+    FeatureRows {
+        /// Rows required by the model and support.
+        expected: usize,
+        /// Rows given.
+        found: usize,
+        /// `"per-state"` or `"per-state-action"`.
+        support: &'static str,
+        /// Number of states.
+        n_states: usize,
+        /// Number of actions.
+        n_actions: usize,
+    },
+    /// A dense feature matrix's storage does not have `rows * n_features` entries.
+    #[error("dense feature storage has {found} values, expected rows x features = {rows} x {n_features} = {expected}")]
+    FeatureStorage {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        n_features: usize,
+        /// `rows * n_features`.
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
+    /// A feature value is NaN or infinite.
+    #[error("feature value at row {row}, feature {feature} is {value}, not finite")]
+    BadFeatureValue {
+        /// Row.
+        row: usize,
+        /// Feature index.
+        feature: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A sparse feature index is out of range.
+    #[error("feature row {row} activates feature {feature}, but there are only {n_features} features")]
+    FeatureOutOfRange {
+        /// Row.
+        row: usize,
+        /// Offending feature index.
+        feature: u64,
+        /// Number of features.
+        n_features: usize,
+    },
+    /// A sparse feature row is not strictly increasing.
+    #[error("feature row {row} lists features unsorted or repeated at position {position} ({previous} then {next})")]
+    FeaturesNotSorted {
+        /// Row.
+        row: usize,
+        /// Position within the row.
+        position: usize,
+        /// Feature before.
+        previous: u32,
+        /// Feature at `position`.
+        next: u32,
+    },
+    /// A vector (weights, expectations) has a length different from the number of features.
+    #[error("{what} has {found} entries but the feature map has {expected} features")]
+    FeatureCount {
+        /// What the vector is.
+        what: &'static str,
+        /// Number of features.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// A length does not match.
+    #[error("{what}: length {found}, expected {expected}")]
+    Length {
+        /// What was measured.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// A value that must be finite is not.
+    #[error("{what}[{index}] = {value} is not finite")]
+    NotFinite {
+        /// What the vector is.
+        what: &'static str,
+        /// Position.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A start distribution has a negative or non-finite mass.
+    #[error("start distribution has mass {value} at state {state}; masses must be finite and non-negative")]
+    BadStartMass {
+        /// State.
+        state: usize,
+        /// Its mass.
+        value: f64,
+    },
+    /// A start distribution does not sum to one.
+    #[error("start distribution sums to {sum}, not 1 (tolerance {tolerance:e})")]
+    StartNotNormalised {
+        /// The sum.
+        sum: f64,
+        /// Allowed deviation.
+        tolerance: f64,
+    },
+    /// A dataset with no trajectories, or a list of start states that is empty.
+    #[error("{what} is empty")]
+    Empty {
+        /// What is empty.
+        what: &'static str,
+    },
+    /// A trajectory with states and actions of different lengths.
+    #[error("trajectory {trajectory}: {states} states but {actions} actions (they must be equal)")]
+    TrajectoryLengths {
+        /// Index in the dataset.
+        trajectory: usize,
+        /// Number of states.
+        states: usize,
+        /// Number of actions.
+        actions: usize,
+    },
+    /// A trajectory of length zero.
+    #[error("trajectory {trajectory} has no steps")]
+    EmptyTrajectory {
+        /// Index in the dataset.
+        trajectory: usize,
+    },
+    /// Trajectories of different lengths where one horizon is required.
+    #[error("trajectory {trajectory} has {found} steps but trajectory 0 has {expected}; a horizon-h learner needs every trajectory of length h")]
+    RaggedDataset {
+        /// Index of the first trajectory that differs.
+        trajectory: usize,
+        /// Length of trajectory 0.
+        expected: usize,
+        /// Its length.
+        found: usize,
+    },
+    /// A model file could not be read or written.
+    #[error("i/o error on {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A model file is not a valid encoding (truncated, corrupted or of another format).
+    #[error("cannot decode model file {path}: {reason} (file truncated, corrupted or not an irlf-rs model)")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// Decoder message.
+        reason: String,
+    },
+    /// A model file is of a different format version.
+    #[error("model file {path} has format version {found}, this build reads version {expected}")]
+    FormatVersion {
+        /// The file.
+        path: PathBuf,
+        /// Version this build reads.
+        expected: u32,
+        /// Version in the file.
+        found: u32,
+    },
+}

@@ -1,0 +1,69 @@
+//! # mdp-core
+//!
+//! The model layer of irlf-rs, the bottom of the crate stack
+//! (`mdp-core` ← `soft-planner` ← `feature-expect` ← `irl-maxent` ← `irlf`).
+//! It holds the MDP/R of section 2 of *Inverse Reinforcement Learning from
+//! Failure* (Shiarlis, Messias & Whiteson, AAMAS 2016) and the data learned
+//! from:
+//!
+//! - [`Transition`]: `P(s' | s, a)` as a validated CSR matrix of shape
+//!   `(S * A, S)`, rows numbered `s * A + a`, `u32` successor indices. It is
+//!   never densified; [`Transition::as_sprs`] gives a zero-copy `sprs` view.
+//! - [`Features`]: reward features `phi_k` (eq. 2), per state or per
+//!   state-action, dense (viewable through `faer`) or sparse binary, and the
+//!   reward `R = w . phi` ([`Features::reward`], [`Reward`]).
+//! - [`Mdp`]: a transition with its features, saved and loaded with
+//!   `postcard` behind a checksummed header ([`Mdp::save`], [`Mdp::load`]).
+//! - [`Trajectory`], [`Dataset`]: demonstrations; the empirical feature
+//!   expectation of eq. (5) and the start distribution `P_D(s_1) = N_1(s)/N`
+//!   of eq. (6) ([`StartDistribution`]).
+//! - [`Dynamics`]: the narrow operator interface (a backup `v -> P v` over a
+//!   block of states and a push of state-action mass) through which every
+//!   algorithm above reaches the transition. CSR details stay in this crate.
+//! - [`SyntheticMdp`]: seeded random models, up to the paper's scale.
+//!
+//! Everything is validated on construction and every failure is a typed
+//! [`MdpError`] naming what is wrong and where, such as
+//! [`MdpError::RowNotStochastic`] with the state, action and sum.
+//!
+//! ## Example
+//! ```
+//! use mdp_core::{Dataset, Features, Support, Trajectory, TransitionBuilder};
+//!
+//! // Two states, two actions: action 0 stays, action 1 moves to the other state.
+//! let mut b = TransitionBuilder::new(2, 2);
+//! for s in 0..2 {
+//!     b.add(s, 0, s, 1.0)?;
+//!     b.add(s, 1, 1 - s, 1.0)?;
+//! }
+//! let transition = b.build()?;
+//! // One binary feature: "in state 1".
+//! let features = Features::sparse_binary_from_rows(Support::State, 1, &[vec![], vec![0u32]])?;
+//! let data = Dataset::new(vec![Trajectory::new(vec![0, 1, 1], vec![1, 0, 0])], 2, 2)?;
+//! let mu = data.feature_expectations(&features, 2, 2, 1.0)?;
+//! assert_eq!(mu, vec![2.0]); // two of the three steps are in state 1
+//! assert_eq!(data.start_distribution(2).probs(), &[1.0, 0.0]);
+//!
+//! // A row that does not sum to one is refused, with its state, action and sum.
+//! let mut bad = TransitionBuilder::new(1, 1);
+//! bad.add(0, 0, 0, 0.5)?;
+//! let err = bad.build().unwrap_err();
+//! assert!(err.to_string().contains("(state 0, action 0) sums to 0.5"));
+//! # Ok::<(), mdp_core::MdpError>(())
+//! ```
+
+mod data;
+mod dynamics;
+mod error;
+mod features;
+mod model;
+mod synthetic;
+mod transition;
+
+pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
+pub use dynamics::Dynamics;
+pub use error::{MdpError, Result};
+pub use features::{Features, Reward, Support};
+pub use model::{Mdp, FORMAT_VERSION};
+pub use synthetic::SyntheticMdp;
+pub use transition::{Transition, TransitionBuilder, ROW_SUM_TOLERANCE};
