@@ -21,6 +21,8 @@
 //!   block of states and a push of state-action mass) through which every
 //!   algorithm above reaches the transition. CSR details stay in this crate.
 //! - [`SyntheticMdp`]: seeded random models, up to the paper's scale.
+//! - [`Par`]: parallelism as an argument; every kernel is bit-identical for
+//!   any thread count.
 //!
 //! Everything is validated on construction and every failure is a typed
 //! [`MdpError`] naming what is wrong and where, such as
@@ -57,6 +59,7 @@ mod dynamics;
 mod error;
 mod features;
 mod model;
+mod par;
 mod synthetic;
 mod transition;
 
@@ -65,5 +68,6 @@ pub use dynamics::Dynamics;
 pub use error::{MdpError, Result};
 pub use features::{Features, Reward, Support};
 pub use model::{Mdp, FORMAT_VERSION};
+pub use par::Par;
 pub use synthetic::SyntheticMdp;
 pub use transition::{Transition, TransitionBuilder, ROW_SUM_TOLERANCE};

@@ -1,1 +1,170 @@
-//! placeholder
+//! # soft-planner
+//!
+//! Soft value iteration, the planner of maximum causal entropy IRL (eq. 18
+//! of Shiarlis, Messias & Whiteson, AAMAS 2016; Ziebart 2010):
+//!
+//! ```text
+//! Q_t(s, a) = R(s, a) + gamma * sum_s' P(s' | s, a) V_{t+1}(s')
+//! V_t(s)    = log sum_a exp Q_t(s, a)
+//! pi_t(a|s) = exp(Q_t(s, a) - V_t(s))
+//! ```
+//!
+//! Second in the stack (`mdp-core` ← **`soft-planner`** ← `feature-expect` ←
+//! `irl-maxent` ← `irlf`). Two modes, both first class ([`PlanMode`]):
+//! - [`PlanMode::TimeIndexed`]: the exact solution for horizon `h`, one
+//!   policy per step, `V_{h+1} = 0`;
+//! - [`PlanMode::Stationary`]: discounted soft value iteration from `V = 0`
+//!   for a fixed number of sweeps or to a sup-norm tolerance ([`Sweeps`]),
+//!   one policy used at every step.
+//!
+//! The planner reaches the model only through
+//! [`mdp_core::Dynamics::expected_next`] over blocks of 64 states; each
+//! block computes its `Q` rows in the output policy buffer itself and turns
+//! them into probabilities in place (a max-subtracted log-sum-exp per state),
+//! so the per-step loop allocates nothing. Each state's result depends on no
+//! other state's, so results are bit-identical for any thread count.
+//!
+//! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`].
+//!
+//! ## Example
+//! ```
+//! use mdp_core::{Reward, TransitionBuilder, Par};
+//! use soft_planner::{PlanSpec, SoftPlanner};
+//!
+//! // One state, two actions (a self-loop each), rewards 0 and ln 3.
+//! let mut b = TransitionBuilder::new(1, 2);
+//! b.add(0, 0, 0, 1.0)?.add(0, 1, 0, 1.0)?;
+//! let t = b.build()?;
+//! let r = Reward::per_state_action(vec![0.0, 3f64.ln()]);
+//! let pi = SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).plan(&t, &r)?;
+//! // Q_2 = r, V_2 = ln 4; Q_1 = r + ln 4, V_1 = ln 16; pi = (1/4, 3/4) at both steps.
+//! assert!((pi.start_values()[0] - 16f64.ln()).abs() < 1e-12);
+//! assert!((pi.prob(0, 0, 1) - 0.75).abs() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod backup;
+mod error;
+mod policy;
+mod spec;
+
+pub use backup::softmax_in_place;
+pub use error::{PlannerError, Result};
+pub use policy::Policy;
+pub use spec::{PlanMode, PlanSpec, Sweeps};
+
+use mdp_core::{Dynamics, Par, Reward};
+
+/// Soft value iteration for a [`PlanSpec`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftPlanner {
+    spec: PlanSpec,
+    par: Par,
+}
+
+impl SoftPlanner {
+    /// A planner for `spec`, using threads as `par` says.
+    pub fn new(spec: PlanSpec, par: Par) -> Self {
+        SoftPlanner { spec, par }
+    }
+
+    /// The request this planner serves.
+    pub fn spec(&self) -> &PlanSpec {
+        &self.spec
+    }
+
+    /// Plans into a new [`Policy`].
+    ///
+    /// # Errors
+    /// As [`SoftPlanner::plan_into`].
+    pub fn plan<D: Dynamics + ?Sized>(&self, dynamics: &D, reward: &Reward) -> Result<Policy> {
+        let mut p = Policy::empty();
+        self.plan_into(dynamics, reward, &mut p)?;
+        Ok(p)
+    }
+
+    /// Plans into `out`, reusing its buffers when the sizes allow (the only
+    /// allocations happen when `out` is too small).
+    ///
+    /// # Errors
+    /// [`PlannerError`] for an invalid spec; [`mdp_core::MdpError::Length`] or
+    /// [`mdp_core::MdpError::NotFinite`] for a reward that does not fit the model.
+    pub fn plan_into<D: Dynamics + ?Sized>(
+        &self,
+        dynamics: &D,
+        reward: &Reward,
+        out: &mut Policy,
+    ) -> Result<()> {
+        self.spec.check()?;
+        let (s_n, a_n) = (dynamics.n_states(), dynamics.n_actions());
+        reward.check_model(s_n, a_n)?;
+        let h = self.spec.horizon;
+        let gamma = self.spec.discount;
+        let sa = s_n * a_n;
+        out.n_states = s_n;
+        out.n_actions = a_n;
+        out.horizon = h;
+        match self.spec.mode {
+            PlanMode::TimeIndexed => {
+                out.stationary = false;
+                resize(&mut out.probs, h * sa);
+                resize(&mut out.values, h * s_n);
+                // Backward from t = h (index h - 1), where V_{h+1} = 0.
+                for t in (0..h).rev() {
+                    let (now, later) = out.values.split_at_mut((t + 1) * s_n);
+                    let v_next = (t + 1 < h).then(|| &later[..s_n]);
+                    let v_out = &mut now[t * s_n..];
+                    let pi = &mut out.probs[t * sa..(t + 1) * sa];
+                    backup::soft_backup(dynamics, reward, gamma, v_next, v_out, pi, self.par);
+                }
+                out.sweeps = h;
+                out.residual = 0.0;
+            }
+            PlanMode::Stationary(sweeps) => {
+                out.stationary = true;
+                resize(&mut out.probs, sa);
+                resize(&mut out.values, s_n);
+                resize(&mut out.scratch, s_n);
+                let (max, tol) = match sweeps {
+                    Sweeps::Fixed(n) => (n, None),
+                    Sweeps::Tolerance { tol, max_sweeps } => (max_sweeps, Some(tol)),
+                };
+                out.values.fill(0.0);
+                let mut residual = f64::INFINITY;
+                let mut done = 0;
+                for k in 0..max {
+                    let v_next = (k > 0).then_some(&out.values[..]);
+                    backup::soft_backup(
+                        dynamics,
+                        reward,
+                        gamma,
+                        v_next,
+                        &mut out.scratch,
+                        &mut out.probs,
+                        self.par,
+                    );
+                    residual = sup_diff(&out.scratch, &out.values);
+                    std::mem::swap(&mut out.values, &mut out.scratch);
+                    done = k + 1;
+                    if tol.is_some_and(|tol| residual < tol) {
+                        break;
+                    }
+                }
+                out.sweeps = done;
+                out.residual = residual;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn resize(v: &mut Vec<f64>, n: usize) {
+    if v.len() != n {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+}
+
+fn sup_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}

@@ -1,0 +1,88 @@
+//! Feature expectations `mu = sum_{s,a} D(s, a) phi(s, a)` and policy values
+//! `V = w . mu`.
+
+use mdp_core::{Features, Par, Support};
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::forward::Occupancy;
+
+/// Number of partial sums (fixed, so the summation order never depends on
+/// the thread count).
+const PARTS: usize = 16;
+
+/// The model feature expectations of eq. (6), one vector of length `K` per
+/// start distribution of `occ`: `mu_m = sum_{s,a} D_m(s, a) phi(s, a)`.
+///
+/// Rows are split into a fixed number of ranges whose partial sums are added
+/// in range order, so the result is the same for any thread count.
+///
+/// # Errors
+/// [`mdp_core::MdpError::FeatureRows`] if `features` does not fit the model of `occ`.
+pub fn feature_expectations(occ: &Occupancy, features: &Features, par: Par) -> Result<Vec<Vec<f64>>> {
+    let (s_n, a_n, m_n) = (occ.n_states(), occ.n_actions(), occ.n_dists());
+    features.check_model(s_n, a_n)?;
+    let k_n = features.n_features();
+    let d = occ.as_slice();
+    let per = s_n.div_ceil(PARTS).max(1);
+    let part = |p: usize| {
+        let mut acc = vec![0.0; k_n * m_n];
+        let mut w = vec![0.0; m_n];
+        for s in p * per..((p + 1) * per).min(s_n) {
+            match features.support() {
+                Support::State => {
+                    w.fill(0.0);
+                    for a in 0..a_n {
+                        let row = &d[(s * a_n + a) * m_n..(s * a_n + a + 1) * m_n];
+                        for (x, &y) in w.iter_mut().zip(row) {
+                            *x += y;
+                        }
+                    }
+                    add_row(features, s, &w, &mut acc, m_n);
+                }
+                Support::StateAction => {
+                    for a in 0..a_n {
+                        let r = s * a_n + a;
+                        add_row(features, r, &d[r * m_n..(r + 1) * m_n], &mut acc, m_n);
+                    }
+                }
+            }
+        }
+        acc
+    };
+    let partials: Vec<Vec<f64>> = match par {
+        Par::Seq => (0..PARTS).map(part).collect(),
+        Par::Rayon => (0..PARTS).into_par_iter().map(part).collect(),
+    };
+    let mut mu = vec![vec![0.0; k_n]; m_n];
+    for p in &partials {
+        for k in 0..k_n {
+            for m in 0..m_n {
+                mu[m][k] += p[k * m_n + m];
+            }
+        }
+    }
+    Ok(mu)
+}
+
+#[inline]
+fn add_row(features: &Features, row: usize, w: &[f64], acc: &mut [f64], m_n: usize) {
+    if w.iter().all(|&x| x == 0.0) {
+        return;
+    }
+    features.for_each_in_row(row, |k, x| {
+        for m in 0..m_n {
+            acc[k * m_n + m] += w[m] * x;
+        }
+    });
+}
+
+/// The value of a policy under reward weights `w`: `V = w . mu` (eq. 4).
+///
+/// # Panics
+/// If the lengths differ (a caller bug).
+#[track_caller]
+pub fn value(w: &[f64], mu: &[f64]) -> f64 {
+    assert_eq!(w.len(), mu.len(), "weights and expectations differ in length");
+    w.iter().zip(mu).map(|(a, b)| a * b).sum()
+}

@@ -1,0 +1,310 @@
+//! The forward pass of eq. (6): state-action visitation of a policy from
+//! one or more start distributions.
+
+use std::ops::Range;
+
+use mdp_core::{Dynamics, Par, StartDistribution};
+use rayon::prelude::*;
+use soft_planner::Policy;
+
+use crate::error::{ExpectError, Result};
+
+/// States per block inside a chunk (the unit of the mass scratch buffer).
+const BLOCK: usize = 256;
+
+/// Default number of scatter chunks (see [`ForwardPass::with_chunks`]).
+pub const DEFAULT_CHUNKS: usize = 4;
+
+/// Discounted state-action visitation counts for `n_dists` start
+/// distributions, laid out `(s * A + a) * n_dists + m`:
+/// `D_m(s, a) = sum_{t=1..h} gamma^(t-1) P(s_t = s, a_t = a | s_1 ~ p_m)`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Occupancy {
+    n_states: usize,
+    n_actions: usize,
+    n_dists: usize,
+    data: Vec<f64>,
+}
+
+impl Occupancy {
+    /// An empty occupancy, to be filled by [`ForwardPass::occupancy_into`].
+    pub fn new() -> Self {
+        Occupancy::default()
+    }
+
+    /// Number of start distributions.
+    pub fn n_dists(&self) -> usize {
+        self.n_dists
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.n_states
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+
+    /// `D_m(s, a)`.
+    pub fn get(&self, m: usize, s: usize, a: usize) -> f64 {
+        self.data[(s * self.n_actions + a) * self.n_dists + m]
+    }
+
+    /// The interleaved array `(s * A + a) * n_dists + m`.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// The visitation of distribution `m` as a vector indexed `s * A + a`.
+    pub fn state_action(&self, m: usize) -> Vec<f64> {
+        self.data.iter().skip(m).step_by(self.n_dists).copied().collect()
+    }
+
+    /// The state visitation `sum_a D_m(s, a)` of distribution `m`.
+    pub fn state(&self, m: usize) -> Vec<f64> {
+        let a_n = self.n_actions;
+        (0..self.n_states)
+            .map(|s| (0..a_n).map(|a| self.get(m, s, a)).sum())
+            .collect()
+    }
+
+    /// Total mass of distribution `m`: `h` undiscounted, `(1 - gamma^h) / (1 - gamma)` discounted.
+    pub fn total(&self, m: usize) -> f64 {
+        self.data.iter().skip(m).step_by(self.n_dists).sum()
+    }
+}
+
+/// A reusable forward-pass workspace.
+///
+/// Each step scatters state-action mass to successors. The states are split
+/// into a fixed number of chunks of equal work ([`Dynamics::work_before`]);
+/// each chunk scatters into its own buffer, and the buffers are summed in
+/// chunk order. Chunk boundaries depend only on the model and the chunk
+/// count, never on the thread count, so results are bit-identical for any
+/// number of threads; no atomics are used. This was measured faster than a
+/// gather over a stored transpose (see `docs/ARCHITECTURE.md`).
+#[derive(Clone, Debug)]
+pub struct ForwardPass {
+    par: Par,
+    chunks: usize,
+    bufs: Vec<f64>,
+    cur: Vec<f64>,
+    mass: Vec<f64>,
+}
+
+impl ForwardPass {
+    /// A workspace using threads as `par` says, with [`DEFAULT_CHUNKS`] chunks.
+    pub fn new(par: Par) -> Self {
+        ForwardPass { par, chunks: DEFAULT_CHUNKS, bufs: Vec::new(), cur: Vec::new(), mass: Vec::new() }
+    }
+
+    /// Sets the number of scatter chunks: the largest useful parallelism.
+    /// Results depend on it (summation order), never on the thread count.
+    pub fn with_chunks(mut self, chunks: usize) -> Self {
+        self.chunks = chunks;
+        self
+    }
+
+    /// The number of scatter chunks.
+    pub fn chunks(&self) -> usize {
+        self.chunks
+    }
+
+    /// Bytes of workspace held.
+    pub fn memory_bytes(&self) -> usize {
+        (self.bufs.capacity() + self.cur.capacity() + self.mass.capacity()) * 8
+    }
+
+    /// Pushes every start distribution through `policy` for its `h` steps.
+    ///
+    /// # Errors
+    /// As [`ForwardPass::occupancy_into`].
+    pub fn occupancy<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &D,
+        policy: &Policy,
+        starts: &[&StartDistribution],
+        discount: f64,
+    ) -> Result<Occupancy> {
+        let mut occ = Occupancy::new();
+        self.occupancy_into(dynamics, policy, starts, discount, &mut occ)?;
+        Ok(occ)
+    }
+
+    /// Pushes every start distribution through `policy` for `h` steps in one
+    /// pass over the model per step, writing the discounted state-action
+    /// visitation to `out`.
+    ///
+    /// # Errors
+    /// [`ExpectError::NoStarts`], [`ExpectError::StartSize`],
+    /// [`ExpectError::PolicyShape`], [`ExpectError::InvalidDiscount`],
+    /// [`ExpectError::NoChunks`].
+    pub fn occupancy_into<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &D,
+        policy: &Policy,
+        starts: &[&StartDistribution],
+        discount: f64,
+        out: &mut Occupancy,
+    ) -> Result<()> {
+        let (s_n, a_n) = (dynamics.n_states(), dynamics.n_actions());
+        if policy.n_states() != s_n || policy.n_actions() != a_n {
+            return Err(ExpectError::PolicyShape {
+                policy_states: policy.n_states(),
+                policy_actions: policy.n_actions(),
+                model_states: s_n,
+                model_actions: a_n,
+            });
+        }
+        if starts.is_empty() {
+            return Err(ExpectError::NoStarts);
+        }
+        for (index, p) in starts.iter().enumerate() {
+            if p.n_states() != s_n {
+                return Err(ExpectError::StartSize { index, expected: s_n, found: p.n_states() });
+            }
+        }
+        if !(discount > 0.0 && discount <= 1.0) {
+            return Err(ExpectError::InvalidDiscount { discount });
+        }
+        if self.chunks == 0 {
+            return Err(ExpectError::NoChunks);
+        }
+        let m_n = starts.len();
+        let h = policy.horizon();
+        let chunks = self.chunks.min(s_n);
+
+        out.n_states = s_n;
+        out.n_actions = a_n;
+        out.n_dists = m_n;
+        resize(&mut out.data, s_n * a_n * m_n);
+        out.data.fill(0.0);
+        resize(&mut self.cur, s_n * m_n);
+        for (m, p) in starts.iter().enumerate() {
+            for (s, &x) in p.probs().iter().enumerate() {
+                self.cur[s * m_n + m] = x;
+            }
+        }
+        resize(&mut self.bufs, chunks * s_n * m_n);
+        resize(&mut self.mass, chunks * BLOCK * a_n * m_n);
+
+        let bounds = chunk_bounds(dynamics, chunks);
+        // One (visitation, scatter buffer, mass scratch) triple per chunk,
+        // split once and reused at every step.
+        let mut parts: Vec<(Range<usize>, &mut [f64], &mut [f64], &mut [f64])> =
+            Vec::with_capacity(chunks);
+        {
+            let mut occ_rest = &mut out.data[..];
+            let mut buf_rest = &mut self.bufs[..];
+            let mut mass_rest = &mut self.mass[..];
+            for r in &bounds {
+                let (o, or) = occ_rest.split_at_mut(r.len() * a_n * m_n);
+                let (b, br) = buf_rest.split_at_mut(s_n * m_n);
+                let (ms, mr) = mass_rest.split_at_mut(BLOCK * a_n * m_n);
+                parts.push((r.clone(), o, b, ms));
+                occ_rest = or;
+                buf_rest = br;
+                mass_rest = mr;
+            }
+        }
+
+        let cur = &mut self.cur;
+        let mut g = 1.0;
+        for t in 0..h {
+            let pi = policy.at(t);
+            let push = t + 1 < h;
+            let step = |part: &mut (Range<usize>, &mut [f64], &mut [f64], &mut [f64])| {
+                let (range, occ, buf, mass) = part;
+                if push {
+                    buf.fill(0.0);
+                }
+                let mut s0 = range.start;
+                while s0 < range.end {
+                    let s1 = (s0 + BLOCK).min(range.end);
+                    let mass = &mut mass[..(s1 - s0) * a_n * m_n];
+                    for s in s0..s1 {
+                        let d = &cur[s * m_n..(s + 1) * m_n];
+                        let row = (s - s0) * a_n * m_n;
+                        let orow = (s - range.start) * a_n * m_n;
+                        for a in 0..a_n {
+                            let p = pi[s * a_n + a];
+                            for m in 0..m_n {
+                                let x = d[m] * p;
+                                mass[row + a * m_n + m] = x;
+                                occ[orow + a * m_n + m] += g * x;
+                            }
+                        }
+                    }
+                    if push {
+                        dynamics.push(s0..s1, mass, m_n, buf);
+                    }
+                    s0 = s1;
+                }
+            };
+            match self.par {
+                Par::Seq => parts.iter_mut().for_each(step),
+                Par::Rayon => parts.par_iter_mut().for_each(step),
+            }
+            if push {
+                // cur = sum of the chunk buffers, in chunk order.
+                let parts_ref = &parts;
+                let reduce = |(j, c): (usize, &mut [f64])| {
+                    let lo = j * REDUCE_BLOCK;
+                    for (k, x) in c.iter_mut().enumerate() {
+                        let mut acc = 0.0;
+                        for part in parts_ref {
+                            acc += part.2[lo + k];
+                        }
+                        *x = acc;
+                    }
+                };
+                match self.par {
+                    Par::Seq => cur.chunks_mut(REDUCE_BLOCK).enumerate().for_each(reduce),
+                    Par::Rayon => cur.par_chunks_mut(REDUCE_BLOCK).enumerate().for_each(reduce),
+                }
+            }
+            g *= discount;
+        }
+        Ok(())
+    }
+}
+
+const REDUCE_BLOCK: usize = 8192;
+
+/// Splits `0..S` into `chunks` contiguous ranges of about equal work.
+fn chunk_bounds<D: Dynamics + ?Sized>(dynamics: &D, chunks: usize) -> Vec<Range<usize>> {
+    let s_n = dynamics.n_states();
+    let total = dynamics.work_before(s_n);
+    let mut bounds = Vec::with_capacity(chunks);
+    let mut lo = 0;
+    for c in 1..=chunks {
+        let hi = if c == chunks {
+            s_n
+        } else {
+            let target = total / chunks * c;
+            // First state s with work_before(s) >= target.
+            let (mut a, mut b) = (lo, s_n);
+            while a < b {
+                let mid = (a + b) / 2;
+                if dynamics.work_before(mid) < target {
+                    a = mid + 1;
+                } else {
+                    b = mid;
+                }
+            }
+            a.max(lo)
+        };
+        bounds.push(lo..hi);
+        lo = hi;
+    }
+    bounds
+}
+
+fn resize(v: &mut Vec<f64>, n: usize) {
+    if v.len() != n {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+}

@@ -1,0 +1,41 @@
+//! The error type of `soft-planner`.
+
+/// Result alias for this crate.
+pub type Result<T, E = PlannerError> = std::result::Result<T, E>;
+
+/// What is wrong with a planning request.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlannerError {
+    /// The horizon must be at least one step.
+    #[error("horizon must be at least 1 step, got {horizon}")]
+    InvalidHorizon {
+        /// The horizon given.
+        horizon: usize,
+    },
+    /// The discount must lie in `(0, 1]`.
+    #[error("discount must lie in (0, 1], got {discount}")]
+    InvalidDiscount {
+        /// The discount given.
+        discount: f64,
+    },
+    /// A stationary policy needs at least one sweep, and a positive finite tolerance.
+    #[error("invalid sweep setting: {reason}")]
+    InvalidSweeps {
+        /// What is wrong.
+        reason: String,
+    },
+    /// A demonstration is longer than the policy's horizon.
+    #[error("trajectory {trajectory} has {length} steps but the time-indexed policy covers only {horizon}")]
+    TrajectoryTooLong {
+        /// Index of the trajectory.
+        trajectory: usize,
+        /// Its length.
+        length: usize,
+        /// The policy's horizon.
+        horizon: usize,
+    },
+    /// The model or the reward is malformed.
+    #[error(transparent)]
+    Model(#[from] mdp_core::MdpError),
+}

@@ -1,0 +1,94 @@
+//! What to plan: horizon, discount and policy mode.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{PlannerError, Result};
+
+/// When discounted soft value iteration for a stationary policy stops.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Sweeps {
+    /// Exactly this many sweeps from `V = 0` (the authors' code uses `h`
+    /// sweeps with discount 0.9-0.95).
+    Fixed(usize),
+    /// Until `max_s |V_{k+1}(s) - V_k(s)| < tol`, at most `max_sweeps`.
+    Tolerance {
+        /// Sup-norm threshold.
+        tol: f64,
+        /// Upper bound on sweeps.
+        max_sweeps: usize,
+    },
+}
+
+/// The kind of policy to compute.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PlanMode {
+    /// The exact maximum causal entropy solution for horizon `h`: one policy
+    /// `pi_t` per step `t = 1..h`, from the backward recursion with
+    /// `V_{h+1} = 0`.
+    TimeIndexed,
+    /// One policy `pi` used at every step, from discounted soft value
+    /// iteration.
+    Stationary(Sweeps),
+}
+
+/// A planning request: horizon `h` (the number of decisions the policy is
+/// applied for), discount `gamma` and mode.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanSpec {
+    /// Number of decisions `h`.
+    pub horizon: usize,
+    /// Discount `gamma` in `(0, 1]`.
+    pub discount: f64,
+    /// Time-indexed or stationary.
+    pub mode: PlanMode,
+}
+
+impl PlanSpec {
+    /// The exact undiscounted finite-horizon policy (the paper's setting).
+    pub fn time_indexed(horizon: usize) -> Self {
+        PlanSpec { horizon, discount: 1.0, mode: PlanMode::TimeIndexed }
+    }
+
+    /// A stationary policy from a fixed number of discounted sweeps.
+    pub fn stationary(horizon: usize, discount: f64, sweeps: usize) -> Self {
+        PlanSpec { horizon, discount, mode: PlanMode::Stationary(Sweeps::Fixed(sweeps)) }
+    }
+
+    /// The same request with another discount.
+    pub fn with_discount(mut self, discount: f64) -> Self {
+        self.discount = discount;
+        self
+    }
+
+    /// Checks the request.
+    ///
+    /// # Errors
+    /// [`PlannerError::InvalidHorizon`], [`PlannerError::InvalidDiscount`] or
+    /// [`PlannerError::InvalidSweeps`].
+    pub fn check(&self) -> Result<()> {
+        if self.horizon == 0 {
+            return Err(PlannerError::InvalidHorizon { horizon: self.horizon });
+        }
+        if !(self.discount > 0.0 && self.discount <= 1.0) {
+            return Err(PlannerError::InvalidDiscount { discount: self.discount });
+        }
+        match self.mode {
+            PlanMode::TimeIndexed => Ok(()),
+            PlanMode::Stationary(Sweeps::Fixed(0)) => {
+                Err(PlannerError::InvalidSweeps { reason: "zero sweeps".to_string() })
+            }
+            PlanMode::Stationary(Sweeps::Tolerance { tol, max_sweeps }) => {
+                if !(tol > 0.0 && tol.is_finite()) {
+                    Err(PlannerError::InvalidSweeps {
+                        reason: format!("tolerance must be positive and finite, got {tol}"),
+                    })
+                } else if max_sweeps == 0 {
+                    Err(PlannerError::InvalidSweeps { reason: "max_sweeps is zero".to_string() })
+                } else {
+                    Ok(())
+                }
+            }
+            PlanMode::Stationary(Sweeps::Fixed(_)) => Ok(()),
+        }
+    }
+}
