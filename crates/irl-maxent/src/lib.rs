@@ -1,1 +1,131 @@
-//! placeholder
+//! # irl-maxent
+//!
+//! Maximum causal entropy inverse reinforcement learning (Ziebart 2010;
+//! eqs. 7-19 of Shiarlis, Messias & Whiteson, AAMAS 2016). The dual of the
+//! problem "maximise causal entropy subject to `mu_pi|D = mu~D`" is
+//!
+//! ```text
+//! g(w) = sum_s P_D(s) V_1(s; w) - w . mu~D,      grad g(w) = mu_pi|D - mu~D   (eq. 19)
+//! ```
+//!
+//! where `V_1` comes from soft value iteration with `R = w . phi` (eq. 18)
+//! and `mu_pi|D` from a forward pass from `P_D` (eq. 6). [`MaxEntIrl`]
+//! descends it: `w <- w - alpha (mu_pi|D - mu~D)`.
+//!
+//! Fourth in the stack (`mdp-core` ← `soft-planner` ← `feature-expect` ←
+//! **`irl-maxent`** ← `irlf`). The loop ([`run`]) is shared with IRLF, which
+//! plugs its closed-form multiplier in through [`Auxiliary`]; the per-
+//! iteration [`IterationRecord`] history and the [`Observer`] hook (which
+//! sees the current policy, so experiments evaluate test values without
+//! planning again) are the same for both.
+//!
+//! Main types: [`MaxEntIrl`], [`LearnConfig`], [`Demonstrations`], [`Fit`],
+//! [`Evaluator`].
+//!
+//! ## Example
+//! ```
+//! use irl_maxent::{Demonstrations, LearnConfig, MaxEntIrl};
+//! use mdp_core::{StartDistribution, SyntheticMdp};
+//! use soft_planner::{PlanSpec, SoftPlanner};
+//! use feature_expect::{feature_expectations, ForwardPass};
+//! use mdp_core::Par;
+//!
+//! // A random 30-state model and an "expert" with known weights.
+//! let mdp = SyntheticMdp::small(30, 3, 4, 1).build()?;
+//! let (t, phi) = (mdp.transition(), mdp.features());
+//! let w_star = [1.0, -0.5, 0.25, 0.0];
+//! let start = StartDistribution::uniform(30);
+//! let expert = SoftPlanner::new(PlanSpec::time_indexed(5), Par::Seq).plan(t, &phi.reward(&w_star))?;
+//! let occ = ForwardPass::new(Par::Seq).occupancy(t, &expert, &[&start], 1.0)?;
+//! let mu_star = feature_expectations(&occ, phi, Par::Seq)?.remove(0);
+//!
+//! let demos = Demonstrations::from_expectations(mu_star, start, phi)?;
+//! let mut config = LearnConfig::new(5);
+//! config.learning_rate = 0.5;
+//! config.max_iterations = 300;
+//! let fit = MaxEntIrl::new(config).fit(t, phi, &demos)?;
+//! assert!(fit.history.last().unwrap().feature_mismatch < 1e-4);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod config;
+mod demos;
+mod error;
+mod evaluator;
+mod learner;
+
+pub use config::{InitialWeights, LearnConfig};
+pub use demos::Demonstrations;
+pub use error::{IrlError, Result};
+pub use evaluator::Evaluator;
+pub use learner::{run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason};
+
+use mdp_core::{Dynamics, Features, StartDistribution};
+
+/// Maximum causal entropy IRL.
+#[derive(Clone, Debug)]
+pub struct MaxEntIrl {
+    config: LearnConfig,
+}
+
+impl MaxEntIrl {
+    /// A learner with `config`.
+    pub fn new(config: LearnConfig) -> Self {
+        MaxEntIrl { config }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LearnConfig {
+        &self.config
+    }
+
+    /// Learns `w` from `demos`.
+    ///
+    /// # Errors
+    /// An invalid config, or model, features and data that do not fit.
+    pub fn fit<D: Dynamics + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        demos: &Demonstrations,
+    ) -> Result<Fit> {
+        run(dynamics, features, &self.config, demos, None, &[], &mut NoObserver)
+    }
+
+    /// Learns `w`, also pushing `extra_starts` (for example a test set's
+    /// start distribution) in every forward pass and calling `observer` at
+    /// every iteration.
+    ///
+    /// # Errors
+    /// As [`MaxEntIrl::fit`].
+    pub fn fit_with<D: Dynamics + ?Sized, O: Observer + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        demos: &Demonstrations,
+        extra_starts: &[StartDistribution],
+        observer: &mut O,
+    ) -> Result<Fit> {
+        run(dynamics, features, &self.config, demos, None, extra_starts, observer)
+    }
+}
+
+/// The MCE IRL dual `g(w) = sum_s P_D(s) V_1(s; w) - w . mu~D` and its
+/// gradient `mu_pi|D - mu~D` (eq. 19), at `w`, with the planning request of
+/// `ev`.
+///
+/// # Errors
+/// Any mismatch between model, features and data.
+pub fn dual_and_gradient<D: Dynamics + ?Sized>(
+    ev: &mut Evaluator<'_, D>,
+    features: &Features,
+    demos: &Demonstrations,
+    w: &[f64],
+) -> Result<(f64, Vec<f64>)> {
+    ev.plan(&[(features, w)])?;
+    let g0 = ev.policy().expected_start_value(demos.start().probs());
+    ev.push(&[demos.start()])?;
+    let mu = ev.expectations(features)?.remove(0);
+    let grad = mu.iter().zip(demos.mu_tilde()).map(|(a, b)| a - b).collect();
+    Ok((g0 - feature_expect::value(w, demos.mu_tilde()), grad))
+}

@@ -1,1 +1,320 @@
-//! placeholder
+//! # irlf
+//!
+//! Inverse reinforcement learning from failure (Shiarlis, Messias &
+//! Whiteson, AAMAS 2016, section 3 and Algorithm 1). Besides the successful
+//! demonstrations `D`, failed demonstrations `F` add a second multiplier
+//! `w^F`; the planner's reward is `(w^D . phi^D + w^F . phi^F)` and each
+//! iteration
+//!
+//! ```text
+//! w^D <- w^D - alpha (mu_pi|D - mu~D)              (eq. 36)
+//! w^F <- (mu_pi|F - mu~F) / lambda                 (eq. 38)
+//! lambda <- max(alpha_lambda * lambda, lambda_min)  while lambda > lambda_min
+//! ```
+//!
+//! The dual (eq. 35 in its consistent form: eqs. 32 and 35 of the paper
+//! carry a spurious extra `- lambda w^F` term, eq. 37 is consistent) is
+//!
+//! ```text
+//! L*(w^D, w^F) = sum_s P(s) V_1(s; w^D + w^F) - w^D . mu~D - w^F . mu~F - (lambda/2) ||w^F||^2
+//! ```
+//!
+//! exact when `P_D = P_F = P`, with `grad_{w^D} = mu_pi|D - mu~D` (eq. 36) and
+//! `grad_{w^F} = mu_pi|F - mu~F - lambda w^F` (eq. 37), which eq. 38 zeroes.
+//! For fixed `w^D`, `L*` is not convex in `w^F` (its curvature is
+//! `d mu / d w - lambda I`), so eq. 38 is a saddle-point step and small
+//! `lambda` can oscillate; annealing ([`Lambda::Annealed`]) starts large.
+//!
+//! Top of the algorithm stack (`mdp-core` ← `soft-planner` ←
+//! `feature-expect` ← `irl-maxent` ← **`irlf`**). The loop, history and
+//! observer are `irl-maxent`'s ([`irl_maxent::run`]); this crate supplies
+//! the closed-form `w^F` as an [`irl_maxent::Auxiliary`]. `phi^F` may differ
+//! from `phi^D` (section 3). Without failed demonstrations, or with
+//! `lambda = inf`, the iterates are exactly MCE IRL's.
+//!
+//! ## Example
+//! ```
+//! use irl_maxent::{Demonstrations, LearnConfig};
+//! use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+//! use mdp_core::{Par, StartDistribution, SyntheticMdp};
+//! use soft_planner::{PlanSpec, SoftPlanner};
+//! use feature_expect::{feature_expectations, ForwardPass};
+//!
+//! let mdp = SyntheticMdp::small(30, 3, 4, 2).build()?;
+//! let (t, phi) = (mdp.transition(), mdp.features());
+//! let start = StartDistribution::uniform(30);
+//! let expect = |w: &[f64]| -> Result<Vec<f64>, Box<dyn std::error::Error>> {
+//!     let pi = SoftPlanner::new(PlanSpec::time_indexed(5), Par::Seq).plan(t, &phi.reward(w))?;
+//!     let occ = ForwardPass::new(Par::Seq).occupancy(t, &pi, &[&start], 1.0)?;
+//!     Ok(feature_expectations(&occ, phi, Par::Seq)?.remove(0))
+//! };
+//! let d = Demonstrations::from_expectations(expect(&[1.0, -1.0, 0.5, 0.0])?, start.clone(), phi)?;
+//! let f = Demonstrations::from_expectations(expect(&[-1.0, 1.0, 0.0, 0.0])?, start.clone(), phi)?;
+//! let config = IrlfConfig {
+//!     learn: LearnConfig { max_iterations: 20, ..LearnConfig::new(5) },
+//!     lambda: Lambda::Annealed { initial: 5.0, decay: 0.9, min: 1.0 },
+//! };
+//! let fit = Irlf::new(config).fit(t, phi, &d, Some(Failures::new(phi, &f)))?;
+//! assert_eq!(fit.history.len(), 20);
+//! assert!(fit.weights_failure.is_some());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use irl_maxent::{
+    run, Auxiliary, Demonstrations, Evaluator, Fit, IrlError, LearnConfig, NoObserver, Observer,
+    Result,
+};
+use mdp_core::{Dynamics, Features, StartDistribution};
+use serde::{Deserialize, Serialize};
+
+/// The schedule of `lambda`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Lambda {
+    /// A constant `lambda > 0` (`f64::INFINITY` ignores the failures).
+    Fixed(f64),
+    /// Starts at `initial`; after each iteration, while `lambda > min`,
+    /// `lambda <- max(decay * lambda, min)` (never below `min`).
+    Annealed {
+        /// Starting value.
+        initial: f64,
+        /// `alpha_lambda` in `(0, 1]`.
+        decay: f64,
+        /// Floor `lambda_min > 0`.
+        min: f64,
+    },
+}
+
+impl Lambda {
+    fn initial(&self) -> f64 {
+        match *self {
+            Lambda::Fixed(l) => l,
+            Lambda::Annealed { initial, .. } => initial,
+        }
+    }
+
+    /// The value after one more iteration.
+    pub fn next(&self, lambda: f64) -> f64 {
+        match *self {
+            Lambda::Fixed(l) => l,
+            Lambda::Annealed { decay, min, .. } => {
+                if lambda > min {
+                    (decay * lambda).max(min)
+                } else {
+                    lambda
+                }
+            }
+        }
+    }
+
+    /// Checks the schedule.
+    ///
+    /// # Errors
+    /// [`IrlError::InvalidConfig`].
+    pub fn check(&self) -> Result<()> {
+        let bad = |name, value: f64, expected| {
+            Err(IrlError::InvalidConfig { name, value: value.to_string(), expected })
+        };
+        match *self {
+            Lambda::Fixed(l) if !(l > 0.0) => bad("lambda", l, "positive (infinity allowed)"),
+            Lambda::Annealed { initial, .. } if !(initial > 0.0) => {
+                bad("lambda.initial", initial, "positive (infinity allowed)")
+            }
+            Lambda::Annealed { decay, .. } if !(decay > 0.0 && decay <= 1.0) => {
+                bad("lambda.decay", decay, "in (0, 1]")
+            }
+            Lambda::Annealed { min, .. } if !(min > 0.0 && min.is_finite()) => {
+                bad("lambda.min", min, "positive and finite")
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Configuration of IRLF: the shared loop's settings and the `lambda` schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IrlfConfig {
+    /// Step size, iterations, tolerance, initial `w^D`, planner, threads.
+    pub learn: LearnConfig,
+    /// `lambda`.
+    pub lambda: Lambda,
+}
+
+/// The failed demonstrations and the features they are matched under.
+#[derive(Clone, Copy, Debug)]
+pub struct Failures<'a> {
+    /// `phi^F` (may be the same map as `phi^D`).
+    pub features: &'a Features,
+    /// `mu~F` and `P_F`.
+    pub demos: &'a Demonstrations,
+}
+
+impl<'a> Failures<'a> {
+    /// Failed demonstrations matched under `features`.
+    pub fn new(features: &'a Features, demos: &'a Demonstrations) -> Self {
+        Failures { features, demos }
+    }
+}
+
+/// Eq. (38): `w^F = (mu_pi|F - mu~F) / lambda`.
+pub fn closed_form_failure_weights(mu_pi_f: &[f64], mu_tilde_f: &[f64], lambda: f64) -> Vec<f64> {
+    mu_pi_f.iter().zip(mu_tilde_f).map(|(m, t)| (m - t) / lambda).collect()
+}
+
+/// Eq. (37): `d L* / d w^F = mu_pi|F - mu~F - lambda w^F`.
+pub fn failure_gradient(mu_pi_f: &[f64], mu_tilde_f: &[f64], w_f: &[f64], lambda: f64) -> Vec<f64> {
+    mu_pi_f
+        .iter()
+        .zip(mu_tilde_f)
+        .zip(w_f)
+        .map(|((m, t), w)| m - t - lambda * w)
+        .collect()
+}
+
+/// The closed-form multiplier as the shared loop's [`Auxiliary`].
+struct FailureTerm<'a> {
+    failures: Failures<'a>,
+    schedule: Lambda,
+    lambda: f64,
+    weights: Vec<f64>,
+}
+
+impl Auxiliary for FailureTerm<'_> {
+    fn features(&self) -> &Features {
+        self.failures.features
+    }
+
+    fn start(&self) -> &StartDistribution {
+        self.failures.demos.start()
+    }
+
+    fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    fn dual_term(&self) -> f64 {
+        let mu_t = self.failures.demos.mu_tilde();
+        let lin: f64 = self.weights.iter().zip(mu_t).map(|(w, m)| w * m).sum();
+        let sq: f64 = self.weights.iter().map(|w| w * w).sum();
+        // With lambda = inf and w^F = 0 the quadratic term is 0, not NaN.
+        let quad = if sq == 0.0 { 0.0 } else { 0.5 * self.lambda * sq };
+        -lin - quad
+    }
+
+    fn check(&self, n_states: usize, horizon: usize) -> Result<()> {
+        let f = self.failures.features;
+        let d = self.failures.demos;
+        f.check_weights("failed demonstrations' feature expectation", d.mu_tilde())?;
+        if d.start().n_states() != n_states {
+            return Err(mdp_core::MdpError::Length {
+                what: "failed demonstrations' start distribution",
+                expected: n_states,
+                found: d.start().n_states(),
+            }
+            .into());
+        }
+        if let Some(data) = d.dataset() {
+            let h = data.horizon()?;
+            if h != horizon {
+                return Err(IrlError::HorizonMismatch { which: "failed", expected: horizon, found: h });
+            }
+        }
+        Ok(())
+    }
+
+    fn update(&mut self, mu_pi: &[f64]) {
+        self.weights = closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.lambda);
+        self.lambda = self.schedule.next(self.lambda);
+    }
+}
+
+/// IRLF (Algorithm 1).
+#[derive(Clone, Debug)]
+pub struct Irlf {
+    config: IrlfConfig,
+}
+
+impl Irlf {
+    /// A learner with `config`.
+    pub fn new(config: IrlfConfig) -> Self {
+        Irlf { config }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &IrlfConfig {
+        &self.config
+    }
+
+    /// Learns `w^D` and `w^F`; with `failures = None` this is MCE IRL.
+    ///
+    /// # Errors
+    /// An invalid config, or model, features and data that do not fit.
+    pub fn fit<D: Dynamics + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        successes: &Demonstrations,
+        failures: Option<Failures<'_>>,
+    ) -> Result<Fit> {
+        self.fit_with(dynamics, features, successes, failures, &[], &mut NoObserver)
+    }
+
+    /// As [`Irlf::fit`], also pushing `extra_starts` in every forward pass
+    /// and calling `observer` at every iteration.
+    ///
+    /// # Errors
+    /// As [`Irlf::fit`].
+    pub fn fit_with<D: Dynamics + ?Sized, O: Observer + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        successes: &Demonstrations,
+        failures: Option<Failures<'_>>,
+        extra_starts: &[StartDistribution],
+        observer: &mut O,
+    ) -> Result<Fit> {
+        self.config.lambda.check()?;
+        let mut term = failures.map(|f| FailureTerm {
+            failures: f,
+            schedule: self.config.lambda,
+            lambda: self.config.lambda.initial(),
+            weights: vec![0.0; f.features.n_features()],
+        });
+        let aux = term.as_mut().map(|t| t as &mut dyn Auxiliary);
+        run(dynamics, features, &self.config.learn, successes, aux, extra_starts, observer)
+    }
+}
+
+/// The IRLF dual `L*(w^D, w^F)` and its gradients (eqs. 36, 37), at the
+/// given weights, with the planning request of `ev`; the value term uses
+/// `P_D`, so `L*` is the dual when `P_D = P_F`.
+///
+/// # Errors
+/// Any mismatch between model, features and data.
+#[allow(clippy::too_many_arguments)]
+pub fn dual_and_gradients<D: Dynamics + ?Sized>(
+    ev: &mut Evaluator<'_, D>,
+    features: &Features,
+    successes: &Demonstrations,
+    failures: Failures<'_>,
+    w_d: &[f64],
+    w_f: &[f64],
+    lambda: f64,
+) -> Result<(f64, Vec<f64>, Vec<f64>)> {
+    ev.plan(&[(features, w_d), (failures.features, w_f)])?;
+    let v = ev.policy().expected_start_value(successes.start().probs());
+    ev.push(&[successes.start(), failures.demos.start()])?;
+    let mu_d = ev.expectations(features)?.swap_remove(0);
+    let mu_f = ev.expectations(failures.features)?.swap_remove(1);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let dual = v
+        - dot(w_d, successes.mu_tilde())
+        - dot(w_f, failures.demos.mu_tilde())
+        - 0.5 * lambda * dot(w_f, w_f);
+    let g_d = mu_d.iter().zip(successes.mu_tilde()).map(|(a, b)| a - b).collect();
+    let g_f = failure_gradient(&mu_f, failures.demos.mu_tilde(), w_f, lambda);
+    Ok((dual, g_d, g_f))
+}

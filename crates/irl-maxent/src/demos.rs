@@ -1,0 +1,95 @@
+//! [`Demonstrations`]: what a learner matches.
+
+use mdp_core::{Dataset, Features, MdpError, StartDistribution};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{IrlError, Result};
+
+/// The statistics of a set of demonstrations: the empirical feature
+/// expectation `mu~` (eq. 5), the start distribution `P(s_1)` (eq. 6), and,
+/// when built from trajectories, the trajectories themselves (for the
+/// log-likelihood in the history).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Demonstrations {
+    mu_tilde: Vec<f64>,
+    start: StartDistribution,
+    dataset: Option<Dataset>,
+}
+
+impl Demonstrations {
+    /// From trajectories: `mu~` by eq. (5) (discounted by `gamma^(t-1)` if
+    /// `discount < 1`) and `P(s_1) = N_1(s) / N`.
+    ///
+    /// # Errors
+    /// [`mdp_core::MdpError`] if the features do not fit the model or the
+    /// dataset's indices are out of range.
+    pub fn from_dataset(
+        data: Dataset,
+        features: &Features,
+        n_states: usize,
+        n_actions: usize,
+        discount: f64,
+    ) -> Result<Self> {
+        // Re-check the indices against this model: a dataset may have been
+        // validated against another.
+        let data = Dataset::new(data.trajectories().to_vec(), n_states, n_actions)?;
+        let mu_tilde = data.feature_expectations(features, n_states, n_actions, discount)?;
+        let start = data.start_distribution(n_states);
+        Ok(Demonstrations { mu_tilde, start, dataset: Some(data) })
+    }
+
+    /// From known expectations (for example computed exactly from an
+    /// expert policy) and their start distribution.
+    ///
+    /// # Errors
+    /// [`mdp_core::MdpError::FeatureCount`] or [`mdp_core::MdpError::NotFinite`].
+    pub fn from_expectations(
+        mu_tilde: Vec<f64>,
+        start: StartDistribution,
+        features: &Features,
+    ) -> Result<Self> {
+        features.check_weights("empirical feature expectation", &mu_tilde)?;
+        Ok(Demonstrations { mu_tilde, start, dataset: None })
+    }
+
+    /// `mu~`.
+    pub fn mu_tilde(&self) -> &[f64] {
+        &self.mu_tilde
+    }
+
+    /// `P(s_1)`.
+    pub fn start(&self) -> &StartDistribution {
+        &self.start
+    }
+
+    /// The trajectories, if known.
+    pub fn dataset(&self) -> Option<&Dataset> {
+        self.dataset.as_ref()
+    }
+
+    /// Checks the demonstrations fit a model, features and horizon.
+    pub(crate) fn check(
+        &self,
+        which: &'static str,
+        features: &Features,
+        n_states: usize,
+        horizon: usize,
+    ) -> Result<()> {
+        features.check_weights("empirical feature expectation", &self.mu_tilde)?;
+        if self.start.n_states() != n_states {
+            return Err(MdpError::Length {
+                what: "start distribution",
+                expected: n_states,
+                found: self.start.n_states(),
+            }
+            .into());
+        }
+        if let Some(d) = &self.dataset {
+            let h = d.horizon()?;
+            if h != horizon {
+                return Err(IrlError::HorizonMismatch { which, expected: horizon, found: h });
+            }
+        }
+        Ok(())
+    }
+}
