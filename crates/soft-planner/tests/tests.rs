@@ -1,0 +1,248 @@
+//! Integration tests of soft-planner: hand-derived values, an independent
+//! dense planner, invariants and determinism.
+
+use mdp_core::{Dataset, Par, Reward, SyntheticMdp, Trajectory, Transition, TransitionBuilder};
+use soft_planner::{PlanMode, PlanSpec, PlannerError, SoftPlanner, Sweeps};
+
+fn close(a: f64, b: f64, tol: f64) {
+    assert!((a - b).abs() <= tol * (1.0 + b.abs()), "{a} vs {b}");
+}
+
+/// States {0, 1}; action 0 stays, action 1 switches; deterministic.
+fn stay_switch() -> Transition {
+    let mut b = TransitionBuilder::new(2, 2);
+    for s in 0..2 {
+        b.add(s, 0, s, 1.0).unwrap().add(s, 1, 1 - s, 1.0).unwrap();
+    }
+    b.build().unwrap()
+}
+
+#[test]
+fn two_state_deterministic_by_hand() {
+    // R(0) = 0, R(1) = 1, h = 2, no discount.
+    // t = 2: Q_2(s, .) = R(s), so V_2(0) = ln 2, V_2(1) = 1 + ln 2, pi_2 uniform.
+    // t = 1: Q_1(0, stay) = ln 2, Q_1(0, switch) = 1 + ln 2
+    //        => V_1(0) = ln(2 + 2e) = ln 2 + ln(1 + e), pi_1(switch | 0) = e / (1 + e);
+    //        Q_1(1, stay) = 1 + 1 + ln 2, Q_1(1, switch) = 1 + ln 2
+    //        => V_1(1) = 1 + ln 2 + ln(1 + e), pi_1(stay | 1) = e / (1 + e).
+    let t = stay_switch();
+    let r = Reward::per_state(vec![0.0, 1.0]);
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).plan(&t, &r).unwrap();
+    let e = std::f64::consts::E;
+    let ln2 = 2f64.ln();
+    close(pi.values_at(1)[0], ln2, 1e-14);
+    close(pi.values_at(1)[1], 1.0 + ln2, 1e-14);
+    close(pi.start_values()[0], ln2 + (1.0 + e).ln(), 1e-14);
+    close(pi.start_values()[1], 1.0 + ln2 + (1.0 + e).ln(), 1e-14);
+    close(pi.prob(1, 0, 0), 0.5, 1e-15);
+    close(pi.prob(0, 0, 1), e / (1.0 + e), 1e-14);
+    close(pi.prob(0, 1, 0), e / (1.0 + e), 1e-14);
+    assert_eq!(pi.sweeps(), 2);
+}
+
+#[test]
+fn two_state_stochastic_discounted_by_hand() {
+    // Action 0 moves to a uniformly random state, action 1 stays.
+    // R(0) = 0, R(1) = ln 3, gamma = 1/2, h = 2.
+    // t = 2: V_2(0) = ln 2, V_2(1) = ln 3 + ln 2 = ln 6.
+    // t = 1: Q_1(0, 0) = 0.5 * (0.5 ln 2 + 0.5 ln 6) = 0.25 ln 12, Q_1(0, 1) = 0.5 ln 2
+    //        => V_1(0) = ln(12^(1/4) + 2^(1/2)), pi_1(0 | 0) = 12^(1/4) / (12^(1/4) + 2^(1/2));
+    //        Q_1(1, 0) = ln 3 + 0.25 ln 12, Q_1(1, 1) = ln 3 + 0.5 ln 6
+    //        => V_1(1) = ln 3 + ln(12^(1/4) + 6^(1/2)).
+    let mut b = TransitionBuilder::new(2, 2);
+    for s in 0..2 {
+        b.add(s, 0, 0, 0.5).unwrap().add(s, 0, 1, 0.5).unwrap().add(s, 1, s, 1.0).unwrap();
+    }
+    let t = b.build().unwrap();
+    let r = Reward::per_state(vec![0.0, 3f64.ln()]);
+    let spec = PlanSpec::time_indexed(2).with_discount(0.5);
+    let pi = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap();
+    let q = 12f64.powf(0.25);
+    close(pi.start_values()[0], (q + 2f64.sqrt()).ln(), 1e-14);
+    close(pi.start_values()[1], 3f64.ln() + (q + 6f64.sqrt()).ln(), 1e-14);
+    close(pi.prob(0, 0, 0), q / (q + 2f64.sqrt()), 1e-14);
+    close(pi.prob(0, 1, 1), 6f64.sqrt() / (q + 6f64.sqrt()), 1e-14);
+}
+
+#[test]
+fn stationary_one_state_closed_form() {
+    // One state, two self-loops, R = 0: V = ln 2 + gamma V, so after n sweeps
+    // from V = 0, V_n = ln 2 (1 - gamma^n) / (1 - gamma), and the fixed point
+    // is ln 2 / (1 - gamma).
+    let mut b = TransitionBuilder::new(1, 2);
+    b.add(0, 0, 0, 1.0).unwrap().add(0, 1, 0, 1.0).unwrap();
+    let t = b.build().unwrap();
+    let r = Reward::per_state(vec![0.0]);
+    let g: f64 = 0.5;
+    for n in [1, 2, 7] {
+        let pi = SoftPlanner::new(PlanSpec::stationary(3, g, n), Par::Seq).plan(&t, &r).unwrap();
+        close(pi.start_values()[0], 2f64.ln() * (1.0 - g.powi(n as i32)) / (1.0 - g), 1e-14);
+        assert_eq!(pi.sweeps(), n);
+        assert!(pi.is_stationary());
+        assert_eq!(pi.at(0), pi.at(2));
+    }
+    let spec = PlanSpec {
+        horizon: 3,
+        discount: g,
+        mode: PlanMode::Stationary(Sweeps::Tolerance { tol: 1e-10, max_sweeps: 1000 }),
+    };
+    let pi = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap();
+    assert!(pi.residual() < 1e-10);
+    close(pi.start_values()[0], 2.0 * 2f64.ln(), 1e-9);
+    // Sweep k changes V by ln 2 * gamma^(k-1); that first drops below 1e-10
+    // at k = 34 (2^-33 ln 2 = 8.1e-11, 2^-32 ln 2 = 1.6e-10).
+    assert_eq!(pi.sweeps(), 34);
+}
+
+/// An independent planner over a dense `P[s][a][s']`, written plainly.
+fn dense_plan(t: &Transition, r: &Reward, h: usize, gamma: f64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let (s_n, a_n) = (t.n_states(), t.n_actions());
+    let mut p = vec![vec![vec![0.0; s_n]; a_n]; s_n];
+    for s in 0..s_n {
+        for a in 0..a_n {
+            for s2 in 0..s_n {
+                p[s][a][s2] = t.prob(s, a, s2);
+            }
+        }
+    }
+    let mut v_next = vec![0.0; s_n];
+    let mut values = vec![Vec::new(); h];
+    let mut policies = vec![Vec::new(); h];
+    for step in (0..h).rev() {
+        let mut v = vec![0.0; s_n];
+        let mut pi = vec![0.0; s_n * a_n];
+        for s in 0..s_n {
+            let q: Vec<f64> = (0..a_n)
+                .map(|a| r.get(s, a, a_n) + gamma * (0..s_n).map(|s2| p[s][a][s2] * v_next[s2]).sum::<f64>())
+                .collect();
+            let m = q.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let z: f64 = q.iter().map(|x| (x - m).exp()).sum();
+            v[s] = m + z.ln();
+            for a in 0..a_n {
+                pi[s * a_n + a] = (q[a] - v[s]).exp();
+            }
+        }
+        values[step] = v.clone();
+        policies[step] = pi;
+        v_next = v;
+    }
+    (values, policies)
+}
+
+#[test]
+fn csr_planner_agrees_with_dense_planner() {
+    for (seed, gamma) in [(1, 1.0), (2, 0.9)] {
+        let mdp = SyntheticMdp::small(25, 4, 6, seed).build().unwrap();
+        let w = [0.7, -1.3, 0.2, 2.0, -0.4, 0.0];
+        let r = mdp.features().reward(&w);
+        let spec = PlanSpec::time_indexed(6).with_discount(gamma);
+        let pi = SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap();
+        let (v, p) = dense_plan(mdp.transition(), &r, 6, gamma);
+        for t in 0..6 {
+            for s in 0..25 {
+                close(pi.values_at(t)[s], v[t][s], 1e-12);
+            }
+            for (x, y) in pi.at(t).iter().zip(&p[t]) {
+                close(*x, *y, 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn stationary_fixed_sweeps_equals_first_step_of_time_indexed() {
+    // h sweeps from V = 0 compute exactly the recursion of the time-indexed
+    // policy, so the stationary policy is pi_1 and its V is V_1.
+    let mdp = SyntheticMdp::small(30, 3, 5, 4).build().unwrap();
+    let r = mdp.features().reward(&[1.0, -1.0, 0.5, 0.3, -2.0]);
+    let ti = SoftPlanner::new(PlanSpec::time_indexed(9).with_discount(0.95), Par::Seq)
+        .plan(mdp.transition(), &r)
+        .unwrap();
+    let st = SoftPlanner::new(PlanSpec::stationary(9, 0.95, 9), Par::Seq).plan(mdp.transition(), &r).unwrap();
+    assert_eq!(st.at(4), ti.at(0));
+    assert_eq!(st.start_values(), ti.start_values());
+}
+
+#[test]
+fn policies_are_normalised_even_for_huge_rewards() {
+    let mdp = SyntheticMdp::small(40, 5, 4, 9).build().unwrap();
+    for scale in [1.0, 1e3] {
+        let w: Vec<f64> = [1.0, -3.0, 2.0, -0.5].iter().map(|x| x * scale).collect();
+        let r = mdp.features().reward(&w);
+        for spec in [PlanSpec::time_indexed(15), PlanSpec::stationary(15, 0.9, 15)] {
+            let pi = SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap();
+            for t in 0..15 {
+                for row in pi.at(t).chunks(5) {
+                    assert!(row.iter().all(|p| p.is_finite() && *p >= 0.0));
+                    assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                }
+                assert!(pi.values_at(t).iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}
+
+#[test]
+fn same_bits_for_any_thread_count() {
+    let mdp = SyntheticMdp { n_states: 3000, dense_features: false, ..SyntheticMdp::small(3000, 5, 12, 5) }
+        .build()
+        .unwrap();
+    let r = mdp.features().reward(&(0..12).map(|k| (k as f64 - 6.0) * 0.3).collect::<Vec<_>>());
+    let spec = PlanSpec::time_indexed(10);
+    let seq = SoftPlanner::new(spec, Par::Seq).plan(mdp.transition(), &r).unwrap();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let par = pool.install(|| SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap());
+        assert_eq!(par, seq, "{threads} threads");
+    }
+}
+
+#[test]
+fn log_likelihood_by_hand() {
+    // From two_state_deterministic_by_hand: the trajectory (0, switch), (1, stay)
+    // has log-likelihood ln(e / (1 + e)) + ln(1/2).
+    let t = stay_switch();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq)
+        .plan(&t, &Reward::per_state(vec![0.0, 1.0]))
+        .unwrap();
+    let e = std::f64::consts::E;
+    let d = Dataset::new(vec![Trajectory::new(vec![0, 1], vec![1, 0])], 2, 2).unwrap();
+    close(pi.log_likelihood(&d).unwrap(), (e / (1.0 + e)).ln() + 0.5f64.ln(), 1e-14);
+    let long = Dataset::new(vec![Trajectory::new(vec![0, 1, 1], vec![1, 0, 0])], 2, 2).unwrap();
+    assert!(matches!(
+        pi.log_likelihood(&long).unwrap_err(),
+        PlannerError::TrajectoryTooLong { trajectory: 0, length: 3, horizon: 2 }
+    ));
+}
+
+#[test]
+fn invalid_requests_are_errors() {
+    let t = stay_switch();
+    let r = Reward::per_state(vec![0.0, 1.0]);
+    let plan = |spec: PlanSpec, r: &Reward| SoftPlanner::new(spec, Par::Seq).plan(&t, r).unwrap_err();
+    assert!(matches!(plan(PlanSpec::time_indexed(0), &r), PlannerError::InvalidHorizon { horizon: 0 }));
+    for g in [0.0, 1.5, f64::NAN] {
+        assert!(matches!(
+            plan(PlanSpec::time_indexed(2).with_discount(g), &r),
+            PlannerError::InvalidDiscount { .. }
+        ));
+    }
+    assert!(matches!(plan(PlanSpec::stationary(2, 0.9, 0), &r), PlannerError::InvalidSweeps { .. }));
+    let tol = |tol, max_sweeps| PlanSpec {
+        horizon: 2,
+        discount: 0.9,
+        mode: PlanMode::Stationary(Sweeps::Tolerance { tol, max_sweeps }),
+    };
+    assert!(matches!(plan(tol(0.0, 10), &r), PlannerError::InvalidSweeps { .. }));
+    assert!(matches!(plan(tol(1e-3, 0), &r), PlannerError::InvalidSweeps { .. }));
+    assert!(matches!(
+        plan(PlanSpec::time_indexed(2), &Reward::per_state(vec![0.0])),
+        PlannerError::Model(mdp_core::MdpError::Length { expected: 2, found: 1, .. })
+    ));
+    assert!(matches!(
+        plan(PlanSpec::time_indexed(2), &Reward::per_state(vec![0.0, f64::NAN])),
+        PlannerError::Model(mdp_core::MdpError::NotFinite { index: 1, .. })
+    ));
+    fn assert_send_sync<T: Send + Sync + 'static>() {}
+    assert_send_sync::<PlannerError>();
+}
