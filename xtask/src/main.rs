@@ -1,1 +1,97 @@
-fn main() {}
+//! Project automation for irlf-rs, run as `cargo xtask <command>`.
+//!
+//! - `cargo xtask reproduce [DOMAIN] [--quick|--full] ...`: the reproduction suite.
+//! - `cargo xtask bench [--quick] [--out FILE]`: the paper-scale core benchmark,
+//!   written to `target/bench/core.json` and printed as a table.
+//! - `cargo xtask tidy`: repository checks (the crate stack is strict, every
+//!   source file opens with a `//!` doc comment).
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+mod bench;
+mod reproduce;
+mod tidy;
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (cmd, rest) = match args.split_first() {
+        Some((c, r)) => (c.as_str(), r),
+        None => ("help", &[][..]),
+    };
+    match cmd {
+        "bench" => bench::run(rest),
+        "reproduce" => reproduce::run(rest),
+        "tidy" => tidy::run(rest),
+        "help" | "--help" | "-h" => {
+            println!("{}", HELP);
+            Ok(())
+        }
+        other => bail!("unknown command `{other}`\n\n{HELP}"),
+    }
+}
+
+const HELP: &str = "\
+usage: cargo xtask <command> [options]
+
+commands:
+  reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
+                     run the reproduction suite (default: quick, every domain)
+  bench [--quick] [--out FILE]
+                     paper-scale core benchmark (837,808 states x 9 actions)
+  tidy               repository checks: crate stack, file docs";
+
+/// The workspace root.
+pub fn project_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+/// A tiny flag parser: `--name value` and `--switch`.
+pub struct Flags {
+    args: Vec<String>,
+}
+
+impl Flags {
+    /// Wraps raw arguments.
+    pub fn new(args: &[String]) -> Self {
+        Flags { args: args.to_vec() }
+    }
+
+    /// Removes `--name` and reports whether it was there.
+    pub fn switch(&mut self, name: &str) -> bool {
+        match self.args.iter().position(|a| a == name) {
+            Some(i) => {
+                self.args.remove(i);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Removes `--name VALUE` and parses the value.
+    pub fn value<T: std::str::FromStr>(&mut self, name: &str) -> Result<Option<T>>
+    where
+        T::Err: std::fmt::Display,
+    {
+        let Some(i) = self.args.iter().position(|a| a == name) else { return Ok(None) };
+        if i + 1 >= self.args.len() {
+            bail!("{name} needs a value");
+        }
+        let v = self.args.remove(i + 1);
+        self.args.remove(i);
+        match v.parse() {
+            Ok(x) => Ok(Some(x)),
+            Err(e) => bail!("{name} {v}: {e}"),
+        }
+    }
+
+    /// Takes the remaining positional arguments, failing on unknown flags.
+    pub fn finish(self) -> Result<Vec<String>> {
+        if let Some(f) = self.args.iter().find(|a| a.starts_with("--")) {
+            bail!("unknown flag {f}");
+        }
+        Ok(self.args)
+    }
+}

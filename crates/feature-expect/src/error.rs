@@ -38,6 +38,9 @@ pub enum ExpectError {
         /// The discount.
         discount: f64,
     },
+    /// Per-state-action features need a per-state-action occupancy.
+    #[error("per-state-action features need an occupancy with Granularity::StateAction, got a per-state one")]
+    NeedsActions,
     /// Zero chunks were requested.
     #[error("the forward pass needs at least one chunk")]
     NoChunks,

@@ -4,8 +4,8 @@
 use mdp_core::{Features, Par, Support};
 use rayon::prelude::*;
 
-use crate::error::Result;
-use crate::forward::Occupancy;
+use crate::error::{ExpectError, Result};
+use crate::forward::{Granularity, Occupancy};
 
 /// Number of partial sums (fixed, so the summation order never depends on
 /// the thread count).
@@ -22,6 +22,10 @@ const PARTS: usize = 16;
 pub fn feature_expectations(occ: &Occupancy, features: &Features, par: Par) -> Result<Vec<Vec<f64>>> {
     let (s_n, a_n, m_n) = (occ.n_states(), occ.n_actions(), occ.n_dists());
     features.check_model(s_n, a_n)?;
+    let per_state = occ.granularity() == Granularity::State;
+    if per_state && features.support() == Support::StateAction {
+        return Err(ExpectError::NeedsActions);
+    }
     let k_n = features.n_features();
     let d = occ.as_slice();
     let per = s_n.div_ceil(PARTS).max(1);
@@ -30,6 +34,9 @@ pub fn feature_expectations(occ: &Occupancy, features: &Features, par: Par) -> R
         let mut w = vec![0.0; m_n];
         for s in p * per..((p + 1) * per).min(s_n) {
             match features.support() {
+                Support::State if per_state => {
+                    add_row(features, s, &d[s * m_n..(s + 1) * m_n], &mut acc, m_n);
+                }
                 Support::State => {
                     w.fill(0.0);
                     for a in 0..a_n {

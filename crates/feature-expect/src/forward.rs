@@ -15,11 +15,37 @@ const BLOCK: usize = 256;
 /// Default number of scatter chunks (see [`ForwardPass::with_chunks`]).
 pub const DEFAULT_CHUNKS: usize = 4;
 
-/// Discounted state-action visitation counts for `n_dists` start
-/// distributions, laid out `(s * A + a) * n_dists + m`:
-/// `D_m(s, a) = sum_{t=1..h} gamma^(t-1) P(s_t = s, a_t = a | s_1 ~ p_m)`.
+/// What a forward pass accumulates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Granularity {
+    /// `D_m(s, a)`, needed for per-state-action features.
+    #[default]
+    StateAction,
+    /// `D_m(s) = sum_a D_m(s, a)`, enough for per-state features; it skips
+    /// reading and writing an `S * A` array at every step (about a fifth of
+    /// the pass's memory traffic at the paper's scale).
+    State,
+}
+
+impl Granularity {
+    /// The coarsest granularity the feature maps can be evaluated on:
+    /// [`Granularity::State`] if every map is per state.
+    pub fn for_features(features: &[&mdp_core::Features]) -> Self {
+        if features.iter().all(|f| f.support() == mdp_core::Support::State) {
+            Granularity::State
+        } else {
+            Granularity::StateAction
+        }
+    }
+}
+
+/// Discounted visitation counts for `n_dists` start distributions:
+/// `D_m(s, a) = sum_{t=1..h} gamma^(t-1) P(s_t = s, a_t = a | s_1 ~ p_m)`,
+/// laid out `(s * A + a) * n_dists + m`, or with [`Granularity::State`]
+/// `D_m(s) = sum_a D_m(s, a)` laid out `s * n_dists + m`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Occupancy {
+    granularity: Granularity,
     n_states: usize,
     n_actions: usize,
     n_dists: usize,
@@ -47,27 +73,45 @@ impl Occupancy {
         self.n_actions
     }
 
+    /// What was accumulated.
+    pub fn granularity(&self) -> Granularity {
+        self.granularity
+    }
+
     /// `D_m(s, a)`.
+    ///
+    /// # Panics
+    /// For a per-state occupancy (a caller bug).
+    #[track_caller]
     pub fn get(&self, m: usize, s: usize, a: usize) -> f64 {
+        assert_eq!(self.granularity, Granularity::StateAction, "per-state occupancy has no actions");
         self.data[(s * self.n_actions + a) * self.n_dists + m]
     }
 
-    /// The interleaved array `(s * A + a) * n_dists + m`.
+    /// The interleaved array, `(s * A + a) * n_dists + m` or `s * n_dists + m`.
     pub fn as_slice(&self) -> &[f64] {
         &self.data
     }
 
     /// The visitation of distribution `m` as a vector indexed `s * A + a`.
+    ///
+    /// # Panics
+    /// For a per-state occupancy (a caller bug).
+    #[track_caller]
     pub fn state_action(&self, m: usize) -> Vec<f64> {
+        assert_eq!(self.granularity, Granularity::StateAction, "per-state occupancy has no actions");
         self.data.iter().skip(m).step_by(self.n_dists).copied().collect()
     }
 
     /// The state visitation `sum_a D_m(s, a)` of distribution `m`.
     pub fn state(&self, m: usize) -> Vec<f64> {
-        let a_n = self.n_actions;
-        (0..self.n_states)
-            .map(|s| (0..a_n).map(|a| self.get(m, s, a)).sum())
-            .collect()
+        match self.granularity {
+            Granularity::State => self.data.iter().skip(m).step_by(self.n_dists).copied().collect(),
+            Granularity::StateAction => {
+                let a_n = self.n_actions;
+                (0..self.n_states).map(|s| (0..a_n).map(|a| self.get(m, s, a)).sum()).collect()
+            }
+        }
     }
 
     /// Total mass of distribution `m`: `h` undiscounted, `(1 - gamma^h) / (1 - gamma)` discounted.
@@ -89,6 +133,7 @@ impl Occupancy {
 pub struct ForwardPass {
     par: Par,
     chunks: usize,
+    granularity: Granularity,
     bufs: Vec<f64>,
     cur: Vec<f64>,
     mass: Vec<f64>,
@@ -97,7 +142,25 @@ pub struct ForwardPass {
 impl ForwardPass {
     /// A workspace using threads as `par` says, with [`DEFAULT_CHUNKS`] chunks.
     pub fn new(par: Par) -> Self {
-        ForwardPass { par, chunks: DEFAULT_CHUNKS, bufs: Vec::new(), cur: Vec::new(), mass: Vec::new() }
+        ForwardPass {
+            par,
+            chunks: DEFAULT_CHUNKS,
+            granularity: Granularity::StateAction,
+            bufs: Vec::new(),
+            cur: Vec::new(),
+            mass: Vec::new(),
+        }
+    }
+
+    /// Sets what is accumulated (default [`Granularity::StateAction`]).
+    pub fn with_granularity(mut self, granularity: Granularity) -> Self {
+        self.granularity = granularity;
+        self
+    }
+
+    /// Changes what is accumulated from the next pass on.
+    pub fn set_granularity(&mut self, granularity: Granularity) {
+        self.granularity = granularity;
     }
 
     /// Sets the number of scatter chunks: the largest useful parallelism.
@@ -176,10 +239,13 @@ impl ForwardPass {
         let h = policy.horizon();
         let chunks = self.chunks.min(s_n);
 
+        let per_state = self.granularity == Granularity::State;
+        let occ_row = if per_state { m_n } else { a_n * m_n };
+        out.granularity = self.granularity;
         out.n_states = s_n;
         out.n_actions = a_n;
         out.n_dists = m_n;
-        resize(&mut out.data, s_n * a_n * m_n);
+        resize(&mut out.data, s_n * occ_row);
         out.data.fill(0.0);
         resize(&mut self.cur, s_n * m_n);
         for (m, p) in starts.iter().enumerate() {
@@ -200,7 +266,7 @@ impl ForwardPass {
             let mut buf_rest = &mut self.bufs[..];
             let mut mass_rest = &mut self.mass[..];
             for r in &bounds {
-                let (o, or) = occ_rest.split_at_mut(r.len() * a_n * m_n);
+                let (o, or) = occ_rest.split_at_mut(r.len() * occ_row);
                 let (b, br) = buf_rest.split_at_mut(s_n * m_n);
                 let (ms, mr) = mass_rest.split_at_mut(BLOCK * a_n * m_n);
                 parts.push((r.clone(), o, b, ms));
@@ -227,13 +293,28 @@ impl ForwardPass {
                     for s in s0..s1 {
                         let d = &cur[s * m_n..(s + 1) * m_n];
                         let row = (s - s0) * a_n * m_n;
-                        let orow = (s - range.start) * a_n * m_n;
-                        for a in 0..a_n {
-                            let p = pi[s * a_n + a];
+                        let orow = (s - range.start) * occ_row;
+                        if per_state {
+                            // sum_a d(s) pi(a|s) = d(s): no need to read pi here.
                             for m in 0..m_n {
-                                let x = d[m] * p;
-                                mass[row + a * m_n + m] = x;
-                                occ[orow + a * m_n + m] += g * x;
+                                occ[orow + m] += g * d[m];
+                            }
+                            if push {
+                                for a in 0..a_n {
+                                    let p = pi[s * a_n + a];
+                                    for m in 0..m_n {
+                                        mass[row + a * m_n + m] = d[m] * p;
+                                    }
+                                }
+                            }
+                        } else {
+                            for a in 0..a_n {
+                                let p = pi[s * a_n + a];
+                                for m in 0..m_n {
+                                    let x = d[m] * p;
+                                    mass[row + a * m_n + m] = x;
+                                    occ[orow + a * m_n + m] += g * x;
+                                }
                             }
                         }
                     }

@@ -48,7 +48,7 @@ mod forward;
 
 pub use error::{ExpectError, Result};
 pub use expect::{feature_expectations, value};
-pub use forward::{ForwardPass, Occupancy, DEFAULT_CHUNKS};
+pub use forward::{ForwardPass, Granularity, Occupancy, DEFAULT_CHUNKS};
 
 use mdp_core::{Dataset, Features};
 

@@ -189,3 +189,33 @@ fn bad_requests_are_errors() {
         ExpectError::Model(mdp_core::MdpError::FeatureRows { expected: 10, found: 9, .. })
     ));
 }
+
+#[test]
+fn state_granularity_agrees_with_summing_actions() {
+    use feature_expect::Granularity;
+    let mdp = SyntheticMdp::small(70, 4, 6, 17).build().unwrap();
+    let t = mdp.transition();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(7), Par::Seq)
+        .plan(t, &mdp.features().reward(&[1.0, -0.3, 0.2, 0.0, 0.7, -1.1]))
+        .unwrap();
+    let starts = [StartDistribution::uniform(70), StartDistribution::from_states(&[5, 6], 70).unwrap()];
+    let refs: Vec<&StartDistribution> = starts.iter().collect();
+    let full = ForwardPass::new(Par::Seq).occupancy(t, &pi, &refs, 0.9).unwrap();
+    let coarse = ForwardPass::new(Par::Rayon).with_granularity(Granularity::State).occupancy(t, &pi, &refs, 0.9).unwrap();
+    assert_eq!(coarse.granularity(), Granularity::State);
+    for m in 0..2 {
+        for (a, b) in full.state(m).iter().zip(coarse.state(m)) {
+            assert!((a - b).abs() < 1e-14);
+        }
+        assert!((coarse.total(m) - full.total(m)).abs() < 1e-12);
+    }
+    let mu_full = feature_expectations(&full, mdp.features(), Par::Seq).unwrap();
+    let mu_coarse = feature_expectations(&coarse, mdp.features(), Par::Seq).unwrap();
+    for (a, b) in mu_full.iter().flatten().zip(mu_coarse.iter().flatten()) {
+        assert!((a - b).abs() < 1e-13);
+    }
+    let phi_sa = Features::dense(Support::StateAction, 280, 1, vec![1.0; 280]).unwrap();
+    assert!(matches!(feature_expectations(&coarse, &phi_sa, Par::Seq).unwrap_err(), ExpectError::NeedsActions));
+    assert_eq!(Granularity::for_features(&[mdp.features(), &phi_sa]), Granularity::StateAction);
+    assert_eq!(Granularity::for_features(&[mdp.features()]), Granularity::State);
+}

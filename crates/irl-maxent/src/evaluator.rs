@@ -1,7 +1,7 @@
 //! [`Evaluator`]: plan for a linear reward, then push start distributions
 //! through the policy, reusing every buffer across iterations.
 
-use feature_expect::{feature_expectations, ForwardPass, Occupancy};
+use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use mdp_core::{Dynamics, Features, MdpError, Par, Reward, StartDistribution, Support};
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
@@ -88,12 +88,15 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
         Ok(&self.policy)
     }
 
-    /// Pushes the start distributions through the last planned policy.
+    /// Pushes the start distributions through the last planned policy,
+    /// accumulating what `features` need (state visitation only, if every
+    /// map is per state).
     ///
     /// # Errors
     /// The forward pass's error.
-    pub fn push(&mut self, starts: &[&StartDistribution]) -> Result<&Occupancy> {
+    pub fn push(&mut self, starts: &[&StartDistribution], features: &[&Features]) -> Result<&Occupancy> {
         let discount = self.planner.spec().discount;
+        self.forward.set_granularity(Granularity::for_features(features));
         self.forward.occupancy_into(self.dynamics, &self.policy, starts, discount, &mut self.occupancy)?;
         Ok(&self.occupancy)
     }

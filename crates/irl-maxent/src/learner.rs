@@ -57,7 +57,7 @@ pub trait Observer {
     fn observe(&mut self, view: &IterationView<'_>);
 }
 
-impl<F: FnMut(&IterationView<'_>)> Observer for F {
+impl<F: FnMut(&IterationView<'_>) + ?Sized> Observer for F {
     fn observe(&mut self, view: &IterationView<'_>) {
         self(view)
     }
@@ -180,7 +180,11 @@ where
         }
         let first_extra = starts.len();
         starts.extend(extra_starts.iter());
-        ev.push(&starts)?;
+        let mut maps = vec![features];
+        if let Some(x) = aux.as_deref() {
+            maps.push(x.features());
+        }
+        ev.push(&starts, &maps)?;
         let mut mu_all = ev.expectations(features)?;
         let mu_failure = match aux.as_deref() {
             Some(x) if std::ptr::eq(x.features(), features) => Some(mu_all[1].clone()),

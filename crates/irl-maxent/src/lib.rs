@@ -124,7 +124,7 @@ pub fn dual_and_gradient<D: Dynamics + ?Sized>(
 ) -> Result<(f64, Vec<f64>)> {
     ev.plan(&[(features, w)])?;
     let g0 = ev.policy().expected_start_value(demos.start().probs());
-    ev.push(&[demos.start()])?;
+    ev.push(&[demos.start()], &[features])?;
     let mu = ev.expectations(features)?.remove(0);
     let grad = mu.iter().zip(demos.mu_tilde()).map(|(a, b)| a - b).collect();
     Ok((g0 - feature_expect::value(w, demos.mu_tilde()), grad))

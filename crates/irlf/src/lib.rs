@@ -306,7 +306,7 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
 ) -> Result<(f64, Vec<f64>, Vec<f64>)> {
     ev.plan(&[(features, w_d), (failures.features, w_f)])?;
     let v = ev.policy().expected_start_value(successes.start().probs());
-    ev.push(&[successes.start(), failures.demos.start()])?;
+    ev.push(&[successes.start(), failures.demos.start()], &[features, failures.features])?;
     let mu_d = ev.expectations(features)?.swap_remove(0);
     let mu_f = ev.expectations(failures.features)?.swap_remove(1);
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();

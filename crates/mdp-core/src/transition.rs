@@ -269,17 +269,20 @@ impl Dynamics for Transition {
         let a_n = self.n_actions;
         debug_assert_eq!(v.len(), self.n_states);
         debug_assert_eq!(out.len(), states.len() * a_n);
-        let row0 = states.start * a_n;
-        let ptr = &self.indptr[row0..=states.end * a_n];
-        for (k, o) in out.iter_mut().enumerate() {
-            let (lo, hi) = (ptr[k], ptr[k + 1]);
-            let idx = &self.indices[lo..hi];
-            let val = &self.values[lo..hi];
+        // Row k's entries are indptr[k]..indptr[k+1]; carrying the start
+        // from the previous row and indexing (rather than zipping two
+        // sub-slices per row) was measured 1.3-2x faster on the paper-scale
+        // model: the loop is bound by the random gather of v.
+        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
+        let (indices, values) = (&self.indices[..], &self.values[..]);
+        let mut lo = ptr[0];
+        for (o, &hi) in out.iter_mut().zip(&ptr[1..]) {
             let mut acc = 0.0;
-            for (&j, &p) in idx.iter().zip(val) {
-                acc += p * v[j as usize];
+            for q in lo..hi {
+                acc += values[q] * v[indices[q] as usize];
             }
             *o = acc;
+            lo = hi;
         }
     }
 
@@ -288,31 +291,31 @@ impl Dynamics for Transition {
         let a_n = self.n_actions;
         debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
         debug_assert_eq!(out.len(), self.n_states * n_dists);
-        let row0 = states.start * a_n;
-        let ptr = &self.indptr[row0..=states.end * a_n];
+        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
+        let (indices, values) = (&self.indices[..], &self.values[..]);
+        let mut lo = ptr[0];
         if n_dists == 1 {
-            for (k, &m) in mass.iter().enumerate() {
-                if m == 0.0 {
-                    continue;
+            for (&m, &hi) in mass.iter().zip(&ptr[1..]) {
+                if m != 0.0 {
+                    for q in lo..hi {
+                        out[indices[q] as usize] += m * values[q];
+                    }
                 }
-                let (lo, hi) = (ptr[k], ptr[k + 1]);
-                for (&j, &p) in self.indices[lo..hi].iter().zip(&self.values[lo..hi]) {
-                    out[j as usize] += m * p;
-                }
+                lo = hi;
             }
             return;
         }
-        for (k, m) in mass.chunks_exact(n_dists).enumerate() {
-            if m.iter().all(|&x| x == 0.0) {
-                continue;
-            }
-            let (lo, hi) = (ptr[k], ptr[k + 1]);
-            for (&j, &p) in self.indices[lo..hi].iter().zip(&self.values[lo..hi]) {
-                let o = &mut out[j as usize * n_dists..(j as usize + 1) * n_dists];
-                for (o, &x) in o.iter_mut().zip(m) {
-                    *o += x * p;
+        for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
+            if m.iter().any(|&x| x != 0.0) {
+                for q in lo..hi {
+                    let j = indices[q] as usize * n_dists;
+                    let p = values[q];
+                    for (o, &x) in out[j..j + n_dists].iter_mut().zip(m) {
+                        *o += x * p;
+                    }
                 }
             }
+            lo = hi;
         }
     }
 

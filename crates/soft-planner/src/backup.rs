@@ -1,4 +1,5 @@
-//! The soft Bellman backup of eq. (18) over blocks of states.
+//! The soft Bellman backup of eq. (18) over blocks of states, with a
+//! log-sum-exp whose `exp` runs over a whole block so that it vectorises.
 
 use mdp_core::{Dynamics, Par, Reward, Support};
 
@@ -19,7 +20,7 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
     }
     let mut sum = 0.0;
     for q in row.iter_mut() {
-        *q = (*q - m).exp();
+        *q = exp_nonpositive(*q - m);
         sum += *q;
     }
     let inv = 1.0 / sum;
@@ -29,13 +30,61 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
     m + sum.ln()
 }
 
+const LOG2E: f64 = std::f64::consts::LOG2_E;
+// ln 2 split so that k * LN2_HI is exact for |k| < 2^20 (fdlibm's constants).
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+// 1.5 * 2^52: adding it rounds to the nearest integer, which then sits in
+// the low mantissa bits.
+const ROUND: f64 = 6_755_399_441_055_744.0;
+// Below ln(2^-1022) the result would be subnormal; it is returned as 0.
+const MIN_ARG: f64 = -708.396_418_532_264_1;
+
+/// `exp(x)` for `x <= 0`, written without branches or calls so that loops
+/// over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
+/// degree-13 Taylor polynomial (truncation below 1e-17 relative), and `2^k`
+/// assembled from bits. Relative error within a few ulp of `f64::exp` for
+/// `x >= -708.39`; `0` below (where `exp(x) < 2.3e-308`). Rust does not
+/// contract `a * b + c` into fused multiply-adds, so the bits are the same on
+/// every x86-64 or ARM machine and with any vector width.
+#[inline(always)]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    let y = x * LOG2E + ROUND;
+    let k = y - ROUND;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    p = p * r + 1.0 / 479_001_600.0;
+    p = p * r + 1.0 / 39_916_800.0;
+    p = p * r + 1.0 / 3_628_800.0;
+    p = p * r + 1.0 / 362_880.0;
+    p = p * r + 1.0 / 40_320.0;
+    p = p * r + 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
+    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
+    if x >= MIN_ARG {
+        p * scale
+    } else {
+        0.0
+    }
+}
+
 /// One backup for every state: with `v_next = None` meaning `V = 0`,
 /// `Q(s,a) = R(s,a) + gamma * sum_s' P(s'|s,a) v_next(s')`,
 /// `v_out(s) = logsumexp_a Q(s,a)` and `pi_out[s*A+a] = exp(Q(s,a) - v_out(s))`.
-/// Returns `max_s |v_out(s) - v_prev(s)|` when `v_prev` is given.
 ///
 /// Each state is computed by itself, so the result does not depend on the
-/// blocking or the number of threads.
+/// blocking or the number of threads. Within a block, `Q` is computed into
+/// the block's slice of `pi_out`, the row maxima into `v_out`, then one pass
+/// of [`exp_nonpositive`] runs over the whole block (it vectorises; the
+/// scalar `f64::exp` per entry was the bottleneck of the pass), and a last
+/// pass normalises rows and writes `V = max + ln(sum)`.
 pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
     dynamics: &D,
     reward: &Reward,
@@ -53,6 +102,7 @@ pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
             Some(vn) => dynamics.expected_next(vn, s0..s1, pi),
             None => pi.fill(0.0),
         }
+        let mut all_finite = true;
         for (i, (row, vs)) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()).enumerate() {
             let s = s0 + i;
             match reward.support {
@@ -69,7 +119,33 @@ pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
                     }
                 }
             }
-            *vs = softmax_in_place(row);
+            let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            all_finite &= m.is_finite();
+            *vs = m;
+        }
+        if !all_finite {
+            // A row maximum of +-inf (rewards near f64::MAX, or -inf values):
+            // the careful per-row path.
+            for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+                *vs = softmax_in_place(row);
+            }
+            return;
+        }
+        for (row, &m) in pi.chunks_exact_mut(a_n).zip(v.iter()) {
+            for q in row.iter_mut() {
+                *q -= m;
+            }
+        }
+        for q in pi.iter_mut() {
+            *q = exp_nonpositive(*q);
+        }
+        for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+            let sum: f64 = row.iter().sum();
+            let inv = 1.0 / sum;
+            for q in row.iter_mut() {
+                *q *= inv;
+            }
+            *vs += sum.ln();
         }
     });
 }
@@ -89,5 +165,22 @@ mod tests {
         let mut neg = [f64::NEG_INFINITY; 4];
         assert_eq!(softmax_in_place(&mut neg), f64::NEG_INFINITY);
         assert_eq!(neg, [0.25; 4]);
+    }
+
+    #[test]
+    fn exp_matches_std_within_a_few_ulp() {
+        let mut worst: f64 = 0.0;
+        let n = 2_000_000;
+        for i in 0..=n {
+            let x = -708.0 * (i as f64 / n as f64).powf(1.5);
+            let (a, b) = (exp_nonpositive(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+        }
+        // 4 ulp of 1.0 is 8.9e-16.
+        assert!(worst < 8.9e-16, "worst relative error {worst:e}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(exp_nonpositive(-1000.0), 0.0);
+        assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
+        assert!(exp_nonpositive(-708.3) > 0.0);
     }
 }

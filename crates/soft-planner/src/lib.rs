@@ -48,7 +48,7 @@ mod error;
 mod policy;
 mod spec;
 
-pub use backup::softmax_in_place;
+pub use backup::{exp_nonpositive, softmax_in_place};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use spec::{PlanMode, PlanSpec, Sweeps};

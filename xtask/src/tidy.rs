@@ -1,0 +1,107 @@
+//! `cargo xtask tidy`: checks that no command can see by itself.
+//!
+//! - The crate stack is strict: each internal crate depends only on crates
+//!   below it (`mdp-core` ← `soft-planner` ← `feature-expect` ← `irl-maxent`
+//!   ← `irlf` ← `domains-*` ← `irlf-cli`).
+//! - Every Rust source file opens with a `//!` doc comment.
+
+use std::path::Path;
+
+use anyhow::{bail, Result};
+
+use crate::project_root;
+
+/// The stack, bottom first; a crate may depend on crates of a lower level.
+const LEVELS: &[(&str, usize)] = &[
+    ("mdp-core", 0),
+    ("soft-planner", 1),
+    ("feature-expect", 2),
+    ("irl-maxent", 3),
+    ("irlf", 4),
+    ("experiment", 5),
+    ("domains-grid", 6),
+    ("domains-factory", 6),
+    ("domains-socialnav", 6),
+    ("irlf-cli", 7),
+];
+
+fn level(name: &str) -> Option<usize> {
+    LEVELS.iter().find(|(n, _)| *n == name).map(|(_, l)| *l)
+}
+
+pub fn run(args: &[String]) -> Result<()> {
+    crate::Flags::new(args).finish()?;
+    let root = project_root();
+    let mut problems = Vec::new();
+    for entry in std::fs::read_dir(root.join("crates"))? {
+        let dir = entry?.path();
+        let manifest = dir.join("Cargo.toml");
+        if !manifest.exists() {
+            continue;
+        }
+        let name = dir.file_name().unwrap().to_string_lossy().to_string();
+        let text = std::fs::read_to_string(&manifest)?;
+        let Some(own) = level(&name) else {
+            problems.push(format!("{name}: not in the stack (add it to LEVELS in xtask/src/tidy.rs)"));
+            continue;
+        };
+        if !text.contains(&format!("name = \"{name}\"")) {
+            problems.push(format!("{name}: directory name differs from package name"));
+        }
+        for dep in dependencies(&text) {
+            if let Some(l) = level(&dep) {
+                if l >= own {
+                    problems.push(format!("{name} (level {own}) depends on {dep} (level {l}): the stack only points down"));
+                }
+            }
+        }
+        check_docs(&dir.join("src"), &mut problems)?;
+    }
+    check_docs(&root.join("xtask/src"), &mut problems)?;
+    if !problems.is_empty() {
+        bail!("tidy found {} problem(s):\n  {}", problems.len(), problems.join("\n  "));
+    }
+    println!("tidy: crate stack and file docs ok");
+    Ok(())
+}
+
+/// Names in the `[dependencies]` table (not dev-dependencies: tests may use
+/// any crate below or beside).
+fn dependencies(manifest: &str) -> Vec<String> {
+    let mut in_deps = false;
+    let mut out = Vec::new();
+    for line in manifest.lines() {
+        let l = line.trim();
+        if l.starts_with('[') {
+            in_deps = l == "[dependencies]";
+            continue;
+        }
+        if in_deps {
+            if let Some((name, _)) = l.split_once(['=', '.']) {
+                let name = name.trim();
+                if !name.is_empty() && !name.starts_with('#') {
+                    out.push(name.to_string());
+                }
+            }
+        }
+    }
+    out
+}
+
+fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir)? {
+        let p = entry?.path();
+        if p.is_dir() {
+            check_docs(&p, problems)?;
+        } else if p.extension().is_some_and(|e| e == "rs") {
+            let text = std::fs::read_to_string(&p)?;
+            if !text.trim_start().starts_with("//!") {
+                problems.push(format!("{}: does not open with a //! doc comment", p.display()));
+            }
+        }
+    }
+    Ok(())
+}
