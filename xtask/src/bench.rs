@@ -12,7 +12,7 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use feature_expect::{feature_expectations, ForwardPass, Occupancy};
+use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use mdp_core::{Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
@@ -23,69 +23,201 @@ use crate::{project_root, Flags};
 
 const HORIZON: usize = 15;
 
+/// Successors of `s` lie within this many states of `s` in the main model.
+const WINDOW: usize = 1024;
+
 pub fn run(args: &[String]) -> Result<()> {
     let mut flags = Flags::new(args);
     let quick = flags.switch("--quick");
-    let repeats: usize = flags.value("--repeats")?.unwrap_or(if quick { 2 } else { 5 });
+    let repeats: usize = flags
+        .value("--repeats")?
+        .unwrap_or(if quick { 2 } else { 3 });
     let seed: u64 = flags.value("--seed")?.unwrap_or(2016);
     let out: Option<String> = flags.value("--out")?;
     flags.finish()?;
 
-    let spec = if quick {
-        SyntheticMdp { n_states: 50_000, ..SyntheticMdp::paper_scale(seed) }
-    } else {
-        SyntheticMdp::paper_scale(seed)
+    let n_states = if quick { 50_000 } else { 837_808 };
+    let local = SyntheticMdp {
+        n_states,
+        successor_window: Some(WINDOW),
+        ..SyntheticMdp::paper_scale(seed)
     };
+    let uniform = SyntheticMdp {
+        n_states,
+        ..SyntheticMdp::paper_scale(seed)
+    };
+
+    let mut stream = serde_json::Map::new();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        let gbps = pool.install(|| stream_read_gbps(repeats.max(3)));
+        eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
+        stream.insert(threads.to_string(), json!(gbps));
+    }
+    let local_report = measure(&local, repeats, seed, &stream)?;
+    let uniform_report = measure(&uniform, repeats, seed, &stream)?;
+    let peak = peak_rss_bytes();
+
+    let mut report = local_report.clone();
+    let obj = report.as_object_mut().expect("an object");
+    obj.insert("stream_read_gbps".into(), Value::Object(stream.clone()));
+    obj.insert("uniform_successors".into(), uniform_report.clone());
+    obj.insert("peak_rss_bytes".into(), json!(peak));
+    obj.insert(
+        "versions".into(),
+        json!({ "rustc": rustc_version(), "irlf-rs": env!("CARGO_PKG_VERSION") }),
+    );
+
+    let path = match out {
+        Some(p) => std::path::PathBuf::from(p),
+        None => project_root().join("target/bench/core.json"),
+    };
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+
+    for (name, r) in [
+        (
+            format!("successors within +-{WINDOW} states (main)"),
+            &local_report,
+        ),
+        (
+            "successors uniform over all states".to_string(),
+            &uniform_report,
+        ),
+    ] {
+        print_table(&name, r);
+    }
+    println!(
+        "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads)",
+        stream["1"].as_f64().unwrap_or(f64::NAN),
+        stream["2"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!("peak RSS: {:.2} GB", peak as f64 / 1e9);
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+fn print_table(name: &str, r: &Value) {
+    let m = &r["model"];
+    println!(
+        "\nmodel ({name}): {} states x {} actions, {} non-zeros, {} features; h = {HORIZON}",
+        m["n_states"], m["n_actions"], m["nnz"], m["n_features"]
+    );
+    println!("{:<34} {:>10} {:>10}", "", "1 thread", "2 threads");
+    let keys = [
+        ("backward_s", "backward pass [s]"),
+        ("forward_s", "forward pass [s]"),
+        ("forward_state_action_s", "forward, state-action occ. [s]"),
+        ("features_s", "feature expectations [s]"),
+        ("maxent_iteration_s", "MCE IRL iteration [s]"),
+        ("irlf_iteration_s", "IRLF iteration [s]"),
+        ("backward_gbps", "backward [GB/s]"),
+        ("forward_gbps", "forward [GB/s]"),
+        ("backward_fraction_of_stream", "backward / stream read"),
+        ("forward_fraction_of_stream", "forward / stream read"),
+    ];
+    for (key, label) in keys {
+        let v: Vec<f64> = ["1", "2"]
+            .iter()
+            .map(|t| r["threads"][t][key].as_f64().unwrap_or(f64::NAN))
+            .collect();
+        println!("{label:<34} {:>10.3} {:>10.3}", v[0], v[1]);
+    }
+    let s = &r["speedup_2_threads"];
+    println!(
+        "2-thread speed-up: backward {:.2}x, forward {:.2}x, MCE IRL iteration {:.2}x, IRLF iteration {:.2}x",
+        s["backward"].as_f64().unwrap_or(f64::NAN),
+        s["forward"].as_f64().unwrap_or(f64::NAN),
+        s["maxent_iteration"].as_f64().unwrap_or(f64::NAN),
+        s["irlf_iteration"].as_f64().unwrap_or(f64::NAN)
+    );
+}
+
+/// Builds `spec` and times every kernel with 1 and 2 threads.
+fn measure(
+    spec: &SyntheticMdp,
+    repeats: usize,
+    seed: u64,
+    stream: &serde_json::Map<String, Value>,
+) -> Result<Value> {
     eprintln!(
-        "building a random MDP: {} states x {} actions, {} successors, {} features ({} active) ...",
-        spec.n_states, spec.n_actions, spec.successors, spec.n_features, spec.active_features
+        "building a random MDP: {} states x {} actions, {} successors ({}), {} features ({} active) ...",
+        spec.n_states,
+        spec.n_actions,
+        spec.successors,
+        match spec.successor_window {
+            Some(w) => format!("within +-{w} states"),
+            None => "uniform over all states".to_string(),
+        },
+        spec.n_features,
+        spec.active_features
     );
     let t0 = Instant::now();
     let mdp = spec.build()?;
     let build_s = t0.elapsed().as_secs_f64();
     let (s_n, a_n) = (mdp.n_states(), mdp.n_actions());
     let nnz = mdp.transition().nnz();
-    eprintln!("built in {build_s:.2} s ({nnz} non-zeros, {:.0} MB)", mdp.transition().memory_bytes() as f64 / 1e6);
+    eprintln!(
+        "built in {build_s:.2} s ({nnz} non-zeros, {:.0} MB)",
+        mdp.transition().memory_bytes() as f64 / 1e6
+    );
 
     let k = mdp.features().n_features();
-    let w_true: Vec<f64> = (0..k).map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 2.0).collect();
+    let w_true: Vec<f64> = (0..k)
+        .map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 2.0)
+        .collect();
     let start_uniform = StartDistribution::uniform(s_n);
     let bytes = pass_bytes(&mdp, 1);
     let bytes_two = pass_bytes(&mdp, 2);
 
     let mut per_threads = serde_json::Map::new();
-    let mut stream = serde_json::Map::new();
-    let mut table = Vec::new();
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let gbps = stream[&threads.to_string()].as_f64().unwrap_or(f64::NAN);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
         let row = pool.install(|| -> Result<Value> {
-            let gbps = stream_read_gbps(repeats.max(3));
-            stream.insert(threads.to_string(), json!(gbps));
-            eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
-
             let planner = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon);
             let reward = mdp.features().reward(&w_true);
             let mut policy = Policy::empty();
             let backward_s = time(repeats, || {
-                planner.plan_into(mdp.transition(), &reward, &mut policy).expect("valid request")
+                planner
+                    .plan_into(mdp.transition(), &reward, &mut policy)
+                    .expect("valid request")
             });
             eprintln!("[{threads} thread(s)] backward {backward_s:.3} s");
 
             let mut fp = ForwardPass::new(Par::Rayon);
             let mut occ = Occupancy::new();
+            let forward_sa_s = time(repeats, || {
+                fp.occupancy_into(mdp.transition(), &policy, &[&start_uniform], 1.0, &mut occ)
+                    .expect("valid request")
+            });
+            eprintln!("[{threads} thread(s)] forward (state-action occupancy) {forward_sa_s:.3} s");
+            // The learners accumulate state visitation only, since these
+            // features are per state: that is the pass timed as `forward_s`.
+            fp.set_granularity(Granularity::State);
             let forward_s = time(repeats, || {
                 fp.occupancy_into(mdp.transition(), &policy, &[&start_uniform], 1.0, &mut occ)
                     .expect("valid request")
             });
-            eprintln!("[{threads} thread(s)] forward {forward_s:.3} s");
+            eprintln!("[{threads} thread(s)] forward (state occupancy) {forward_s:.3} s");
 
             let features_s = time(repeats, || {
-                std::hint::black_box(feature_expectations(&occ, mdp.features(), Par::Rayon).expect("fits"));
+                std::hint::black_box(
+                    feature_expectations(&occ, mdp.features(), Par::Rayon).expect("fits"),
+                );
             });
             eprintln!("[{threads} thread(s)] features {features_s:.3} s");
 
             let mu = feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0);
-            let demos = Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
+            let demos =
+                Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
             let config = LearnConfig {
                 max_iterations: repeats + 1,
                 tolerance: 0.0,
@@ -102,63 +234,83 @@ pub fn run(args: &[String]) -> Result<()> {
 
             let failures = Demonstrations::from_expectations(
                 demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
-                start_uniform.clone(),
+                StartDistribution::from_states(
+                    &(0..59u32)
+                        .map(|i| i * 14_000 % s_n as u32)
+                        .collect::<Vec<_>>(),
+                    s_n,
+                )?,
                 mdp.features(),
             )?;
-            let irlf_config = IrlfConfig { learn: config.clone(), lambda: Lambda::Annealed { initial: 5.0, decay: 0.96, min: 1.0 / 0.7 } };
+            let irlf_config = IrlfConfig {
+                learn: config.clone(),
+                lambda: Lambda::Annealed {
+                    initial: 5.0,
+                    decay: 0.96,
+                    min: 1.0 / 0.7,
+                },
+            };
             let irlf_iteration_s = iteration_time(|obs| {
                 Irlf::new(irlf_config.clone())
-                    .fit_with(mdp.transition(), mdp.features(), &demos, Some(Failures::new(mdp.features(), &failures)), &[], obs)
+                    .fit_with(
+                        mdp.transition(),
+                        mdp.features(),
+                        &demos,
+                        Some(Failures::new(mdp.features(), &failures)),
+                        &[],
+                        obs,
+                    )
                     .map(|_| ())
             })?;
             eprintln!("[{threads} thread(s)] IRLF iteration {irlf_iteration_s:.3} s");
 
             let bw = |b: usize, s: f64| b as f64 / s / 1e9;
-            let row = json!({
+            Ok(json!({
                 "backward_s": backward_s,
                 "forward_s": forward_s,
+                "forward_state_action_s": forward_sa_s,
                 "features_s": features_s,
                 "maxent_iteration_s": maxent_iteration_s,
                 "irlf_iteration_s": irlf_iteration_s,
                 "backward_gbps": bw(bytes.backward, backward_s),
                 "forward_gbps": bw(bytes.forward, forward_s),
+                "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa_s),
                 "features_gbps": bw(bytes.features, features_s),
                 "backward_fraction_of_stream": bw(bytes.backward, backward_s) / gbps,
                 "forward_fraction_of_stream": bw(bytes.forward, forward_s) / gbps,
                 "features_fraction_of_stream": bw(bytes.features, features_s) / gbps,
-                "stream_read_gbps": gbps,
-            });
-            Ok(row)
+            }))
         })?;
-        table.push((threads, row.clone()));
         per_threads.insert(threads.to_string(), row);
     }
-    let peak = peak_rss_bytes();
     let t1 = &per_threads["1"];
     let t2 = &per_threads["2"];
-    let speedup = |key: &str| t1[key].as_f64().unwrap_or(f64::NAN) / t2[key].as_f64().unwrap_or(f64::NAN);
-    let report = json!({
+    let speedup =
+        |key: &str| t1[key].as_f64().unwrap_or(f64::NAN) / t2[key].as_f64().unwrap_or(f64::NAN);
+    Ok(json!({
         "model": {
             "n_states": s_n,
             "n_actions": a_n,
             "nnz": nnz,
             "n_features": k,
             "active_features_per_state": spec.active_features,
+            "successors": match spec.successor_window {
+                Some(w) => format!("{} distinct, uniform within +-{w} states of s", spec.successors),
+                None => format!("{} distinct, uniform over all states", spec.successors),
+            },
             "transition_bytes": mdp.transition().memory_bytes(),
             "build_s": build_s,
             "seed": seed,
-            "quick": quick,
         },
         "config": {
             "horizon": HORIZON,
             "plan": "time-indexed, undiscounted",
-            "start_distribution": "uniform over all states (every row is touched at every step)",
+            "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
             "repeats": repeats,
-            "statistic": "minimum over repeats (iterations: minimum over steady-state iterations)",
+            "statistic": "minimum over repeats after one warm-up (iterations: minimum over steady-state iterations)",
             "forward_chunks": feature_expect::DEFAULT_CHUNKS,
         },
         "threads": per_threads,
-        "stream_read_gbps": stream,
         "speedup_2_threads": {
             "backward": speedup("backward_s"),
             "forward": speedup("forward_s"),
@@ -168,54 +320,19 @@ pub fn run(args: &[String]) -> Result<()> {
         "bytes_per_pass": {
             "backward": bytes.backward,
             "forward": bytes.forward,
+            "forward_state_action": bytes.forward_state_action,
             "features": bytes.features,
             "forward_two_starts": bytes_two.forward,
-            "counting": "every byte a pass must read or write once: CSR arrays per backup or push, the value vector gathered, policy written (backward) or read (forward), occupancy read and written, state distributions; not cache misses or scratch",
+            "counting": "every byte a pass must read or write once: the CSR arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers",
         },
-        "peak_rss_bytes": peak,
-        "versions": {
-            "rustc": rustc_version(),
-            "irlf-rs": env!("CARGO_PKG_VERSION"),
-        },
-    });
-
-    let path = match out {
-        Some(p) => std::path::PathBuf::from(p),
-        None => project_root().join("target/bench/core.json"),
-    };
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", path.display()))?;
-
-    println!("model: {s_n} states x {a_n} actions, {nnz} non-zeros, {k} features; h = {HORIZON}");
-    println!("{:<22} {:>12} {:>12}", "", "1 thread", "2 threads");
-    let keys = [
-        ("backward_s", "backward pass [s]"),
-        ("forward_s", "forward pass [s]"),
-        ("features_s", "features [s]"),
-        ("maxent_iteration_s", "MCE IRL iteration [s]"),
-        ("irlf_iteration_s", "IRLF iteration [s]"),
-        ("backward_gbps", "backward [GB/s]"),
-        ("forward_gbps", "forward [GB/s]"),
-        ("backward_fraction_of_stream", "backward / stream"),
-        ("forward_fraction_of_stream", "forward / stream"),
-        ("stream_read_gbps", "stream read [GB/s]"),
-    ];
-    for (key, label) in keys {
-        let v: Vec<f64> = table.iter().map(|(_, r)| r[key].as_f64().unwrap_or(f64::NAN)).collect();
-        println!("{label:<22} {:>12.3} {:>12.3}", v[0], v[1]);
-    }
-    println!("2-thread speed-up of an MCE IRL iteration: {:.2}x", speedup("maxent_iteration_s"));
-    println!("peak RSS: {:.2} GB", peak as f64 / 1e9);
-    println!("wrote {}", path.display());
-    Ok(())
+    }))
 }
 
 /// Bytes each pass must move at least once.
 struct PassBytes {
     backward: usize,
     forward: usize,
+    forward_state_action: usize,
     features: usize,
 }
 
@@ -227,14 +344,23 @@ fn pass_bytes(mdp: &Mdp, n_dists: usize) -> PassBytes {
     // Backward: h - 1 backups read the CSR and gather V (S doubles); every
     // step reads the per-state reward and writes pi (S*A) and V (S).
     let backward = (h - 1) * (csr + s * 8) + h * (s * 8 + sa * 8 + s * 8);
-    // Forward: every step reads pi (S*A) and the state distribution (S*M)
-    // and reads and writes the occupancy (S*A*M); h - 1 pushes read the CSR
-    // and write the next distribution (S*M).
+    // Forward, state occupancy: every step reads the state distribution
+    // (S*M) and reads and writes the occupancy (S*M); h - 1 pushes read the
+    // CSR and pi (S*A) and write the next distribution (S*M).
     let m = n_dists;
-    let forward = h * (sa * 8 + s * m * 8 + 2 * sa * m * 8) + (h - 1) * (csr + s * m * 8);
-    // Features: read the occupancy and the feature structure, write K*M.
-    let features = sa * m * 8 + mdp.features().memory_bytes() + mdp.features().n_features() * m * 8;
-    PassBytes { backward, forward, features }
+    let forward = h * (3 * s * m * 8) + (h - 1) * (csr + sa * 8 + s * m * 8);
+    // With a state-action occupancy every step also reads pi and reads and
+    // writes S*A*M instead of S*M.
+    let forward_state_action =
+        h * (sa * 8 + s * m * 8 + 2 * sa * m * 8) + (h - 1) * (csr + s * m * 8);
+    // Features: read the (state) occupancy and the feature structure, write K*M.
+    let features = s * m * 8 + mdp.features().memory_bytes() + mdp.features().n_features() * m * 8;
+    PassBytes {
+        backward,
+        forward,
+        forward_state_action,
+        features,
+    }
 }
 
 /// Runs `f` once to warm up, then `repeats` times; returns the fastest.
@@ -256,7 +382,10 @@ fn iteration_time(
 ) -> Result<f64> {
     let mut stamps = Vec::new();
     fit(&mut |_v: &IterationView<'_>| stamps.push(Instant::now()))?;
-    Ok(stamps.windows(2).map(|w| (w[1] - w[0]).as_secs_f64()).fold(f64::INFINITY, f64::min))
+    Ok(stamps
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_secs_f64())
+        .fold(f64::INFINITY, f64::min))
 }
 
 /// A STREAM-like read: the sum of a 1 GiB array of f64, in fixed chunks,
@@ -265,7 +394,9 @@ fn stream_read_gbps(repeats: usize) -> f64 {
     use rayon::prelude::*;
     let n = (1usize << 30) / 8;
     let mut a = vec![0.0f64; n];
-    a.par_chunks_mut(1 << 16).enumerate().for_each(|(i, c)| c.fill(i as f64 * 1e-9));
+    a.par_chunks_mut(1 << 16)
+        .enumerate()
+        .for_each(|(i, c)| c.fill(i as f64 * 1e-9));
     let secs = time(repeats, || {
         let s: f64 = a.par_chunks(1 << 16).map(|c| c.iter().sum::<f64>()).sum();
         std::hint::black_box(s);
@@ -277,9 +408,11 @@ fn peak_rss_bytes() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|kb| kb.parse::<u64>().ok()))
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|kb| kb.parse::<u64>().ok())
+            })
         })
         .map_or(0, |kb| kb * 1024)
 }

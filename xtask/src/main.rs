@@ -45,7 +45,10 @@ commands:
 
 /// The workspace root.
 pub fn project_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace")
+        .to_path_buf()
 }
 
 /// A tiny flag parser: `--name value` and `--switch`.
@@ -56,7 +59,9 @@ pub struct Flags {
 impl Flags {
     /// Wraps raw arguments.
     pub fn new(args: &[String]) -> Self {
-        Flags { args: args.to_vec() }
+        Flags {
+            args: args.to_vec(),
+        }
     }
 
     /// Removes `--name` and reports whether it was there.
@@ -75,7 +80,9 @@ impl Flags {
     where
         T::Err: std::fmt::Display,
     {
-        let Some(i) = self.args.iter().position(|a| a == name) else { return Ok(None) };
+        let Some(i) = self.args.iter().position(|a| a == name) else {
+            return Ok(None);
+        };
         if i + 1 >= self.args.len() {
             bail!("{name} needs a value");
         }

@@ -42,7 +42,9 @@ pub fn run(args: &[String]) -> Result<()> {
         let name = dir.file_name().unwrap().to_string_lossy().to_string();
         let text = std::fs::read_to_string(&manifest)?;
         let Some(own) = level(&name) else {
-            problems.push(format!("{name}: not in the stack (add it to LEVELS in xtask/src/tidy.rs)"));
+            problems.push(format!(
+                "{name}: not in the stack (add it to LEVELS in xtask/src/tidy.rs)"
+            ));
             continue;
         };
         if !text.contains(&format!("name = \"{name}\"")) {
@@ -59,7 +61,11 @@ pub fn run(args: &[String]) -> Result<()> {
     }
     check_docs(&root.join("xtask/src"), &mut problems)?;
     if !problems.is_empty() {
-        bail!("tidy found {} problem(s):\n  {}", problems.len(), problems.join("\n  "));
+        bail!(
+            "tidy found {} problem(s):\n  {}",
+            problems.len(),
+            problems.join("\n  ")
+        );
     }
     println!("tidy: crate stack and file docs ok");
     Ok(())
@@ -99,7 +105,10 @@ fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
         } else if p.extension().is_some_and(|e| e == "rs") {
             let text = std::fs::read_to_string(&p)?;
             if !text.trim_start().starts_with("//!") {
-                problems.push(format!("{}: does not open with a //! doc comment", p.display()));
+                problems.push(format!(
+                    "{}: does not open with a //! doc comment",
+                    p.display()
+                ));
             }
         }
     }

@@ -19,7 +19,11 @@ const PARTS: usize = 16;
 ///
 /// # Errors
 /// [`mdp_core::MdpError::FeatureRows`] if `features` does not fit the model of `occ`.
-pub fn feature_expectations(occ: &Occupancy, features: &Features, par: Par) -> Result<Vec<Vec<f64>>> {
+pub fn feature_expectations(
+    occ: &Occupancy,
+    features: &Features,
+    par: Par,
+) -> Result<Vec<Vec<f64>>> {
     let (s_n, a_n, m_n) = (occ.n_states(), occ.n_actions(), occ.n_dists());
     features.check_model(s_n, a_n)?;
     let per_state = occ.granularity() == Granularity::State;
@@ -90,6 +94,10 @@ fn add_row(features: &Features, row: usize, w: &[f64], acc: &mut [f64], m_n: usi
 /// If the lengths differ (a caller bug).
 #[track_caller]
 pub fn value(w: &[f64], mu: &[f64]) -> f64 {
-    assert_eq!(w.len(), mu.len(), "weights and expectations differ in length");
+    assert_eq!(
+        w.len(),
+        mu.len(),
+        "weights and expectations differ in length"
+    );
     w.iter().zip(mu).map(|(a, b)| a * b).sum()
 }

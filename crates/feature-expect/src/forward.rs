@@ -16,7 +16,7 @@ const BLOCK: usize = 256;
 pub const DEFAULT_CHUNKS: usize = 4;
 
 /// What a forward pass accumulates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Granularity {
     /// `D_m(s, a)`, needed for per-state-action features.
     #[default]
@@ -31,7 +31,10 @@ impl Granularity {
     /// The coarsest granularity the feature maps can be evaluated on:
     /// [`Granularity::State`] if every map is per state.
     pub fn for_features(features: &[&mdp_core::Features]) -> Self {
-        if features.iter().all(|f| f.support() == mdp_core::Support::State) {
+        if features
+            .iter()
+            .all(|f| f.support() == mdp_core::Support::State)
+        {
             Granularity::State
         } else {
             Granularity::StateAction
@@ -43,7 +46,7 @@ impl Granularity {
 /// `D_m(s, a) = sum_{t=1..h} gamma^(t-1) P(s_t = s, a_t = a | s_1 ~ p_m)`,
 /// laid out `(s * A + a) * n_dists + m`, or with [`Granularity::State`]
 /// `D_m(s) = sum_a D_m(s, a)` laid out `s * n_dists + m`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Occupancy {
     granularity: Granularity,
     n_states: usize,
@@ -84,7 +87,11 @@ impl Occupancy {
     /// For a per-state occupancy (a caller bug).
     #[track_caller]
     pub fn get(&self, m: usize, s: usize, a: usize) -> f64 {
-        assert_eq!(self.granularity, Granularity::StateAction, "per-state occupancy has no actions");
+        assert_eq!(
+            self.granularity,
+            Granularity::StateAction,
+            "per-state occupancy has no actions"
+        );
         self.data[(s * self.n_actions + a) * self.n_dists + m]
     }
 
@@ -99,17 +106,34 @@ impl Occupancy {
     /// For a per-state occupancy (a caller bug).
     #[track_caller]
     pub fn state_action(&self, m: usize) -> Vec<f64> {
-        assert_eq!(self.granularity, Granularity::StateAction, "per-state occupancy has no actions");
-        self.data.iter().skip(m).step_by(self.n_dists).copied().collect()
+        assert_eq!(
+            self.granularity,
+            Granularity::StateAction,
+            "per-state occupancy has no actions"
+        );
+        self.data
+            .iter()
+            .skip(m)
+            .step_by(self.n_dists)
+            .copied()
+            .collect()
     }
 
     /// The state visitation `sum_a D_m(s, a)` of distribution `m`.
     pub fn state(&self, m: usize) -> Vec<f64> {
         match self.granularity {
-            Granularity::State => self.data.iter().skip(m).step_by(self.n_dists).copied().collect(),
+            Granularity::State => self
+                .data
+                .iter()
+                .skip(m)
+                .step_by(self.n_dists)
+                .copied()
+                .collect(),
             Granularity::StateAction => {
                 let a_n = self.n_actions;
-                (0..self.n_states).map(|s| (0..a_n).map(|a| self.get(m, s, a)).sum()).collect()
+                (0..self.n_states)
+                    .map(|s| (0..a_n).map(|a| self.get(m, s, a)).sum())
+                    .collect()
             }
         }
     }
@@ -226,7 +250,11 @@ impl ForwardPass {
         }
         for (index, p) in starts.iter().enumerate() {
             if p.n_states() != s_n {
-                return Err(ExpectError::StartSize { index, expected: s_n, found: p.n_states() });
+                return Err(ExpectError::StartSize {
+                    index,
+                    expected: s_n,
+                    found: p.n_states(),
+                });
             }
         }
         if !(discount > 0.0 && discount <= 1.0) {
@@ -259,8 +287,7 @@ impl ForwardPass {
         let bounds = chunk_bounds(dynamics, chunks);
         // One (visitation, scatter buffer, mass scratch) triple per chunk,
         // split once and reused at every step.
-        let mut parts: Vec<(Range<usize>, &mut [f64], &mut [f64], &mut [f64])> =
-            Vec::with_capacity(chunks);
+        let mut parts: Vec<ChunkPart<'_>> = Vec::with_capacity(chunks);
         {
             let mut occ_rest = &mut out.data[..];
             let mut buf_rest = &mut self.bufs[..];
@@ -269,7 +296,7 @@ impl ForwardPass {
                 let (o, or) = occ_rest.split_at_mut(r.len() * occ_row);
                 let (b, br) = buf_rest.split_at_mut(s_n * m_n);
                 let (ms, mr) = mass_rest.split_at_mut(BLOCK * a_n * m_n);
-                parts.push((r.clone(), o, b, ms));
+                parts.push(ChunkPart { states: r.clone(), occ: o, buf: b, mass: ms });
                 occ_rest = or;
                 buf_rest = br;
                 mass_rest = mr;
@@ -281,8 +308,8 @@ impl ForwardPass {
         for t in 0..h {
             let pi = policy.at(t);
             let push = t + 1 < h;
-            let step = |part: &mut (Range<usize>, &mut [f64], &mut [f64], &mut [f64])| {
-                let (range, occ, buf, mass) = part;
+            let step = |part: &mut ChunkPart<'_>| {
+                let ChunkPart { states: range, occ, buf, mass } = part;
                 if push {
                     buf.fill(0.0);
                 }
@@ -336,14 +363,17 @@ impl ForwardPass {
                     for (k, x) in c.iter_mut().enumerate() {
                         let mut acc = 0.0;
                         for part in parts_ref {
-                            acc += part.2[lo + k];
+                            acc += part.buf[lo + k];
                         }
                         *x = acc;
                     }
                 };
                 match self.par {
                     Par::Seq => cur.chunks_mut(REDUCE_BLOCK).enumerate().for_each(reduce),
-                    Par::Rayon => cur.par_chunks_mut(REDUCE_BLOCK).enumerate().for_each(reduce),
+                    Par::Rayon => cur
+                        .par_chunks_mut(REDUCE_BLOCK)
+                        .enumerate()
+                        .for_each(reduce),
                 }
             }
             g *= discount;
@@ -353,6 +383,15 @@ impl ForwardPass {
 }
 
 const REDUCE_BLOCK: usize = 8192;
+
+/// One chunk's share of the work: its states, its slice of the occupancy,
+/// its scatter buffer and its mass scratch.
+struct ChunkPart<'a> {
+    states: Range<usize>,
+    occ: &'a mut [f64],
+    buf: &'a mut [f64],
+    mass: &'a mut [f64],
+}
 
 /// Splits `0..S` into `chunks` contiguous ranges of about equal work.
 fn chunk_bounds<D: Dynamics + ?Sized>(dynamics: &D, chunks: usize) -> Vec<Range<usize>> {

@@ -11,10 +11,17 @@ fn deterministic_chain_matches_hand_rollout() {
     // visits are 0, 1, 2, 2: D = (1, 1, 2). With gamma = 1/2 the weights are
     // 1, 1/2, 1/4, 1/8: D = (1, 0.5, 0.375).
     let mut b = TransitionBuilder::new(3, 1);
-    b.add(0, 0, 1, 1.0).unwrap().add(1, 0, 2, 1.0).unwrap().add(2, 0, 2, 1.0).unwrap();
+    b.add(0, 0, 1, 1.0)
+        .unwrap()
+        .add(1, 0, 2, 1.0)
+        .unwrap()
+        .add(2, 0, 2, 1.0)
+        .unwrap();
     let t = b.build().unwrap();
     let r = mdp_core::Reward::per_state(vec![0.0; 3]);
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(4), Par::Seq).plan(&t, &r).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(4), Par::Seq)
+        .plan(&t, &r)
+        .unwrap();
     let start = StartDistribution::from_states(&[0], 3).unwrap();
     let mut fp = ForwardPass::new(Par::Seq);
     let occ = fp.occupancy(&t, &pi, &[&start], 1.0).unwrap();
@@ -28,19 +35,28 @@ fn deterministic_mdp_matches_enumeration_of_all_paths() {
     // On a deterministic MDP the expectation is a finite sum over the A^h
     // action sequences, each weighted by prod_t pi_t(a_t | s_t): an
     // independent path to mu.
-    let mdp = SyntheticMdp { successors: 1, ..SyntheticMdp::small(12, 3, 5, 21) }.build().unwrap();
+    let mdp = SyntheticMdp {
+        successors: 1,
+        ..SyntheticMdp::small(12, 3, 5, 21)
+    }
+    .build()
+    .unwrap();
     let (t, phi) = (mdp.transition(), mdp.features());
     let w = [0.4, -1.0, 0.9, 0.0, 1.5];
     let h = 5;
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq).plan(t, &phi.reward(&w)).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
+        .plan(t, &phi.reward(&w))
+        .unwrap();
     for s0 in [0u32, 7] {
         let start = StartDistribution::from_states(&[s0], 12).unwrap();
-        let occ = ForwardPass::new(Par::Rayon).occupancy(t, &pi, &[&start], 1.0).unwrap();
+        let occ = ForwardPass::new(Par::Rayon)
+            .occupancy(t, &pi, &[&start], 1.0)
+            .unwrap();
         let mu = feature_expectations(&occ, phi, Par::Seq).unwrap().remove(0);
-        let mut expect = vec![0.0; 5];
+        let mut expect = [0.0; 5];
         for code in 0..3usize.pow(h as u32) {
             let (mut s, mut c, mut p) = (s0 as usize, code, 1.0);
-            let mut f = vec![0.0; 5];
+            let mut f = [0.0; 5];
             for step in 0..h {
                 let a = c % 3;
                 c /= 3;
@@ -53,7 +69,12 @@ fn deterministic_mdp_matches_enumeration_of_all_paths() {
             }
         }
         for k in 0..5 {
-            assert!((mu[k] - expect[k]).abs() < 1e-12, "{k}: {} vs {}", mu[k], expect[k]);
+            assert!(
+                (mu[k] - expect[k]).abs() < 1e-12,
+                "{k}: {} vs {}",
+                mu[k],
+                expect[k]
+            );
         }
     }
 }
@@ -63,15 +84,25 @@ fn mass_is_h_or_the_discounted_sum_per_start() {
     let mdp = SyntheticMdp::small(50, 4, 3, 2).build().unwrap();
     let r = mdp.features().reward(&[1.0, -1.0, 0.5]);
     let h = 8;
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq).plan(mdp.transition(), &r).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
+        .plan(mdp.transition(), &r)
+        .unwrap();
     let a = StartDistribution::uniform(50);
     let b = StartDistribution::from_states(&[3, 3, 9], 50).unwrap();
     let mut fp = ForwardPass::new(Par::Rayon);
     for g in [1.0, 0.9] {
         let occ = fp.occupancy(mdp.transition(), &pi, &[&a, &b], g).unwrap();
-        let expect = if g == 1.0 { h as f64 } else { (1.0 - g.powi(h as i32)) / (1.0 - g) };
+        let expect = if g == 1.0 {
+            h as f64
+        } else {
+            (1.0 - g.powi(h as i32)) / (1.0 - g)
+        };
         for m in 0..2 {
-            assert!((occ.total(m) - expect).abs() < 1e-12, "{} vs {expect}", occ.total(m));
+            assert!(
+                (occ.total(m) - expect).abs() < 1e-12,
+                "{} vs {expect}",
+                occ.total(m)
+            );
             assert!(occ.state_action(m).iter().all(|x| *x >= 0.0));
         }
     }
@@ -97,25 +128,41 @@ fn pushing_together_equals_pushing_apart() {
         let alone = fp.occupancy(t, &pi, &[s], 1.0).unwrap();
         // Each distribution sees the same operations in the same order.
         assert_eq!(alone.state_action(0), together.state_action(m));
-        assert_eq!(feature_expectations(&alone, mdp.features(), Par::Seq).unwrap()[0], mu_together[m]);
+        assert_eq!(
+            feature_expectations(&alone, mdp.features(), Par::Seq).unwrap()[0],
+            mu_together[m]
+        );
     }
 }
 
 #[test]
-fn chunk_count_changes_only_rounding_and_threads_change_nothing() {
-    let mdp = SyntheticMdp { dense_features: false, ..SyntheticMdp::small(5000, 4, 30, 3) }.build().unwrap();
+fn same_bits_for_any_thread_count_and_chunks_change_only_rounding() {
+    let mdp = SyntheticMdp {
+        dense_features: false,
+        ..SyntheticMdp::small(5000, 4, 30, 3)
+    }
+    .build()
+    .unwrap();
     let t = mdp.transition();
     let w: Vec<f64> = (0..30).map(|k| ((k * 7) % 11) as f64 * 0.1 - 0.5).collect();
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(12), Par::Rayon).plan(t, &mdp.features().reward(&w)).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(12), Par::Rayon)
+        .plan(t, &mdp.features().reward(&w))
+        .unwrap();
     let start = StartDistribution::from_states(&[0, 10, 4000], 5000).unwrap();
     let run = |chunks: usize, par: Par| {
-        let occ = ForwardPass::new(par).with_chunks(chunks).occupancy(t, &pi, &[&start], 1.0).unwrap();
+        let occ = ForwardPass::new(par)
+            .with_chunks(chunks)
+            .occupancy(t, &pi, &[&start], 1.0)
+            .unwrap();
         let mu = feature_expectations(&occ, mdp.features(), par).unwrap();
         (occ, mu)
     };
     let base = run(4, Par::Seq);
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let got = pool.install(|| run(4, Par::Rayon));
         assert_eq!(got.0, base.0, "{threads} threads");
         assert_eq!(got.1, base.1, "{threads} threads");
@@ -128,15 +175,24 @@ fn chunk_count_changes_only_rounding_and_threads_change_nothing() {
 
 #[test]
 fn dense_and_sparse_features_give_the_same_expectations() {
-    let sparse = SyntheticMdp { dense_features: false, ..SyntheticMdp::small(80, 3, 7, 12) }.build().unwrap();
+    let sparse = SyntheticMdp {
+        dense_features: false,
+        ..SyntheticMdp::small(80, 3, 7, 12)
+    }
+    .build()
+    .unwrap();
     let dense = SyntheticMdp::small(80, 3, 7, 12).build().unwrap();
     assert_eq!(sparse.transition(), dense.transition());
     let w = [1.0, 0.0, -1.0, 0.5, 0.5, 2.0, -2.0];
     let r = sparse.features().reward(&w);
     assert_eq!(r, dense.features().reward(&w));
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(5), Par::Seq).plan(sparse.transition(), &r).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(5), Par::Seq)
+        .plan(sparse.transition(), &r)
+        .unwrap();
     let start = StartDistribution::uniform(80);
-    let occ = ForwardPass::new(Par::Seq).occupancy(sparse.transition(), &pi, &[&start], 1.0).unwrap();
+    let occ = ForwardPass::new(Par::Seq)
+        .occupancy(sparse.transition(), &pi, &[&start], 1.0)
+        .unwrap();
     let a = feature_expectations(&occ, sparse.features(), Par::Seq).unwrap();
     let b = feature_expectations(&occ, dense.features(), Par::Seq).unwrap();
     for (x, y) in a[0].iter().zip(&b[0]) {
@@ -154,9 +210,13 @@ fn state_action_features_use_the_action() {
     }
     let t = b.build().unwrap();
     let phi = Features::dense(Support::StateAction, 4, 1, vec![0.0, 1.0, 0.0, 1.0]).unwrap();
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(3), Par::Seq).plan(&t, &phi.reward(&[0.0])).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(3), Par::Seq)
+        .plan(&t, &phi.reward(&[0.0]))
+        .unwrap();
     let start = StartDistribution::from_states(&[0], 2).unwrap();
-    let occ = ForwardPass::new(Par::Seq).occupancy(&t, &pi, &[&start], 1.0).unwrap();
+    let occ = ForwardPass::new(Par::Seq)
+        .occupancy(&t, &pi, &[&start], 1.0)
+        .unwrap();
     let mu = feature_expectations(&occ, &phi, Par::Seq).unwrap();
     assert!((mu[0][0] - 1.5).abs() < 1e-15);
 }
@@ -165,28 +225,52 @@ fn state_action_features_use_the_action() {
 fn bad_requests_are_errors() {
     let mdp = SyntheticMdp::small(10, 2, 3, 1).build().unwrap();
     let t = mdp.transition();
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(3), Par::Seq).plan(t, &mdp.features().reward(&[0.0; 3])).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(3), Par::Seq)
+        .plan(t, &mdp.features().reward(&[0.0; 3]))
+        .unwrap();
     let ok = StartDistribution::uniform(10);
     let wrong = StartDistribution::uniform(11);
     let mut fp = ForwardPass::new(Par::Seq);
-    assert!(matches!(fp.occupancy(t, &pi, &[], 1.0).unwrap_err(), ExpectError::NoStarts));
+    assert!(matches!(
+        fp.occupancy(t, &pi, &[], 1.0).unwrap_err(),
+        ExpectError::NoStarts
+    ));
     assert!(matches!(
         fp.occupancy(t, &pi, &[&ok, &wrong], 1.0).unwrap_err(),
-        ExpectError::StartSize { index: 1, expected: 10, found: 11 }
+        ExpectError::StartSize {
+            index: 1,
+            expected: 10,
+            found: 11
+        }
     ));
-    assert!(matches!(fp.occupancy(t, &pi, &[&ok], 0.0).unwrap_err(), ExpectError::InvalidDiscount { .. }));
+    assert!(matches!(
+        fp.occupancy(t, &pi, &[&ok], 0.0).unwrap_err(),
+        ExpectError::InvalidDiscount { .. }
+    ));
     let other = SyntheticMdp::small(10, 3, 3, 1).build().unwrap();
     assert!(matches!(
-        fp.occupancy(other.transition(), &pi, &[&ok], 1.0).unwrap_err(),
-        ExpectError::PolicyShape { policy_actions: 2, model_actions: 3, .. }
+        fp.occupancy(other.transition(), &pi, &[&ok], 1.0)
+            .unwrap_err(),
+        ExpectError::PolicyShape {
+            policy_actions: 2,
+            model_actions: 3,
+            ..
+        }
     ));
     let mut zero = ForwardPass::new(Par::Seq).with_chunks(0);
-    assert!(matches!(zero.occupancy(t, &pi, &[&ok], 1.0).unwrap_err(), ExpectError::NoChunks));
+    assert!(matches!(
+        zero.occupancy(t, &pi, &[&ok], 1.0).unwrap_err(),
+        ExpectError::NoChunks
+    ));
     let occ = fp.occupancy(t, &pi, &[&ok], 1.0).unwrap();
     let phi = Features::dense(Support::State, 9, 1, vec![0.0; 9]).unwrap();
     assert!(matches!(
         feature_expectations(&occ, &phi, Par::Seq).unwrap_err(),
-        ExpectError::Model(mdp_core::MdpError::FeatureRows { expected: 10, found: 9, .. })
+        ExpectError::Model(mdp_core::MdpError::FeatureRows {
+            expected: 10,
+            found: 9,
+            ..
+        })
     ));
 }
 
@@ -198,10 +282,18 @@ fn state_granularity_agrees_with_summing_actions() {
     let pi = SoftPlanner::new(PlanSpec::time_indexed(7), Par::Seq)
         .plan(t, &mdp.features().reward(&[1.0, -0.3, 0.2, 0.0, 0.7, -1.1]))
         .unwrap();
-    let starts = [StartDistribution::uniform(70), StartDistribution::from_states(&[5, 6], 70).unwrap()];
+    let starts = [
+        StartDistribution::uniform(70),
+        StartDistribution::from_states(&[5, 6], 70).unwrap(),
+    ];
     let refs: Vec<&StartDistribution> = starts.iter().collect();
-    let full = ForwardPass::new(Par::Seq).occupancy(t, &pi, &refs, 0.9).unwrap();
-    let coarse = ForwardPass::new(Par::Rayon).with_granularity(Granularity::State).occupancy(t, &pi, &refs, 0.9).unwrap();
+    let full = ForwardPass::new(Par::Seq)
+        .occupancy(t, &pi, &refs, 0.9)
+        .unwrap();
+    let coarse = ForwardPass::new(Par::Rayon)
+        .with_granularity(Granularity::State)
+        .occupancy(t, &pi, &refs, 0.9)
+        .unwrap();
     assert_eq!(coarse.granularity(), Granularity::State);
     for m in 0..2 {
         for (a, b) in full.state(m).iter().zip(coarse.state(m)) {
@@ -215,7 +307,16 @@ fn state_granularity_agrees_with_summing_actions() {
         assert!((a - b).abs() < 1e-13);
     }
     let phi_sa = Features::dense(Support::StateAction, 280, 1, vec![1.0; 280]).unwrap();
-    assert!(matches!(feature_expectations(&coarse, &phi_sa, Par::Seq).unwrap_err(), ExpectError::NeedsActions));
-    assert_eq!(Granularity::for_features(&[mdp.features(), &phi_sa]), Granularity::StateAction);
-    assert_eq!(Granularity::for_features(&[mdp.features()]), Granularity::State);
+    assert!(matches!(
+        feature_expectations(&coarse, &phi_sa, Par::Seq).unwrap_err(),
+        ExpectError::NeedsActions
+    ));
+    assert_eq!(
+        Granularity::for_features(&[mdp.features(), &phi_sa]),
+        Granularity::StateAction
+    );
+    assert_eq!(
+        Granularity::for_features(&[mdp.features()]),
+        Granularity::State
+    );
 }

@@ -45,7 +45,9 @@ impl InitialWeights {
                     });
                 }
                 let mut rng = ChaCha8Rng::seed_from_u64(*seed);
-                (0..k).map(|_| rng.random_range(-1.0..=1.0) * scale).collect()
+                (0..k)
+                    .map(|_| rng.random_range(-1.0..=1.0) * scale)
+                    .collect()
             }
         };
         features.check_weights("initial weights", &w)?;

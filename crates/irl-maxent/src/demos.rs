@@ -35,7 +35,11 @@ impl Demonstrations {
         let data = Dataset::new(data.trajectories().to_vec(), n_states, n_actions)?;
         let mu_tilde = data.feature_expectations(features, n_states, n_actions, discount)?;
         let start = data.start_distribution(n_states);
-        Ok(Demonstrations { mu_tilde, start, dataset: Some(data) })
+        Ok(Demonstrations {
+            mu_tilde,
+            start,
+            dataset: Some(data),
+        })
     }
 
     /// From known expectations (for example computed exactly from an
@@ -49,7 +53,11 @@ impl Demonstrations {
         features: &Features,
     ) -> Result<Self> {
         features.check_weights("empirical feature expectation", &mu_tilde)?;
-        Ok(Demonstrations { mu_tilde, start, dataset: None })
+        Ok(Demonstrations {
+            mu_tilde,
+            start,
+            dataset: None,
+        })
     }
 
     /// `mu~`.
@@ -87,7 +95,11 @@ impl Demonstrations {
         if let Some(d) = &self.dataset {
             let h = d.horizon()?;
             if h != horizon {
-                return Err(IrlError::HorizonMismatch { which, expected: horizon, found: h });
+                return Err(IrlError::HorizonMismatch {
+                    which,
+                    expected: horizon,
+                    found: h,
+                });
             }
         }
         Ok(())

@@ -82,9 +82,15 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
             }
         }
         if let Some(i) = self.reward.values.iter().position(|x| !x.is_finite()) {
-            return Err(MdpError::NotFinite { what: "reward", index: i, value: self.reward.values[i] }.into());
+            return Err(MdpError::NotFinite {
+                what: "reward",
+                index: i,
+                value: self.reward.values[i],
+            }
+            .into());
         }
-        self.planner.plan_into(self.dynamics, &self.reward, &mut self.policy)?;
+        self.planner
+            .plan_into(self.dynamics, &self.reward, &mut self.policy)?;
         Ok(&self.policy)
     }
 
@@ -94,10 +100,21 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
     ///
     /// # Errors
     /// The forward pass's error.
-    pub fn push(&mut self, starts: &[&StartDistribution], features: &[&Features]) -> Result<&Occupancy> {
+    pub fn push(
+        &mut self,
+        starts: &[&StartDistribution],
+        features: &[&Features],
+    ) -> Result<&Occupancy> {
         let discount = self.planner.spec().discount;
-        self.forward.set_granularity(Granularity::for_features(features));
-        self.forward.occupancy_into(self.dynamics, &self.policy, starts, discount, &mut self.occupancy)?;
+        self.forward
+            .set_granularity(Granularity::for_features(features));
+        self.forward.occupancy_into(
+            self.dynamics,
+            &self.policy,
+            starts,
+            discount,
+            &mut self.occupancy,
+        )?;
         Ok(&self.occupancy)
     }
 

@@ -226,7 +226,9 @@ where
         });
         history.push(record);
         if feature_mismatch < config.tolerance {
-            stop = StopReason::Converged { mismatch: feature_mismatch };
+            stop = StopReason::Converged {
+                mismatch: feature_mismatch,
+            };
             break;
         }
         if it + 1 == config.max_iterations {

@@ -58,7 +58,9 @@ pub use config::{InitialWeights, LearnConfig};
 pub use demos::Demonstrations;
 pub use error::{IrlError, Result};
 pub use evaluator::Evaluator;
-pub use learner::{run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason};
+pub use learner::{
+    run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
+};
 
 use mdp_core::{Dynamics, Features, StartDistribution};
 
@@ -89,7 +91,15 @@ impl MaxEntIrl {
         features: &Features,
         demos: &Demonstrations,
     ) -> Result<Fit> {
-        run(dynamics, features, &self.config, demos, None, &[], &mut NoObserver)
+        run(
+            dynamics,
+            features,
+            &self.config,
+            demos,
+            None,
+            &[],
+            &mut NoObserver,
+        )
     }
 
     /// Learns `w`, also pushing `extra_starts` (for example a test set's
@@ -106,7 +116,15 @@ impl MaxEntIrl {
         extra_starts: &[StartDistribution],
         observer: &mut O,
     ) -> Result<Fit> {
-        run(dynamics, features, &self.config, demos, None, extra_starts, observer)
+        run(
+            dynamics,
+            features,
+            &self.config,
+            demos,
+            None,
+            extra_starts,
+            observer,
+        )
     }
 }
 
@@ -126,6 +144,10 @@ pub fn dual_and_gradient<D: Dynamics + ?Sized>(
     let g0 = ev.policy().expected_start_value(demos.start().probs());
     ev.push(&[demos.start()], &[features])?;
     let mu = ev.expectations(features)?.remove(0);
-    let grad = mu.iter().zip(demos.mu_tilde()).map(|(a, b)| a - b).collect();
+    let grad = mu
+        .iter()
+        .zip(demos.mu_tilde())
+        .map(|(a, b)| a - b)
+        .collect();
     Ok((g0 - feature_expect::value(w, demos.mu_tilde()), grad))
 }

@@ -112,11 +112,15 @@ impl Lambda {
     /// [`IrlError::InvalidConfig`].
     pub fn check(&self) -> Result<()> {
         let bad = |name, value: f64, expected| {
-            Err(IrlError::InvalidConfig { name, value: value.to_string(), expected })
+            Err(IrlError::InvalidConfig {
+                name,
+                value: value.to_string(),
+                expected,
+            })
         };
         match *self {
-            Lambda::Fixed(l) if !(l > 0.0) => bad("lambda", l, "positive (infinity allowed)"),
-            Lambda::Annealed { initial, .. } if !(initial > 0.0) => {
+            Lambda::Fixed(l) if l.is_nan() || l <= 0.0 => bad("lambda", l, "positive (infinity allowed)"),
+            Lambda::Annealed { initial, .. } if initial.is_nan() || initial <= 0.0 => {
                 bad("lambda.initial", initial, "positive (infinity allowed)")
             }
             Lambda::Annealed { decay, .. } if !(decay > 0.0 && decay <= 1.0) => {
@@ -157,7 +161,11 @@ impl<'a> Failures<'a> {
 
 /// Eq. (38): `w^F = (mu_pi|F - mu~F) / lambda`.
 pub fn closed_form_failure_weights(mu_pi_f: &[f64], mu_tilde_f: &[f64], lambda: f64) -> Vec<f64> {
-    mu_pi_f.iter().zip(mu_tilde_f).map(|(m, t)| (m - t) / lambda).collect()
+    mu_pi_f
+        .iter()
+        .zip(mu_tilde_f)
+        .map(|(m, t)| (m - t) / lambda)
+        .collect()
 }
 
 /// Eq. (37): `d L* / d w^F = mu_pi|F - mu~F - lambda w^F`.
@@ -200,7 +208,11 @@ impl Auxiliary for FailureTerm<'_> {
         let lin: f64 = self.weights.iter().zip(mu_t).map(|(w, m)| w * m).sum();
         let sq: f64 = self.weights.iter().map(|w| w * w).sum();
         // With lambda = inf and w^F = 0 the quadratic term is 0, not NaN.
-        let quad = if sq == 0.0 { 0.0 } else { 0.5 * self.lambda * sq };
+        let quad = if sq == 0.0 {
+            0.0
+        } else {
+            0.5 * self.lambda * sq
+        };
         -lin - quad
     }
 
@@ -219,14 +231,19 @@ impl Auxiliary for FailureTerm<'_> {
         if let Some(data) = d.dataset() {
             let h = data.horizon()?;
             if h != horizon {
-                return Err(IrlError::HorizonMismatch { which: "failed", expected: horizon, found: h });
+                return Err(IrlError::HorizonMismatch {
+                    which: "failed",
+                    expected: horizon,
+                    found: h,
+                });
             }
         }
         Ok(())
     }
 
     fn update(&mut self, mu_pi: &[f64]) {
-        self.weights = closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.lambda);
+        self.weights =
+            closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.lambda);
         self.lambda = self.schedule.next(self.lambda);
     }
 }
@@ -259,7 +276,14 @@ impl Irlf {
         successes: &Demonstrations,
         failures: Option<Failures<'_>>,
     ) -> Result<Fit> {
-        self.fit_with(dynamics, features, successes, failures, &[], &mut NoObserver)
+        self.fit_with(
+            dynamics,
+            features,
+            successes,
+            failures,
+            &[],
+            &mut NoObserver,
+        )
     }
 
     /// As [`Irlf::fit`], also pushing `extra_starts` in every forward pass
@@ -284,7 +308,15 @@ impl Irlf {
             weights: vec![0.0; f.features.n_features()],
         });
         let aux = term.as_mut().map(|t| t as &mut dyn Auxiliary);
-        run(dynamics, features, &self.config.learn, successes, aux, extra_starts, observer)
+        run(
+            dynamics,
+            features,
+            &self.config.learn,
+            successes,
+            aux,
+            extra_starts,
+            observer,
+        )
     }
 }
 
@@ -306,7 +338,10 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
 ) -> Result<(f64, Vec<f64>, Vec<f64>)> {
     ev.plan(&[(features, w_d), (failures.features, w_f)])?;
     let v = ev.policy().expected_start_value(successes.start().probs());
-    ev.push(&[successes.start(), failures.demos.start()], &[features, failures.features])?;
+    ev.push(
+        &[successes.start(), failures.demos.start()],
+        &[features, failures.features],
+    )?;
     let mu_d = ev.expectations(features)?.swap_remove(0);
     let mu_f = ev.expectations(failures.features)?.swap_remove(1);
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
@@ -314,7 +349,16 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
         - dot(w_d, successes.mu_tilde())
         - dot(w_f, failures.demos.mu_tilde())
         - 0.5 * lambda * dot(w_f, w_f);
-    let g_d = mu_d.iter().zip(successes.mu_tilde()).map(|(a, b)| a - b).collect();
+    let g_d = mu_d
+        .iter()
+        .zip(successes.mu_tilde())
+        .map(|(a, b)| a - b)
+        .collect();
     let g_f = failure_gradient(&mu_f, failures.demos.mu_tilde(), w_f, lambda);
     Ok((dual, g_d, g_f))
 }
+
+/// The README's example, compiled and run as a doctest.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -3,14 +3,23 @@
 //! lambda schedule, separate failure features and errors.
 
 use feature_expect::{feature_expectations, ForwardPass};
-use irl_maxent::{Demonstrations, Evaluator, InitialWeights, IrlError, IterationView, LearnConfig, MaxEntIrl};
-use irlf::{closed_form_failure_weights, dual_and_gradients, failure_gradient, Failures, Irlf, IrlfConfig, Lambda};
+use irl_maxent::{
+    Demonstrations, Evaluator, InitialWeights, IrlError, IterationView, LearnConfig, MaxEntIrl,
+};
+use irlf::{
+    closed_form_failure_weights, dual_and_gradients, failure_gradient, Failures, Irlf, IrlfConfig,
+    Lambda,
+};
 use mdp_core::{Features, Mdp, Par, StartDistribution, Support, SyntheticMdp};
 use soft_planner::{PlanSpec, SoftPlanner};
 
 fn expert(mdp: &Mdp, phi: &Features, w: &[f64], start: &StartDistribution, h: usize) -> Vec<f64> {
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq).plan(mdp.transition(), &mdp.features().reward(w)).unwrap();
-    let occ = ForwardPass::new(Par::Seq).occupancy(mdp.transition(), &pi, &[start], 1.0).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
+        .plan(mdp.transition(), &mdp.features().reward(w))
+        .unwrap();
+    let occ = ForwardPass::new(Par::Seq)
+        .occupancy(mdp.transition(), &pi, &[start], 1.0)
+        .unwrap();
     feature_expectations(&occ, phi, Par::Seq).unwrap().remove(0)
 }
 
@@ -27,8 +36,18 @@ fn setup(seed: u64) -> Setup {
     let sd = StartDistribution::from_states(&[0, 4, 8, 12, 16], 30).unwrap();
     let sf = StartDistribution::from_states(&[1, 3, 5, 7, 29], 30).unwrap();
     let phi = mdp.features();
-    let d = Demonstrations::from_expectations(expert(&mdp, phi, &[1.0, -1.0, 0.5, 0.0, -0.5], &sd, h), sd, phi).unwrap();
-    let f = Demonstrations::from_expectations(expert(&mdp, phi, &[-1.0, 1.0, 0.0, 0.5, 0.5], &sf, h), sf, phi).unwrap();
+    let d = Demonstrations::from_expectations(
+        expert(&mdp, phi, &[1.0, -1.0, 0.5, 0.0, -0.5], &sd, h),
+        sd,
+        phi,
+    )
+    .unwrap();
+    let f = Demonstrations::from_expectations(
+        expert(&mdp, phi, &[-1.0, 1.0, 0.0, 0.5, 0.5], &sf, h),
+        sf,
+        phi,
+    )
+    .unwrap();
     Setup { mdp, d, f, h }
 }
 
@@ -37,7 +56,10 @@ fn config(h: usize, lambda: Lambda) -> IrlfConfig {
         learn: LearnConfig {
             max_iterations: 25,
             tolerance: 0.0,
-            initial_weights: InitialWeights::Random { seed: 3, scale: 0.5 },
+            initial_weights: InitialWeights::Random {
+                seed: 3,
+                scale: 0.5,
+            },
             ..LearnConfig::new(h)
         },
         lambda,
@@ -51,10 +73,19 @@ fn without_failures_or_with_infinite_lambda_it_is_mce_irl_exactly() {
     let c = config(s.h, Lambda::Fixed(f64::INFINITY));
     let mce = MaxEntIrl::new(c.learn.clone()).fit(t, phi, &s.d).unwrap();
     let empty = Irlf::new(c.clone()).fit(t, phi, &s.d, None).unwrap();
-    let inf = Irlf::new(c.clone()).fit(t, phi, &s.d, Some(Failures::new(phi, &s.f))).unwrap();
-    let annealed_inf = Irlf::new(IrlfConfig { lambda: Lambda::Annealed { initial: f64::INFINITY, decay: 0.5, min: f64::MAX }, ..c })
+    let inf = Irlf::new(c.clone())
         .fit(t, phi, &s.d, Some(Failures::new(phi, &s.f)))
         .unwrap();
+    let annealed_inf = Irlf::new(IrlfConfig {
+        lambda: Lambda::Annealed {
+            initial: f64::INFINITY,
+            decay: 0.5,
+            min: f64::MAX,
+        },
+        ..c
+    })
+    .fit(t, phi, &s.d, Some(Failures::new(phi, &s.f)))
+    .unwrap();
     assert_eq!(mce.history, empty.history);
     for run in [&inf, &annealed_inf] {
         assert_eq!(run.history.len(), mce.history.len());
@@ -62,7 +93,12 @@ fn without_failures_or_with_infinite_lambda_it_is_mce_irl_exactly() {
             assert_eq!(a.weights, b.weights, "iteration {}", a.iteration);
             assert_eq!(a.feature_mismatch, b.feature_mismatch);
             assert_eq!(a.dual, b.dual);
-            assert!(a.weights_failure.as_ref().unwrap().iter().all(|x| *x == 0.0));
+            assert!(a
+                .weights_failure
+                .as_ref()
+                .unwrap()
+                .iter()
+                .all(|x| *x == 0.0));
         }
     }
     assert_eq!(inf.policy, mce.policy);
@@ -75,7 +111,11 @@ fn dual_gradients_equal_finite_differences_when_starts_agree() {
     let s = setup(2);
     let (t, phi) = (s.mdp.transition(), s.mdp.features());
     let start = s.d.start().clone();
-    let phi_f_other = SyntheticMdp::small(30, 3, 4, 99).build().unwrap().into_parts().1;
+    let phi_f_other = SyntheticMdp::small(30, 3, 4, 99)
+        .build()
+        .unwrap()
+        .into_parts()
+        .1;
     for phi_f in [phi, &phi_f_other] {
         let k_f = phi_f.n_features();
         let mu_f: Vec<f64> = (0..k_f).map(|k| 0.3 * k as f64 + 0.1).collect();
@@ -85,8 +125,13 @@ fn dual_gradients_equal_finite_differences_when_starts_agree() {
         let w_f: Vec<f64> = (0..k_f).map(|k| 0.25 - 0.15 * k as f64).collect();
         let lambda = 1.7;
         let mut ev = Evaluator::new(t, PlanSpec::time_indexed(s.h), Par::Seq, 4);
-        let (_, g_d, g_f) = dual_and_gradients(&mut ev, phi, &s.d, fails, &w_d, &w_f, lambda).unwrap();
-        let mut dual = |wd: &[f64], wf: &[f64]| dual_and_gradients(&mut ev, phi, &s.d, fails, wd, wf, lambda).unwrap().0;
+        let (_, g_d, g_f) =
+            dual_and_gradients(&mut ev, phi, &s.d, fails, &w_d, &w_f, lambda).unwrap();
+        let mut dual = |wd: &[f64], wf: &[f64]| {
+            dual_and_gradients(&mut ev, phi, &s.d, fails, wd, wf, lambda)
+                .unwrap()
+                .0
+        };
         let eps = 1e-5;
         let check = |fd: f64, an: f64, scale: f64, what: &str| {
             assert!((fd - an).abs() < 1e-6 * scale, "{what}: fd {fd} vs {an}");
@@ -97,13 +142,23 @@ fn dual_gradients_equal_finite_differences_when_starts_agree() {
             let (mut p, mut m) = (w_d.to_vec(), w_d.to_vec());
             p[k] += eps;
             m[k] -= eps;
-            check((dual(&p, &w_f) - dual(&m, &w_f)) / (2.0 * eps), g_d[k], scale_d, "w^D");
+            check(
+                (dual(&p, &w_f) - dual(&m, &w_f)) / (2.0 * eps),
+                g_d[k],
+                scale_d,
+                "w^D",
+            );
         }
         for k in 0..k_f {
             let (mut p, mut m) = (w_f.clone(), w_f.clone());
             p[k] += eps;
             m[k] -= eps;
-            check((dual(&w_d, &p) - dual(&w_d, &m)) / (2.0 * eps), g_f[k], scale_f, "w^F");
+            check(
+                (dual(&w_d, &p) - dual(&w_d, &m)) / (2.0 * eps),
+                g_f[k],
+                scale_f,
+                "w^F",
+            );
         }
     }
 }
@@ -112,15 +167,26 @@ fn dual_gradients_equal_finite_differences_when_starts_agree() {
 fn each_w_f_is_eq_38_of_the_previous_policy_and_zeroes_eq_37() {
     let s = setup(3);
     let (t, phi) = (s.mdp.transition(), s.mdp.features());
-    let schedule = Lambda::Annealed { initial: 5.0, decay: 0.9, min: 1.5 };
+    let schedule = Lambda::Annealed {
+        initial: 5.0,
+        decay: 0.9,
+        min: 1.5,
+    };
     let mut seen: Vec<(Vec<f64>, Option<Vec<f64>>, f64)> = Vec::new();
     let mut obs = |v: &IterationView<'_>| {
-        seen.push((v.mu_pi_failure.unwrap().to_vec(), v.record.weights_failure.clone(), v.record.lambda.unwrap()));
+        seen.push((
+            v.mu_pi_failure.unwrap().to_vec(),
+            v.record.weights_failure.clone(),
+            v.record.lambda.unwrap(),
+        ));
     };
     Irlf::new(config(s.h, schedule))
         .fit_with(t, phi, &s.d, Some(Failures::new(phi, &s.f)), &[], &mut obs)
         .unwrap();
-    assert!(seen[0].1.as_ref().unwrap().iter().all(|x| *x == 0.0), "w^F starts at 0");
+    assert!(
+        seen[0].1.as_ref().unwrap().iter().all(|x| *x == 0.0),
+        "w^F starts at 0"
+    );
     for k in 1..seen.len() {
         let (mu_prev, _, lambda_prev) = &seen[k - 1];
         let expect = closed_form_failure_weights(mu_prev, s.f.mu_tilde(), *lambda_prev);
@@ -140,7 +206,11 @@ fn each_w_f_is_eq_38_of_the_previous_policy_and_zeroes_eq_37() {
 
 #[test]
 fn schedule_by_hand() {
-    let a = Lambda::Annealed { initial: 2.0, decay: 0.5, min: 0.3 };
+    let a = Lambda::Annealed {
+        initial: 2.0,
+        decay: 0.5,
+        min: 0.3,
+    };
     assert_eq!(a.next(2.0), 1.0);
     assert_eq!(a.next(0.5), 0.3); // 0.25 would undershoot the floor
     assert_eq!(a.next(0.3), 0.3);
@@ -155,10 +225,15 @@ fn failures_change_the_planned_reward_and_policy() {
     let (t, phi) = (s.mdp.transition(), s.mdp.features());
     let c = config(s.h, Lambda::Fixed(1.0 / 0.9));
     let mce = MaxEntIrl::new(c.learn.clone()).fit(t, phi, &s.d).unwrap();
-    let irlf = Irlf::new(c).fit(t, phi, &s.d, Some(Failures::new(phi, &s.f))).unwrap();
+    let irlf = Irlf::new(c)
+        .fit(t, phi, &s.d, Some(Failures::new(phi, &s.f)))
+        .unwrap();
     assert_ne!(irlf.policy, mce.policy);
     assert_eq!(irlf.weights_failure.as_ref().unwrap().len(), 5);
-    assert!(irlf.history.iter().all(|r| r.dual.is_finite() && r.lambda == Some(1.0 / 0.9)));
+    assert!(irlf
+        .history
+        .iter()
+        .all(|r| r.dual.is_finite() && r.lambda == Some(1.0 / 0.9)));
 }
 
 #[test]
@@ -166,10 +241,15 @@ fn separate_failure_features_of_another_size() {
     let s = setup(5);
     let (t, phi) = (s.mdp.transition(), s.mdp.features());
     // phi^F per state-action: one-hot of the action (3 features).
-    let rows: Vec<f64> = (0..30 * 3).flat_map(|r| (0..3).map(move |k| if r % 3 == k { 1.0 } else { 0.0 })).collect();
+    let rows: Vec<f64> = (0..30 * 3)
+        .flat_map(|r| (0..3).map(move |k| if r % 3 == k { 1.0 } else { 0.0 }))
+        .collect();
     let phi_f = Features::dense(Support::StateAction, 90, 3, rows).unwrap();
-    let f = Demonstrations::from_expectations(vec![4.0, 1.0, 1.0], s.f.start().clone(), &phi_f).unwrap();
-    let fit = Irlf::new(config(s.h, Lambda::Fixed(2.0))).fit(t, phi, &s.d, Some(Failures::new(&phi_f, &f))).unwrap();
+    let f = Demonstrations::from_expectations(vec![4.0, 1.0, 1.0], s.f.start().clone(), &phi_f)
+        .unwrap();
+    let fit = Irlf::new(config(s.h, Lambda::Fixed(2.0)))
+        .fit(t, phi, &s.d, Some(Failures::new(&phi_f, &f)))
+        .unwrap();
     assert_eq!(fit.weights_failure.as_ref().unwrap().len(), 3);
     assert_eq!(fit.weights.len(), 5);
 }
@@ -182,19 +262,67 @@ fn bad_lambda_and_mismatched_failures_are_errors() {
     for (l, name) in [
         (Lambda::Fixed(0.0), "lambda"),
         (Lambda::Fixed(f64::NAN), "lambda"),
-        (Lambda::Annealed { initial: -1.0, decay: 0.9, min: 1.0 }, "lambda.initial"),
-        (Lambda::Annealed { initial: 5.0, decay: 1.5, min: 1.0 }, "lambda.decay"),
-        (Lambda::Annealed { initial: 5.0, decay: 0.9, min: 0.0 }, "lambda.min"),
+        (
+            Lambda::Annealed {
+                initial: -1.0,
+                decay: 0.9,
+                min: 1.0,
+            },
+            "lambda.initial",
+        ),
+        (
+            Lambda::Annealed {
+                initial: 5.0,
+                decay: 1.5,
+                min: 1.0,
+            },
+            "lambda.decay",
+        ),
+        (
+            Lambda::Annealed {
+                initial: 5.0,
+                decay: 0.9,
+                min: 0.0,
+            },
+            "lambda.min",
+        ),
     ] {
-        match Irlf::new(config(s.h, l)).fit(t, phi, &s.d, fails).unwrap_err() {
+        match Irlf::new(config(s.h, l))
+            .fit(t, phi, &s.d, fails)
+            .unwrap_err()
+        {
             IrlError::InvalidConfig { name: n, .. } => assert_eq!(n, name),
             other => panic!("unexpected {other:?}"),
         }
     }
-    let other = SyntheticMdp::small(30, 3, 2, 1).build().unwrap().into_parts().1;
-    let e = Irlf::new(config(s.h, Lambda::Fixed(1.0))).fit(t, phi, &s.d, Some(Failures::new(&other, &s.f))).unwrap_err();
-    assert!(matches!(e, IrlError::Model(mdp_core::MdpError::FeatureCount { expected: 2, found: 5, .. })));
-    let wrong_start = Demonstrations::from_expectations(vec![0.0; 5], StartDistribution::uniform(31), phi).unwrap();
-    let e = Irlf::new(config(s.h, Lambda::Fixed(1.0))).fit(t, phi, &s.d, Some(Failures::new(phi, &wrong_start))).unwrap_err();
-    assert!(matches!(e, IrlError::Model(mdp_core::MdpError::Length { expected: 30, found: 31, .. })));
+    let other = SyntheticMdp::small(30, 3, 2, 1)
+        .build()
+        .unwrap()
+        .into_parts()
+        .1;
+    let e = Irlf::new(config(s.h, Lambda::Fixed(1.0)))
+        .fit(t, phi, &s.d, Some(Failures::new(&other, &s.f)))
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        IrlError::Model(mdp_core::MdpError::FeatureCount {
+            expected: 2,
+            found: 5,
+            ..
+        })
+    ));
+    let wrong_start =
+        Demonstrations::from_expectations(vec![0.0; 5], StartDistribution::uniform(31), phi)
+            .unwrap();
+    let e = Irlf::new(config(s.h, Lambda::Fixed(1.0)))
+        .fit(t, phi, &s.d, Some(Failures::new(phi, &wrong_start)))
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        IrlError::Model(mdp_core::MdpError::Length {
+            expected: 30,
+            found: 31,
+            ..
+        })
+    ));
 }

@@ -147,7 +147,11 @@ impl Dataset {
     ) -> Result<Vec<f64>> {
         features.check_model(n_states, n_actions)?;
         if !discount.is_finite() {
-            return Err(MdpError::NotFinite { what: "discount", index: 0, value: discount });
+            return Err(MdpError::NotFinite {
+                what: "discount",
+                index: 0,
+                value: discount,
+            });
         }
         let mut mu = vec![0.0; features.n_features()];
         let n = self.trajectories.len() as f64;
@@ -201,11 +205,17 @@ impl StartDistribution {
             });
         }
         if let Some(s) = probs.iter().position(|p| !p.is_finite() || *p < 0.0) {
-            return Err(MdpError::BadStartMass { state: s, value: probs[s] });
+            return Err(MdpError::BadStartMass {
+                state: s,
+                value: probs[s],
+            });
         }
         let sum: f64 = probs.iter().sum();
         if (sum - 1.0).abs() > START_SUM_TOLERANCE {
-            return Err(MdpError::StartNotNormalised { sum, tolerance: START_SUM_TOLERANCE });
+            return Err(MdpError::StartNotNormalised {
+                sum,
+                tolerance: START_SUM_TOLERANCE,
+            });
         }
         Ok(StartDistribution { probs })
     }
@@ -217,7 +227,9 @@ impl StartDistribution {
     /// [`MdpError::Empty`] or [`MdpError::StateOutOfRange`].
     pub fn from_states(states: &[u32], n_states: usize) -> Result<Self> {
         if states.is_empty() {
-            return Err(MdpError::Empty { what: "list of start states" });
+            return Err(MdpError::Empty {
+                what: "list of start states",
+            });
         }
         let mut p = vec![0.0; n_states];
         let w = 1.0 / states.len() as f64;
@@ -236,7 +248,9 @@ impl StartDistribution {
 
     /// The uniform distribution over all states.
     pub fn uniform(n_states: usize) -> Self {
-        StartDistribution { probs: vec![1.0 / n_states as f64; n_states] }
+        StartDistribution {
+            probs: vec![1.0 / n_states as f64; n_states],
+        }
     }
 
     /// The masses.

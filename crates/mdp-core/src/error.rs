@@ -45,7 +45,9 @@ pub enum MdpError {
         found: usize,
     },
     /// The CSR row pointer decreases somewhere.
-    #[error("indptr is not monotone at row {row}: indptr[{row}] = {start} > indptr[{row}+1] = {end}")]
+    #[error(
+        "indptr is not monotone at row {row}: indptr[{row}] = {start} > indptr[{row}+1] = {end}"
+    )]
     IndptrNotMonotone {
         /// The row whose end lies before its start.
         row: usize,
@@ -177,7 +179,9 @@ pub enum MdpError {
         value: f64,
     },
     /// A sparse feature index is out of range.
-    #[error("feature row {row} activates feature {feature}, but there are only {n_features} features")]
+    #[error(
+        "feature row {row} activates feature {feature}, but there are only {n_features} features"
+    )]
     FeatureOutOfRange {
         /// Row.
         row: usize,

@@ -41,8 +41,13 @@ impl Support {
 /// Feature storage.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 enum Storage {
-    Dense { values: Vec<f64> },
-    SparseBinary { indptr: Vec<usize>, indices: Vec<u32> },
+    Dense {
+        values: Vec<f64>,
+    },
+    SparseBinary {
+        indptr: Vec<usize>,
+        indices: Vec<u32>,
+    },
 }
 
 /// A validated feature map.
@@ -66,7 +71,9 @@ pub(crate) struct RawFeatureParts {
 impl RawFeatureParts {
     pub(crate) fn validate(self) -> Result<Features> {
         let f = match self.storage {
-            Storage::Dense { values } => Features::dense(self.support, self.rows, self.n_features, values),
+            Storage::Dense { values } => {
+                Features::dense(self.support, self.rows, self.n_features, values)
+            }
             Storage::SparseBinary { indptr, indices } => {
                 Features::sparse_binary(self.support, self.n_features, indptr, indices)
             }
@@ -84,7 +91,9 @@ impl RawFeatureParts {
 
 impl<'de> Deserialize<'de> for Features {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        RawFeatureParts::deserialize(d)?.validate().map_err(serde::de::Error::custom)
+        RawFeatureParts::deserialize(d)?
+            .validate()
+            .map_err(serde::de::Error::custom)
     }
 }
 
@@ -94,10 +103,20 @@ impl Features {
     /// # Errors
     /// [`MdpError::FeatureStorage`] on a size mismatch,
     /// [`MdpError::BadFeatureValue`] on a NaN or infinity.
-    pub fn dense(support: Support, rows: usize, n_features: usize, values: Vec<f64>) -> Result<Self> {
-        let expected = rows.checked_mul(n_features).unwrap_or(usize::MAX);
+    pub fn dense(
+        support: Support,
+        rows: usize,
+        n_features: usize,
+        values: Vec<f64>,
+    ) -> Result<Self> {
+        let expected = rows.saturating_mul(n_features);
         if values.len() != expected {
-            return Err(MdpError::FeatureStorage { rows, n_features, expected, found: values.len() });
+            return Err(MdpError::FeatureStorage {
+                rows,
+                n_features,
+                expected,
+                found: values.len(),
+            });
         }
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(MdpError::BadFeatureValue {
@@ -106,7 +125,12 @@ impl Features {
                 value: values[i],
             });
         }
-        Ok(Features { support, rows, n_features, storage: Storage::Dense { values } })
+        Ok(Features {
+            support,
+            rows,
+            n_features,
+            storage: Storage::Dense { values },
+        })
     }
 
     /// A sparse binary map: row `r` has the features `indices[indptr[r]..indptr[r+1]]`
@@ -122,7 +146,10 @@ impl Features {
         indices: Vec<u32>,
     ) -> Result<Self> {
         if indptr.is_empty() {
-            return Err(MdpError::IndptrLength { expected: 1, found: 0 });
+            return Err(MdpError::IndptrLength {
+                expected: 1,
+                found: 0,
+            });
         }
         let rows = indptr.len() - 1;
         if indptr[0] != 0 {
@@ -138,13 +165,20 @@ impl Features {
             }
         }
         if indptr[rows] != indices.len() {
-            return Err(MdpError::IndptrEnd { last: indptr[rows], nnz: indices.len() });
+            return Err(MdpError::IndptrEnd {
+                last: indptr[rows],
+                nnz: indices.len(),
+            });
         }
         for row in 0..rows {
             let idx = &indices[indptr[row]..indptr[row + 1]];
             for (pos, &k) in idx.iter().enumerate() {
                 if k as usize >= n_features {
-                    return Err(MdpError::FeatureOutOfRange { row, feature: k as u64, n_features });
+                    return Err(MdpError::FeatureOutOfRange {
+                        row,
+                        feature: k as u64,
+                        n_features,
+                    });
                 }
                 if pos > 0 && idx[pos - 1] >= k {
                     return Err(MdpError::FeaturesNotSorted {
@@ -156,7 +190,12 @@ impl Features {
                 }
             }
         }
-        Ok(Features { support, rows, n_features, storage: Storage::SparseBinary { indptr, indices } })
+        Ok(Features {
+            support,
+            rows,
+            n_features,
+            storage: Storage::SparseBinary { indptr, indices },
+        })
     }
 
     /// A sparse binary map from one list of active features per row (each
@@ -226,10 +265,18 @@ impl Features {
     /// [`MdpError::FeatureCount`] or [`MdpError::NotFinite`].
     pub fn check_weights(&self, what: &'static str, w: &[f64]) -> Result<()> {
         if w.len() != self.n_features {
-            return Err(MdpError::FeatureCount { what, expected: self.n_features, found: w.len() });
+            return Err(MdpError::FeatureCount {
+                what,
+                expected: self.n_features,
+                found: w.len(),
+            });
         }
         if let Some(i) = w.iter().position(|x| !x.is_finite()) {
-            return Err(MdpError::NotFinite { what, index: i, value: w[i] });
+            return Err(MdpError::NotFinite {
+                what,
+                index: i,
+                value: w[i],
+            });
         }
         Ok(())
     }
@@ -260,11 +307,16 @@ impl Features {
         match &self.storage {
             Storage::Dense { values } => {
                 let k_n = self.n_features;
-                values[row * k_n..(row + 1) * k_n].iter().zip(w).map(|(a, b)| a * b).sum()
+                values[row * k_n..(row + 1) * k_n]
+                    .iter()
+                    .zip(w)
+                    .map(|(a, b)| a * b)
+                    .sum()
             }
-            Storage::SparseBinary { indptr, indices } => {
-                indices[indptr[row]..indptr[row + 1]].iter().map(|&k| w[k as usize]).sum()
-            }
+            Storage::SparseBinary { indptr, indices } => indices[indptr[row]..indptr[row + 1]]
+                .iter()
+                .map(|&k| w[k as usize])
+                .sum(),
         }
     }
 
@@ -277,7 +329,10 @@ impl Features {
     pub fn reward(&self, w: &[f64]) -> Reward {
         let mut values = vec![0.0; self.rows];
         self.reward_into(w, &mut values);
-        Reward { support: self.support, values }
+        Reward {
+            support: self.support,
+            values,
+        }
     }
 
     /// As [`Features::reward`], into an existing buffer of length `rows`;
@@ -309,9 +364,11 @@ impl Features {
     /// A `faer` view of a dense map (`rows x K`), or `None` for a sparse one.
     pub fn as_faer(&self) -> Option<faer::MatRef<'_, f64>> {
         match &self.storage {
-            Storage::Dense { values } => {
-                Some(faer::MatRef::from_row_major_slice(values, self.rows, self.n_features))
-            }
+            Storage::Dense { values } => Some(faer::MatRef::from_row_major_slice(
+                values,
+                self.rows,
+                self.n_features,
+            )),
             Storage::SparseBinary { .. } => None,
         }
     }
@@ -345,12 +402,18 @@ pub struct Reward {
 impl Reward {
     /// A per-state reward.
     pub fn per_state(values: Vec<f64>) -> Self {
-        Reward { support: Support::State, values }
+        Reward {
+            support: Support::State,
+            values,
+        }
     }
 
     /// A per-state-action reward (`values[s * A + a]`).
     pub fn per_state_action(values: Vec<f64>) -> Self {
-        Reward { support: Support::StateAction, values }
+        Reward {
+            support: Support::StateAction,
+            values,
+        }
     }
 
     /// `R(s, a)`.
@@ -369,10 +432,18 @@ impl Reward {
     pub fn check_model(&self, n_states: usize, n_actions: usize) -> Result<()> {
         let expected = self.support.rows(n_states, n_actions);
         if self.values.len() != expected {
-            return Err(MdpError::Length { what: "reward", expected, found: self.values.len() });
+            return Err(MdpError::Length {
+                what: "reward",
+                expected,
+                found: self.values.len(),
+            });
         }
         if let Some(i) = self.values.iter().position(|x| !x.is_finite()) {
-            return Err(MdpError::NotFinite { what: "reward", index: i, value: self.values[i] });
+            return Err(MdpError::NotFinite {
+                what: "reward",
+                index: i,
+                value: self.values[i],
+            });
         }
         Ok(())
     }

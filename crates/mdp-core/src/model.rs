@@ -48,7 +48,10 @@ impl Mdp {
     /// [`MdpError::FeatureRows`].
     pub fn new(transition: Transition, features: Features) -> Result<Self> {
         features.check_model(transition.n_states(), transition.n_actions())?;
-        Ok(Mdp { transition, features })
+        Ok(Mdp {
+            transition,
+            features,
+        })
     }
 
     /// The transition model.
@@ -95,9 +98,15 @@ impl Mdp {
     /// [`MdpError::Decode`] for a bad magic, a truncated or corrupted payload,
     /// [`MdpError::FormatVersion`], or any validation error of the content.
     pub fn from_bytes(bytes: &[u8], origin: &Path) -> Result<Self> {
-        let decode = |reason: String| MdpError::Decode { path: origin.to_path_buf(), reason };
+        let decode = |reason: String| MdpError::Decode {
+            path: origin.to_path_buf(),
+            reason,
+        };
         if bytes.len() < HEADER {
-            return Err(decode(format!("{} bytes is shorter than the {HEADER}-byte header", bytes.len())));
+            return Err(decode(format!(
+                "{} bytes is shorter than the {HEADER}-byte header",
+                bytes.len()
+            )));
         }
         if &bytes[..8] != MAGIC {
             return Err(decode("bad magic bytes".to_string()));
@@ -137,7 +146,10 @@ impl Mdp {
     /// [`MdpError::Io`].
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        let io = |source| MdpError::Io { path: path.to_path_buf(), source };
+        let io = |source| MdpError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         let tmp = path.with_extension("tmp-irlf");
         {
             let mut f = std::fs::File::create(&tmp).map_err(io)?;
@@ -153,8 +165,10 @@ impl Mdp {
     /// [`MdpError::Io`], or as [`Mdp::from_bytes`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes =
-            std::fs::read(path).map_err(|source| MdpError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| MdpError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Mdp::from_bytes(&bytes, path)
     }
 }

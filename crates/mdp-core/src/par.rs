@@ -66,7 +66,9 @@ impl Par {
             Par::Seq => a.chunks_mut(block).enumerate().for_each(|(i, x)| f(i, x)),
             Par::Rayon => {
                 use rayon::prelude::*;
-                a.par_chunks_mut(block).enumerate().for_each(|(i, x)| f(i, x))
+                a.par_chunks_mut(block)
+                    .enumerate()
+                    .for_each(|(i, x)| f(i, x))
             }
         }
     }

@@ -13,9 +13,13 @@ use crate::transition::Transition;
 
 /// Parameters of a random sparse MDP with sparse binary state features.
 ///
-/// Each state-action row has `successors` distinct successors drawn uniformly
-/// (clamped to `S`) with probabilities proportional to uniform draws on
-/// `(0.05, 1]`; each state has `active_features` distinct active features.
+/// Each state-action row has `successors` distinct successors (clamped to
+/// `S`) with probabilities proportional to uniform draws on `[0.05, 1]`;
+/// each state has `active_features` distinct active features. Successors are
+/// drawn uniformly from all states, or, with `successor_window = Some(w)`,
+/// from the states `s - w ..= s + w` (clipped to the model): the locality of
+/// structured models such as a navigation grid, where the successors of
+/// neighbouring states are neighbours.
 /// With `successors = 1` the model is deterministic. The same parameters give
 /// the same model on every machine and thread count (rows are generated in
 /// blocks, each from its own seeded ChaCha8 stream).
@@ -31,6 +35,8 @@ pub struct SyntheticMdp {
     pub n_features: usize,
     /// Active features per state (`<= n_features`).
     pub active_features: usize,
+    /// If set, successors of `s` lie within `w` states of `s`.
+    pub successor_window: Option<usize>,
     /// Whether features are dense (stored as a dense `S x K` array of 0/1);
     /// for small models and tests of the dense path.
     pub dense_features: bool,
@@ -50,6 +56,7 @@ impl SyntheticMdp {
             successors: 4,
             n_features: 1401,
             active_features: 8,
+            successor_window: None,
             dense_features: false,
             seed,
         }
@@ -63,6 +70,7 @@ impl SyntheticMdp {
             successors: 3.min(n_states),
             n_features,
             active_features: 2.min(n_features),
+            successor_window: None,
             dense_features: true,
             seed,
         }
@@ -75,7 +83,11 @@ impl SyntheticMdp {
     /// zero states).
     pub fn build(&self) -> Result<Mdp> {
         let (s_n, a_n) = (self.n_states, self.n_actions);
-        let k = self.successors.clamp(1, s_n.max(1));
+        let window = self.successor_window.map(|w| w.min(s_n));
+        let k = match window {
+            Some(w) => self.successors.clamp(1, (2 * w + 1).min(s_n).max(1)),
+            None => self.successors.clamp(1, s_n.max(1)),
+        };
         let rows = s_n * a_n;
         let mut indices = vec![0u32; rows * k];
         let mut values = vec![0.0f64; rows * k];
@@ -84,9 +96,16 @@ impl SyntheticMdp {
             .zip(values.par_chunks_mut(BLOCK * k))
             .enumerate()
             .for_each(|(b, (idx, val))| {
-                let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                for (ri, rv) in idx.chunks_mut(k).zip(val.chunks_mut(k)) {
-                    fill_row(&mut rng, s_n, ri, rv);
+                let mut rng = ChaCha8Rng::seed_from_u64(
+                    self.seed ^ (b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                );
+                for (r, (ri, rv)) in idx.chunks_mut(k).zip(val.chunks_mut(k)).enumerate() {
+                    let s = (b * BLOCK + r) / a_n;
+                    let (lo, hi) = match window {
+                        Some(w) => (s.saturating_sub(w), (s + w + 1).min(s_n)),
+                        None => (0, s_n),
+                    };
+                    fill_row(&mut rng, lo, hi, ri, rv);
                 }
             });
         let indptr: Vec<usize> = (0..=rows).map(|r| r * k).collect();
@@ -94,13 +113,17 @@ impl SyntheticMdp {
 
         let f = self.active_features.min(self.n_features);
         let mut active = vec![0u32; s_n * f];
-        active.par_chunks_mut((BLOCK * f).max(1)).enumerate().for_each(|(b, chunk)| {
-            let mut rng =
-                ChaCha8Rng::seed_from_u64(!self.seed ^ (b as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
-            for row in chunk.chunks_mut(f.max(1)) {
-                draw_distinct_sorted(&mut rng, self.n_features, row);
-            }
-        });
+        active
+            .par_chunks_mut((BLOCK * f).max(1))
+            .enumerate()
+            .for_each(|(b, chunk)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(
+                    !self.seed ^ (b as u64).wrapping_mul(0xD1B5_4A32_D192_ED03),
+                );
+                for row in chunk.chunks_mut(f.max(1)) {
+                    draw_distinct_sorted(&mut rng, self.n_features, row);
+                }
+            });
         let features = if self.dense_features {
             let mut dense = vec![0.0; s_n * self.n_features];
             for s in 0..s_n {
@@ -117,8 +140,11 @@ impl SyntheticMdp {
     }
 }
 
-fn fill_row(rng: &mut ChaCha8Rng, n_states: usize, idx: &mut [u32], val: &mut [f64]) {
-    draw_distinct_sorted(rng, n_states, idx);
+fn fill_row(rng: &mut ChaCha8Rng, lo: usize, hi: usize, idx: &mut [u32], val: &mut [f64]) {
+    draw_distinct_sorted(rng, hi - lo, idx);
+    for j in idx.iter_mut() {
+        *j += lo as u32;
+    }
     let mut sum = 0.0;
     for v in val.iter_mut() {
         *v = rng.random_range(0.05..=1.0);
@@ -146,6 +172,22 @@ fn draw_distinct_sorted(rng: &mut ChaCha8Rng, n: usize, out: &mut [u32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn windowed_successors_stay_in_the_window() {
+        let spec = SyntheticMdp {
+            successor_window: Some(3),
+            ..SyntheticMdp::small(100, 2, 4, 5)
+        };
+        let m = spec.build().unwrap();
+        for s in 0..100 {
+            for a in 0..2 {
+                let (idx, _) = m.transition().row(s, a);
+                assert_eq!(idx.len(), 3);
+                assert!(idx.iter().all(|&j| (j as i64 - s as i64).abs() <= 3));
+            }
+        }
+    }
 
     #[test]
     fn same_seed_same_model_other_seed_other_model() {

@@ -52,13 +52,21 @@ pub(crate) struct RawTransition {
 
 impl RawTransition {
     pub(crate) fn validate(self) -> Result<Transition> {
-        Transition::from_csr(self.n_states, self.n_actions, self.indptr, self.indices, self.values)
+        Transition::from_csr(
+            self.n_states,
+            self.n_actions,
+            self.indptr,
+            self.indices,
+            self.values,
+        )
     }
 }
 
 impl<'de> Deserialize<'de> for Transition {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        RawTransition::deserialize(d)?.validate().map_err(serde::de::Error::custom)
+        RawTransition::deserialize(d)?
+            .validate()
+            .map_err(serde::de::Error::custom)
     }
 }
 
@@ -79,7 +87,10 @@ impl Transition {
         values: Vec<f64>,
     ) -> Result<Self> {
         if n_states == 0 || n_actions == 0 {
-            return Err(MdpError::EmptyModel { n_states, n_actions });
+            return Err(MdpError::EmptyModel {
+                n_states,
+                n_actions,
+            });
         }
         let limit = u32::MAX as usize + 1;
         if n_states > limit {
@@ -89,7 +100,10 @@ impl Transition {
             .checked_mul(n_actions)
             .ok_or(MdpError::TooManyStates { n_states, limit })?;
         if indptr.len() != n_rows + 1 {
-            return Err(MdpError::IndptrLength { expected: n_rows + 1, found: indptr.len() });
+            return Err(MdpError::IndptrLength {
+                expected: n_rows + 1,
+                found: indptr.len(),
+            });
         }
         if indptr[0] != 0 {
             return Err(MdpError::IndptrStart { found: indptr[0] });
@@ -110,9 +124,18 @@ impl Transition {
             }
         }
         if indptr[n_rows] != indices.len() {
-            return Err(MdpError::IndptrEnd { last: indptr[n_rows], nnz: indices.len() });
+            return Err(MdpError::IndptrEnd {
+                last: indptr[n_rows],
+                nnz: indices.len(),
+            });
         }
-        let t = Transition { n_states, n_actions, indptr, indices, values };
+        let t = Transition {
+            n_states,
+            n_actions,
+            indptr,
+            indices,
+            values,
+        };
         t.check_rows()?;
         Ok(t)
     }
@@ -198,7 +221,10 @@ impl Transition {
     /// If `s` or `a` is out of range (a caller bug).
     #[track_caller]
     pub fn row(&self, s: usize, a: usize) -> (&[u32], &[f64]) {
-        assert!(s < self.n_states && a < self.n_actions, "row ({s}, {a}) out of range");
+        assert!(
+            s < self.n_states && a < self.n_actions,
+            "row ({s}, {a}) out of range"
+        );
         let r = s * self.n_actions + a;
         let range = self.indptr[r]..self.indptr[r + 1];
         (&self.indices[range.clone()], &self.values[range])
@@ -251,7 +277,13 @@ impl Transition {
 
     /// Consumes the model and returns `(n_states, n_actions, indptr, indices, values)`.
     pub fn into_parts(self) -> (usize, usize, Vec<usize>, Vec<u32>, Vec<f64>) {
-        (self.n_states, self.n_actions, self.indptr, self.indices, self.values)
+        (
+            self.n_states,
+            self.n_actions,
+            self.indptr,
+            self.indices,
+            self.values,
+        )
     }
 }
 
@@ -293,29 +325,26 @@ impl Dynamics for Transition {
         debug_assert_eq!(out.len(), self.n_states * n_dists);
         let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
         let (indices, values) = (&self.indices[..], &self.values[..]);
-        let mut lo = ptr[0];
-        if n_dists == 1 {
-            for (&m, &hi) in mass.iter().zip(&ptr[1..]) {
-                if m != 0.0 {
-                    for q in lo..hi {
-                        out[indices[q] as usize] += m * values[q];
+        match n_dists {
+            1 => push_fixed::<1>(ptr, indices, values, mass, out),
+            2 => push_fixed::<2>(ptr, indices, values, mass, out),
+            3 => push_fixed::<3>(ptr, indices, values, mass, out),
+            4 => push_fixed::<4>(ptr, indices, values, mass, out),
+            _ => {
+                let mut lo = ptr[0];
+                for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
+                    if m.iter().any(|&x| x != 0.0) {
+                        for q in lo..hi {
+                            let j = indices[q] as usize * n_dists;
+                            let p = values[q];
+                            for (o, &x) in out[j..j + n_dists].iter_mut().zip(m) {
+                                *o += x * p;
+                            }
+                        }
                     }
-                }
-                lo = hi;
-            }
-            return;
-        }
-        for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
-            if m.iter().any(|&x| x != 0.0) {
-                for q in lo..hi {
-                    let j = indices[q] as usize * n_dists;
-                    let p = values[q];
-                    for (o, &x) in out[j..j + n_dists].iter_mut().zip(m) {
-                        *o += x * p;
-                    }
+                    lo = hi;
                 }
             }
-            lo = hi;
         }
     }
 
@@ -326,6 +355,34 @@ impl Dynamics for Transition {
 
     fn sweep_bytes(&self) -> usize {
         self.memory_bytes()
+    }
+}
+
+/// The push for `M` distributions known at compile time, so the inner loop
+/// over distributions unrolls (the common cases: D alone, D and F, D, F and
+/// a test set).
+#[inline]
+fn push_fixed<const M: usize>(
+    ptr: &[usize],
+    indices: &[u32],
+    values: &[f64],
+    mass: &[f64],
+    out: &mut [f64],
+) {
+    let mut lo = ptr[0];
+    for (m, &hi) in mass.chunks_exact(M).zip(&ptr[1..]) {
+        let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
+        if m.iter().any(|&x| x != 0.0) {
+            for q in lo..hi {
+                let j = indices[q] as usize * M;
+                let p = values[q];
+                let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M entries");
+                for k in 0..M {
+                    o[k] += m[k] * p;
+                }
+            }
+        }
+        lo = hi;
     }
 }
 
@@ -341,7 +398,11 @@ pub struct TransitionBuilder {
 impl TransitionBuilder {
     /// An empty builder for `n_states` states and `n_actions` actions.
     pub fn new(n_states: usize, n_actions: usize) -> Self {
-        TransitionBuilder { n_states, n_actions, entries: Vec::new() }
+        TransitionBuilder {
+            n_states,
+            n_actions,
+            entries: Vec::new(),
+        }
     }
 
     /// Reserves room for `n` more entries.
@@ -381,7 +442,10 @@ impl TransitionBuilder {
     /// As [`Transition::from_csr`].
     pub fn build(mut self) -> Result<Transition> {
         if self.n_states == 0 || self.n_actions == 0 {
-            return Err(MdpError::EmptyModel { n_states: self.n_states, n_actions: self.n_actions });
+            return Err(MdpError::EmptyModel {
+                n_states: self.n_states,
+                n_actions: self.n_actions,
+            });
         }
         self.entries.sort_unstable_by_key(|&(r, j, _)| (r, j));
         let n_rows = self.n_states * self.n_actions;

@@ -19,7 +19,11 @@ fn csr(
 /// A valid 2 x 2 model to corrupt: rows (0,0)->0, (0,1)->{0: .2, 1: .8},
 /// (1,0)->1, (1,1)->{0: .5, 1: .5}.
 fn good() -> (Vec<usize>, Vec<u32>, Vec<f64>) {
-    (vec![0, 1, 3, 4, 6], vec![0, 0, 1, 1, 0, 1], vec![1.0, 0.2, 0.8, 1.0, 0.5, 0.5])
+    (
+        vec![0, 1, 3, 4, 6],
+        vec![0, 0, 1, 1, 0, 1],
+        vec![1.0, 0.2, 0.8, 1.0, 0.5, 0.5],
+    )
 }
 
 #[test]
@@ -28,39 +32,93 @@ fn transition_errors_name_what_and_where() {
     assert!(csr(2, 2, p.clone(), i.clone(), v.clone()).is_ok());
 
     let e = csr(0, 2, vec![0], vec![], vec![]).unwrap_err();
-    assert!(matches!(e, MdpError::EmptyModel { n_states: 0, n_actions: 2 }));
+    assert!(matches!(
+        e,
+        MdpError::EmptyModel {
+            n_states: 0,
+            n_actions: 2
+        }
+    ));
     let e = csr(1 << 33, 1, vec![], vec![], vec![]).unwrap_err();
     assert!(matches!(e, MdpError::TooManyStates { .. }));
     let e = csr(2, 2, vec![0, 1, 3, 4], i.clone(), v.clone()).unwrap_err();
-    assert!(matches!(e, MdpError::IndptrLength { expected: 5, found: 4 }));
+    assert!(matches!(
+        e,
+        MdpError::IndptrLength {
+            expected: 5,
+            found: 4
+        }
+    ));
     let e = csr(2, 2, vec![1, 1, 3, 4, 6], i.clone(), v.clone()).unwrap_err();
     assert!(matches!(e, MdpError::IndptrStart { found: 1 }));
     let e = csr(2, 2, vec![0, 3, 1, 4, 6], i.clone(), v.clone()).unwrap_err();
-    assert!(matches!(e, MdpError::IndptrNotMonotone { row: 1, start: 3, end: 1 }));
+    assert!(matches!(
+        e,
+        MdpError::IndptrNotMonotone {
+            row: 1,
+            start: 3,
+            end: 1
+        }
+    ));
     let e = csr(2, 2, vec![0, 1, 3, 4, 5], i.clone(), v.clone()).unwrap_err();
     assert!(matches!(e, MdpError::IndptrEnd { last: 5, nnz: 6 }));
     let e = csr(2, 2, p.clone(), i.clone(), v[..5].to_vec()).unwrap_err();
-    assert!(matches!(e, MdpError::IndicesValuesLength { indices: 6, values: 5 }));
+    assert!(matches!(
+        e,
+        MdpError::IndicesValuesLength {
+            indices: 6,
+            values: 5
+        }
+    ));
 
     let mut bad = i.clone();
     bad[2] = 7;
     let e = csr(2, 2, p.clone(), bad, v.clone()).unwrap_err();
-    assert!(matches!(e, MdpError::SuccessorOutOfRange { state: 0, action: 1, successor: 7, n_states: 2 }));
+    assert!(matches!(
+        e,
+        MdpError::SuccessorOutOfRange {
+            state: 0,
+            action: 1,
+            successor: 7,
+            n_states: 2
+        }
+    ));
     let mut bad = i.clone();
     bad.swap(1, 2);
     let e = csr(2, 2, p.clone(), bad, v.clone()).unwrap_err();
-    assert!(matches!(e, MdpError::SuccessorsNotSorted { state: 0, action: 1, position: 1, previous: 1, next: 0 }));
+    assert!(matches!(
+        e,
+        MdpError::SuccessorsNotSorted {
+            state: 0,
+            action: 1,
+            position: 1,
+            previous: 1,
+            next: 0
+        }
+    ));
     let mut bad = i.clone();
     bad[5] = 0; // repeated successor in row (1,1)
     let e = csr(2, 2, p.clone(), bad, v.clone()).unwrap_err();
-    assert!(matches!(e, MdpError::SuccessorsNotSorted { state: 1, action: 1, .. }));
+    assert!(matches!(
+        e,
+        MdpError::SuccessorsNotSorted {
+            state: 1,
+            action: 1,
+            ..
+        }
+    ));
 
     for x in [-0.1, f64::NAN, f64::INFINITY] {
         let mut bad = v.clone();
         bad[4] = x;
         let e = csr(2, 2, p.clone(), i.clone(), bad).unwrap_err();
         match e {
-            MdpError::BadProbability { state: 1, action: 1, successor: 0, value } => {
+            MdpError::BadProbability {
+                state: 1,
+                action: 1,
+                successor: 0,
+                value,
+            } => {
                 assert!(value.is_nan() || value == x)
             }
             other => panic!("unexpected {other:?}"),
@@ -70,11 +128,23 @@ fn transition_errors_name_what_and_where() {
     let mut bad = v.clone();
     bad[2] = 0.7; // row (0,1) sums to 0.9
     match csr(2, 2, p.clone(), i.clone(), bad).unwrap_err() {
-        MdpError::RowNotStochastic { state: 0, action: 1, sum, .. } => assert!((sum - 0.9).abs() < 1e-12),
+        MdpError::RowNotStochastic {
+            state: 0,
+            action: 1,
+            sum,
+            ..
+        } => assert!((sum - 0.9).abs() < 1e-12),
         other => panic!("unexpected {other:?}"),
     }
     // An empty row sums to zero: there is no implicit terminal state.
-    let e = csr(2, 2, vec![0, 0, 2, 3, 5], vec![0, 1, 1, 0, 1], vec![0.2, 0.8, 1.0, 0.5, 0.5]).unwrap_err();
+    let e = csr(
+        2,
+        2,
+        vec![0, 0, 2, 3, 5],
+        vec![0, 1, 1, 0, 1],
+        vec![0.2, 0.8, 1.0, 0.5, 0.5],
+    )
+    .unwrap_err();
     assert!(matches!(e, MdpError::RowNotStochastic { state: 0, action: 0, sum, .. } if sum == 0.0));
     // The tolerance is 1e-9.
     let mut near = v.clone();
@@ -82,7 +152,10 @@ fn transition_errors_name_what_and_where() {
     assert!(csr(2, 2, p.clone(), i.clone(), near).is_ok());
     let mut off = v.clone();
     off[2] += 2e-9;
-    assert!(matches!(csr(2, 2, p, i, off).unwrap_err(), MdpError::RowNotStochastic { .. }));
+    assert!(matches!(
+        csr(2, 2, p, i, off).unwrap_err(),
+        MdpError::RowNotStochastic { .. }
+    ));
 }
 
 #[test]
@@ -93,35 +166,108 @@ fn first_bad_row_is_reported_whatever_the_thread_count() {
     for r in (5_000..n).step_by(3) {
         values[r] = 0.5;
     }
-    let build = || Transition::from_csr(n, 1, (0..=n).collect(), (0..n as u32).collect(), values.clone());
+    let build = || {
+        Transition::from_csr(
+            n,
+            1,
+            (0..=n).collect(),
+            (0..n as u32).collect(),
+            values.clone(),
+        )
+    };
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let e = pool.install(build).unwrap_err();
-        assert!(matches!(e, MdpError::RowNotStochastic { state: 5_000, action: 0, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                MdpError::RowNotStochastic {
+                    state: 5_000,
+                    action: 0,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 }
 
 #[test]
 fn builder_errors() {
     let mut b = TransitionBuilder::new(2, 2);
-    assert!(matches!(b.add(2, 0, 0, 1.0).unwrap_err(), MdpError::StateOutOfRange { state: 2, .. }));
-    assert!(matches!(b.add(0, 0, 5, 1.0).unwrap_err(), MdpError::StateOutOfRange { state: 5, .. }));
-    assert!(matches!(b.add(0, 2, 0, 1.0).unwrap_err(), MdpError::ActionOutOfRange { action: 2, .. }));
+    assert!(matches!(
+        b.add(2, 0, 0, 1.0).unwrap_err(),
+        MdpError::StateOutOfRange { state: 2, .. }
+    ));
+    assert!(matches!(
+        b.add(0, 0, 5, 1.0).unwrap_err(),
+        MdpError::StateOutOfRange { state: 5, .. }
+    ));
+    assert!(matches!(
+        b.add(0, 2, 0, 1.0).unwrap_err(),
+        MdpError::ActionOutOfRange { action: 2, .. }
+    ));
     // A row never filled sums to 0.
     b.add(0, 0, 0, 1.0).unwrap();
-    assert!(matches!(b.build().unwrap_err(), MdpError::RowNotStochastic { state: 0, action: 1, .. }));
+    assert!(matches!(
+        b.build().unwrap_err(),
+        MdpError::RowNotStochastic {
+            state: 0,
+            action: 1,
+            ..
+        }
+    ));
 }
 
 #[test]
 fn feature_errors() {
     let e = Features::dense(Support::State, 2, 3, vec![0.0; 5]).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureStorage { rows: 2, n_features: 3, expected: 6, found: 5 }));
-    let e = Features::dense(Support::State, 2, 3, vec![0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0]).unwrap_err();
-    assert!(matches!(e, MdpError::BadFeatureValue { row: 1, feature: 1, .. }));
+    assert!(matches!(
+        e,
+        MdpError::FeatureStorage {
+            rows: 2,
+            n_features: 3,
+            expected: 6,
+            found: 5
+        }
+    ));
+    let e = Features::dense(
+        Support::State,
+        2,
+        3,
+        vec![0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0],
+    )
+    .unwrap_err();
+    assert!(matches!(
+        e,
+        MdpError::BadFeatureValue {
+            row: 1,
+            feature: 1,
+            ..
+        }
+    ));
     let e = Features::sparse_binary(Support::State, 3, vec![0, 1, 2], vec![0, 3]).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureOutOfRange { row: 1, feature: 3, n_features: 3 }));
+    assert!(matches!(
+        e,
+        MdpError::FeatureOutOfRange {
+            row: 1,
+            feature: 3,
+            n_features: 3
+        }
+    ));
     let e = Features::sparse_binary(Support::State, 3, vec![0, 2], vec![2, 1]).unwrap_err();
-    assert!(matches!(e, MdpError::FeaturesNotSorted { row: 0, position: 1, previous: 2, next: 1 }));
+    assert!(matches!(
+        e,
+        MdpError::FeaturesNotSorted {
+            row: 0,
+            position: 1,
+            previous: 2,
+            next: 1
+        }
+    ));
     let e = Features::sparse_binary(Support::State, 3, vec![0, 2, 1], vec![0, 1]).unwrap_err();
     assert!(matches!(e, MdpError::IndptrNotMonotone { row: 1, .. }));
     let e = Features::sparse_binary(Support::State, 3, vec![0, 1], vec![0, 1]).unwrap_err();
@@ -129,22 +275,53 @@ fn feature_errors() {
     let e = Features::sparse_binary(Support::State, 3, vec![], vec![]).unwrap_err();
     assert!(matches!(e, MdpError::IndptrLength { .. }));
     let e = Features::sparse_binary_from_rows(Support::State, 2, &[vec![4u32]]).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureOutOfRange { row: 0, feature: 4, .. }));
+    assert!(matches!(
+        e,
+        MdpError::FeatureOutOfRange {
+            row: 0,
+            feature: 4,
+            ..
+        }
+    ));
 
     let f = Features::dense(Support::State, 3, 2, vec![0.0; 6]).unwrap();
     let e = f.check_weights("weights", &[1.0]).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureCount { expected: 2, found: 1, .. }));
-    let e = f.check_weights("weights", &[1.0, f64::INFINITY]).unwrap_err();
+    assert!(matches!(
+        e,
+        MdpError::FeatureCount {
+            expected: 2,
+            found: 1,
+            ..
+        }
+    ));
+    let e = f
+        .check_weights("weights", &[1.0, f64::INFINITY])
+        .unwrap_err();
     assert!(matches!(e, MdpError::NotFinite { index: 1, .. }));
     // Rows must match the model: 3 rows per state is right for 3 states,
     // wrong for per-state-action features or another model.
     let (p, i, v) = good();
     let t = Transition::from_csr(2, 2, p, i, v).unwrap();
     let e = Mdp::new(t.clone(), f).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureRows { expected: 2, found: 3, support: "per-state", .. }));
+    assert!(matches!(
+        e,
+        MdpError::FeatureRows {
+            expected: 2,
+            found: 3,
+            support: "per-state",
+            ..
+        }
+    ));
     let fsa = Features::dense(Support::StateAction, 2, 1, vec![0.0; 2]).unwrap();
     let e = Mdp::new(t, fsa).unwrap_err();
-    assert!(matches!(e, MdpError::FeatureRows { expected: 4, found: 2, .. }));
+    assert!(matches!(
+        e,
+        MdpError::FeatureRows {
+            expected: 4,
+            found: 2,
+            ..
+        }
+    ));
 }
 
 #[test]
@@ -154,19 +331,48 @@ fn dataset_and_start_errors() {
     assert!(matches!(check(vec![]), MdpError::Empty { what: "dataset" }));
     assert!(matches!(
         check(vec![tr(vec![0, 1], vec![0, 1]), tr(vec![0, 1], vec![0])]),
-        MdpError::TrajectoryLengths { trajectory: 1, states: 2, actions: 1 }
+        MdpError::TrajectoryLengths {
+            trajectory: 1,
+            states: 2,
+            actions: 1
+        }
     ));
-    assert!(matches!(check(vec![tr(vec![], vec![])]), MdpError::EmptyTrajectory { trajectory: 0 }));
+    assert!(matches!(
+        check(vec![tr(vec![], vec![])]),
+        MdpError::EmptyTrajectory { trajectory: 0 }
+    ));
     let e = check(vec![tr(vec![0, 3], vec![0, 1])]);
-    assert!(matches!(e, MdpError::StateOutOfRange { state: 3, n_states: 3, .. }));
+    assert!(matches!(
+        e,
+        MdpError::StateOutOfRange {
+            state: 3,
+            n_states: 3,
+            ..
+        }
+    ));
     assert!(e.to_string().contains("trajectory 0, step 1"), "{e}");
-    assert!(matches!(check(vec![tr(vec![0], vec![2])]), MdpError::ActionOutOfRange { action: 2, .. }));
-    let ragged = Dataset::new(vec![tr(vec![0, 1], vec![0, 0]), tr(vec![1], vec![1])], 3, 2).unwrap();
-    assert!(matches!(ragged.horizon().unwrap_err(), MdpError::RaggedDataset { trajectory: 1, expected: 2, found: 1 }));
+    assert!(matches!(
+        check(vec![tr(vec![0], vec![2])]),
+        MdpError::ActionOutOfRange { action: 2, .. }
+    ));
+    let ragged =
+        Dataset::new(vec![tr(vec![0, 1], vec![0, 0]), tr(vec![1], vec![1])], 3, 2).unwrap();
+    assert!(matches!(
+        ragged.horizon().unwrap_err(),
+        MdpError::RaggedDataset {
+            trajectory: 1,
+            expected: 2,
+            found: 1
+        }
+    ));
 
     assert!(matches!(
         StartDistribution::new(vec![0.5, 0.5], 3).unwrap_err(),
-        MdpError::Length { expected: 3, found: 2, .. }
+        MdpError::Length {
+            expected: 3,
+            found: 2,
+            ..
+        }
     ));
     assert!(matches!(
         StartDistribution::new(vec![0.5, -0.1, 0.6], 3).unwrap_err(),
@@ -180,7 +386,10 @@ fn dataset_and_start_errors() {
         StartDistribution::new(vec![0.5, 0.2, 0.2], 3).unwrap_err(),
         MdpError::StartNotNormalised { .. }
     ));
-    assert!(matches!(StartDistribution::from_states(&[], 3).unwrap_err(), MdpError::Empty { .. }));
+    assert!(matches!(
+        StartDistribution::from_states(&[], 3).unwrap_err(),
+        MdpError::Empty { .. }
+    ));
     assert!(matches!(
         StartDistribution::from_states(&[0, 9], 3).unwrap_err(),
         MdpError::StateOutOfRange { state: 9, .. }
@@ -190,17 +399,32 @@ fn dataset_and_start_errors() {
 #[test]
 fn empirical_expectations_and_start_distribution_by_hand() {
     // Features per state-action: phi(s, a) = one-hot of a, 2 features.
-    let phi = Features::dense(Support::StateAction, 6, 2, vec![1., 0., 0., 1., 1., 0., 0., 1., 1., 0., 0., 1.]).unwrap();
+    let phi = Features::dense(
+        Support::StateAction,
+        6,
+        2,
+        vec![1., 0., 0., 1., 1., 0., 0., 1., 1., 0., 0., 1.],
+    )
+    .unwrap();
     let data = Dataset::new(
-        vec![Trajectory::new(vec![0, 1, 2], vec![0, 1, 1]), Trajectory::new(vec![2, 2, 2], vec![0, 0, 0])],
+        vec![
+            Trajectory::new(vec![0, 1, 2], vec![0, 1, 1]),
+            Trajectory::new(vec![2, 2, 2], vec![0, 0, 0]),
+        ],
         3,
         2,
     )
     .unwrap();
     // Undiscounted: action 0 taken 1 + 3 times, action 1 twice, over N = 2.
-    assert_eq!(data.feature_expectations(&phi, 3, 2, 1.0).unwrap(), vec![2.0, 1.0]);
+    assert_eq!(
+        data.feature_expectations(&phi, 3, 2, 1.0).unwrap(),
+        vec![2.0, 1.0]
+    );
     // gamma = 0.5: tau 1 gives (1, 0.5 + 0.25), tau 2 gives (1.75, 0).
-    assert_eq!(data.feature_expectations(&phi, 3, 2, 0.5).unwrap(), vec![1.375, 0.375]);
+    assert_eq!(
+        data.feature_expectations(&phi, 3, 2, 0.5).unwrap(),
+        vec![1.375, 0.375]
+    );
     assert_eq!(data.start_distribution(3).probs(), &[0.5, 0.0, 0.5]);
     assert_eq!(data.horizon().unwrap(), 3);
     let e = data.feature_expectations(&phi, 4, 2, 1.0).unwrap_err();
@@ -230,10 +454,16 @@ fn model_file_round_trips_and_refuses_corruption() {
         let mut flipped = bytes.clone();
         let k = bytes.len() - 10;
         flipped[k] ^= 0x40;
-        assert!(matches!(Mdp::from_bytes(&flipped, origin).unwrap_err(), MdpError::Decode { .. }));
+        assert!(matches!(
+            Mdp::from_bytes(&flipped, origin).unwrap_err(),
+            MdpError::Decode { .. }
+        ));
         let mut magic = bytes.clone();
         magic[0] = b'X';
-        assert!(matches!(Mdp::from_bytes(&magic, origin).unwrap_err(), MdpError::Decode { .. }));
+        assert!(matches!(
+            Mdp::from_bytes(&magic, origin).unwrap_err(),
+            MdpError::Decode { .. }
+        ));
         let mut version = bytes.clone();
         version[8] = 99;
         assert!(matches!(
@@ -268,9 +498,24 @@ fn errors_are_send_sync_and_messages_are_lowercase() {
 #[test]
 fn synthetic_paper_scale_shape_without_building() {
     let s = SyntheticMdp::paper_scale(1);
-    assert_eq!((s.n_states, s.n_actions, s.successors, s.n_features, s.active_features), (837_808, 9, 4, 1401, 8));
+    assert_eq!(
+        (
+            s.n_states,
+            s.n_actions,
+            s.successors,
+            s.n_features,
+            s.active_features
+        ),
+        (837_808, 9, 4, 1401, 8)
+    );
     // A mid-sized one is built and is stochastic by construction (validated).
-    let m = SyntheticMdp { n_states: 10_000, dense_features: false, ..SyntheticMdp::paper_scale(3) }.build().unwrap();
+    let m = SyntheticMdp {
+        n_states: 10_000,
+        dense_features: false,
+        ..SyntheticMdp::paper_scale(3)
+    }
+    .build()
+    .unwrap();
     assert_eq!(m.transition().nnz(), 10_000 * 9 * 4);
     assert!(m.features().is_sparse());
 }

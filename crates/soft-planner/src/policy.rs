@@ -15,7 +15,7 @@ use crate::error::{PlannerError, Result};
 /// values in `f64`: for 837,808 states x 9 actions and `h = 30`, 1.81 GB and
 /// 0.20 GB. Storing `pi_t` rather than recomputing it from `V_{t+1}` in the
 /// forward pass was measured 3-4x faster for the forward pass.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Policy {
     pub(crate) n_states: usize,
     pub(crate) n_actions: usize,
@@ -23,6 +23,7 @@ pub struct Policy {
     pub(crate) stationary: bool,
     pub(crate) probs: Vec<f64>,
     pub(crate) values: Vec<f64>,
+    #[serde(skip)]
     pub(crate) scratch: Vec<f64>,
     pub(crate) sweeps: usize,
     pub(crate) residual: f64,
@@ -72,7 +73,11 @@ impl Policy {
     #[inline]
     #[track_caller]
     pub fn at(&self, t: usize) -> &[f64] {
-        assert!(t < self.horizon, "step {t} outside horizon {}", self.horizon);
+        assert!(
+            t < self.horizon,
+            "step {t} outside horizon {}",
+            self.horizon
+        );
         let sa = self.n_states * self.n_actions;
         if self.stationary {
             &self.probs[..sa]
@@ -105,7 +110,12 @@ impl Policy {
 
     /// `sum_s p(s) V_1(s)`: the log-partition term of the MCE IRL dual.
     pub fn expected_start_value(&self, p: &[f64]) -> f64 {
-        self.start_values().iter().zip(p).map(|(v, q)| v * q).filter(|x| *x != 0.0).sum()
+        self.start_values()
+            .iter()
+            .zip(p)
+            .map(|(v, q)| v * q)
+            .filter(|x| *x != 0.0)
+            .sum()
     }
 
     /// Sweeps performed (time-indexed: `h` backups).

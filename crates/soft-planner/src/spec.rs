@@ -46,12 +46,20 @@ pub struct PlanSpec {
 impl PlanSpec {
     /// The exact undiscounted finite-horizon policy (the paper's setting).
     pub fn time_indexed(horizon: usize) -> Self {
-        PlanSpec { horizon, discount: 1.0, mode: PlanMode::TimeIndexed }
+        PlanSpec {
+            horizon,
+            discount: 1.0,
+            mode: PlanMode::TimeIndexed,
+        }
     }
 
     /// A stationary policy from a fixed number of discounted sweeps.
     pub fn stationary(horizon: usize, discount: f64, sweeps: usize) -> Self {
-        PlanSpec { horizon, discount, mode: PlanMode::Stationary(Sweeps::Fixed(sweeps)) }
+        PlanSpec {
+            horizon,
+            discount,
+            mode: PlanMode::Stationary(Sweeps::Fixed(sweeps)),
+        }
     }
 
     /// The same request with another discount.
@@ -67,23 +75,29 @@ impl PlanSpec {
     /// [`PlannerError::InvalidSweeps`].
     pub fn check(&self) -> Result<()> {
         if self.horizon == 0 {
-            return Err(PlannerError::InvalidHorizon { horizon: self.horizon });
+            return Err(PlannerError::InvalidHorizon {
+                horizon: self.horizon,
+            });
         }
         if !(self.discount > 0.0 && self.discount <= 1.0) {
-            return Err(PlannerError::InvalidDiscount { discount: self.discount });
+            return Err(PlannerError::InvalidDiscount {
+                discount: self.discount,
+            });
         }
         match self.mode {
             PlanMode::TimeIndexed => Ok(()),
-            PlanMode::Stationary(Sweeps::Fixed(0)) => {
-                Err(PlannerError::InvalidSweeps { reason: "zero sweeps".to_string() })
-            }
+            PlanMode::Stationary(Sweeps::Fixed(0)) => Err(PlannerError::InvalidSweeps {
+                reason: "zero sweeps".to_string(),
+            }),
             PlanMode::Stationary(Sweeps::Tolerance { tol, max_sweeps }) => {
                 if !(tol > 0.0 && tol.is_finite()) {
                     Err(PlannerError::InvalidSweeps {
                         reason: format!("tolerance must be positive and finite, got {tol}"),
                     })
                 } else if max_sweeps == 0 {
-                    Err(PlannerError::InvalidSweeps { reason: "max_sweeps is zero".to_string() })
+                    Err(PlannerError::InvalidSweeps {
+                        reason: "max_sweeps is zero".to_string(),
+                    })
                 } else {
                     Ok(())
                 }

@@ -27,7 +27,9 @@ fn two_state_deterministic_by_hand() {
     //        => V_1(1) = 1 + ln 2 + ln(1 + e), pi_1(stay | 1) = e / (1 + e).
     let t = stay_switch();
     let r = Reward::per_state(vec![0.0, 1.0]);
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).plan(&t, &r).unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq)
+        .plan(&t, &r)
+        .unwrap();
     let e = std::f64::consts::E;
     let ln2 = 2f64.ln();
     close(pi.values_at(1)[0], ln2, 1e-14);
@@ -51,7 +53,12 @@ fn two_state_stochastic_discounted_by_hand() {
     //        => V_1(1) = ln 3 + ln(12^(1/4) + 6^(1/2)).
     let mut b = TransitionBuilder::new(2, 2);
     for s in 0..2 {
-        b.add(s, 0, 0, 0.5).unwrap().add(s, 0, 1, 0.5).unwrap().add(s, 1, s, 1.0).unwrap();
+        b.add(s, 0, 0, 0.5)
+            .unwrap()
+            .add(s, 0, 1, 0.5)
+            .unwrap()
+            .add(s, 1, s, 1.0)
+            .unwrap();
     }
     let t = b.build().unwrap();
     let r = Reward::per_state(vec![0.0, 3f64.ln()]);
@@ -59,7 +66,11 @@ fn two_state_stochastic_discounted_by_hand() {
     let pi = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap();
     let q = 12f64.powf(0.25);
     close(pi.start_values()[0], (q + 2f64.sqrt()).ln(), 1e-14);
-    close(pi.start_values()[1], 3f64.ln() + (q + 6f64.sqrt()).ln(), 1e-14);
+    close(
+        pi.start_values()[1],
+        3f64.ln() + (q + 6f64.sqrt()).ln(),
+        1e-14,
+    );
     close(pi.prob(0, 0, 0), q / (q + 2f64.sqrt()), 1e-14);
     close(pi.prob(0, 1, 1), 6f64.sqrt() / (q + 6f64.sqrt()), 1e-14);
 }
@@ -75,8 +86,14 @@ fn stationary_one_state_closed_form() {
     let r = Reward::per_state(vec![0.0]);
     let g: f64 = 0.5;
     for n in [1, 2, 7] {
-        let pi = SoftPlanner::new(PlanSpec::stationary(3, g, n), Par::Seq).plan(&t, &r).unwrap();
-        close(pi.start_values()[0], 2f64.ln() * (1.0 - g.powi(n as i32)) / (1.0 - g), 1e-14);
+        let pi = SoftPlanner::new(PlanSpec::stationary(3, g, n), Par::Seq)
+            .plan(&t, &r)
+            .unwrap();
+        close(
+            pi.start_values()[0],
+            2f64.ln() * (1.0 - g.powi(n as i32)) / (1.0 - g),
+            1e-14,
+        );
         assert_eq!(pi.sweeps(), n);
         assert!(pi.is_stationary());
         assert_eq!(pi.at(0), pi.at(2));
@@ -84,7 +101,10 @@ fn stationary_one_state_closed_form() {
     let spec = PlanSpec {
         horizon: 3,
         discount: g,
-        mode: PlanMode::Stationary(Sweeps::Tolerance { tol: 1e-10, max_sweeps: 1000 }),
+        mode: PlanMode::Stationary(Sweeps::Tolerance {
+            tol: 1e-10,
+            max_sweeps: 1000,
+        }),
     };
     let pi = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap();
     assert!(pi.residual() < 1e-10);
@@ -113,7 +133,10 @@ fn dense_plan(t: &Transition, r: &Reward, h: usize, gamma: f64) -> (Vec<Vec<f64>
         let mut pi = vec![0.0; s_n * a_n];
         for s in 0..s_n {
             let q: Vec<f64> = (0..a_n)
-                .map(|a| r.get(s, a, a_n) + gamma * (0..s_n).map(|s2| p[s][a][s2] * v_next[s2]).sum::<f64>())
+                .map(|a| {
+                    r.get(s, a, a_n)
+                        + gamma * (0..s_n).map(|s2| p[s][a][s2] * v_next[s2]).sum::<f64>()
+                })
                 .collect();
             let m = q.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             let z: f64 = q.iter().map(|x| (x - m).exp()).sum();
@@ -136,7 +159,9 @@ fn csr_planner_agrees_with_dense_planner() {
         let w = [0.7, -1.3, 0.2, 2.0, -0.4, 0.0];
         let r = mdp.features().reward(&w);
         let spec = PlanSpec::time_indexed(6).with_discount(gamma);
-        let pi = SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap();
+        let pi = SoftPlanner::new(spec, Par::Rayon)
+            .plan(mdp.transition(), &r)
+            .unwrap();
         let (v, p) = dense_plan(mdp.transition(), &r, 6, gamma);
         for t in 0..6 {
             for s in 0..25 {
@@ -158,7 +183,9 @@ fn stationary_fixed_sweeps_equals_first_step_of_time_indexed() {
     let ti = SoftPlanner::new(PlanSpec::time_indexed(9).with_discount(0.95), Par::Seq)
         .plan(mdp.transition(), &r)
         .unwrap();
-    let st = SoftPlanner::new(PlanSpec::stationary(9, 0.95, 9), Par::Seq).plan(mdp.transition(), &r).unwrap();
+    let st = SoftPlanner::new(PlanSpec::stationary(9, 0.95, 9), Par::Seq)
+        .plan(mdp.transition(), &r)
+        .unwrap();
     assert_eq!(st.at(4), ti.at(0));
     assert_eq!(st.start_values(), ti.start_values());
 }
@@ -169,8 +196,13 @@ fn policies_are_normalised_even_for_huge_rewards() {
     for scale in [1.0, 1e3] {
         let w: Vec<f64> = [1.0, -3.0, 2.0, -0.5].iter().map(|x| x * scale).collect();
         let r = mdp.features().reward(&w);
-        for spec in [PlanSpec::time_indexed(15), PlanSpec::stationary(15, 0.9, 15)] {
-            let pi = SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap();
+        for spec in [
+            PlanSpec::time_indexed(15),
+            PlanSpec::stationary(15, 0.9, 15),
+        ] {
+            let pi = SoftPlanner::new(spec, Par::Rayon)
+                .plan(mdp.transition(), &r)
+                .unwrap();
             for t in 0..15 {
                 for row in pi.at(t).chunks(5) {
                     assert!(row.iter().all(|p| p.is_finite() && *p >= 0.0));
@@ -184,15 +216,30 @@ fn policies_are_normalised_even_for_huge_rewards() {
 
 #[test]
 fn same_bits_for_any_thread_count() {
-    let mdp = SyntheticMdp { n_states: 3000, dense_features: false, ..SyntheticMdp::small(3000, 5, 12, 5) }
-        .build()
-        .unwrap();
-    let r = mdp.features().reward(&(0..12).map(|k| (k as f64 - 6.0) * 0.3).collect::<Vec<_>>());
+    let mdp = SyntheticMdp {
+        n_states: 3000,
+        dense_features: false,
+        ..SyntheticMdp::small(3000, 5, 12, 5)
+    }
+    .build()
+    .unwrap();
+    let r = mdp
+        .features()
+        .reward(&(0..12).map(|k| (k as f64 - 6.0) * 0.3).collect::<Vec<_>>());
     let spec = PlanSpec::time_indexed(10);
-    let seq = SoftPlanner::new(spec, Par::Seq).plan(mdp.transition(), &r).unwrap();
+    let seq = SoftPlanner::new(spec, Par::Seq)
+        .plan(mdp.transition(), &r)
+        .unwrap();
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let par = pool.install(|| SoftPlanner::new(spec, Par::Rayon).plan(mdp.transition(), &r).unwrap());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let par = pool.install(|| {
+            SoftPlanner::new(spec, Par::Rayon)
+                .plan(mdp.transition(), &r)
+                .unwrap()
+        });
         assert_eq!(par, seq, "{threads} threads");
     }
 }
@@ -207,11 +254,19 @@ fn log_likelihood_by_hand() {
         .unwrap();
     let e = std::f64::consts::E;
     let d = Dataset::new(vec![Trajectory::new(vec![0, 1], vec![1, 0])], 2, 2).unwrap();
-    close(pi.log_likelihood(&d).unwrap(), (e / (1.0 + e)).ln() + 0.5f64.ln(), 1e-14);
+    close(
+        pi.log_likelihood(&d).unwrap(),
+        (e / (1.0 + e)).ln() + 0.5f64.ln(),
+        1e-14,
+    );
     let long = Dataset::new(vec![Trajectory::new(vec![0, 1, 1], vec![1, 0, 0])], 2, 2).unwrap();
     assert!(matches!(
         pi.log_likelihood(&long).unwrap_err(),
-        PlannerError::TrajectoryTooLong { trajectory: 0, length: 3, horizon: 2 }
+        PlannerError::TrajectoryTooLong {
+            trajectory: 0,
+            length: 3,
+            horizon: 2
+        }
     ));
 }
 
@@ -219,28 +274,48 @@ fn log_likelihood_by_hand() {
 fn invalid_requests_are_errors() {
     let t = stay_switch();
     let r = Reward::per_state(vec![0.0, 1.0]);
-    let plan = |spec: PlanSpec, r: &Reward| SoftPlanner::new(spec, Par::Seq).plan(&t, r).unwrap_err();
-    assert!(matches!(plan(PlanSpec::time_indexed(0), &r), PlannerError::InvalidHorizon { horizon: 0 }));
+    let plan =
+        |spec: PlanSpec, r: &Reward| SoftPlanner::new(spec, Par::Seq).plan(&t, r).unwrap_err();
+    assert!(matches!(
+        plan(PlanSpec::time_indexed(0), &r),
+        PlannerError::InvalidHorizon { horizon: 0 }
+    ));
     for g in [0.0, 1.5, f64::NAN] {
         assert!(matches!(
             plan(PlanSpec::time_indexed(2).with_discount(g), &r),
             PlannerError::InvalidDiscount { .. }
         ));
     }
-    assert!(matches!(plan(PlanSpec::stationary(2, 0.9, 0), &r), PlannerError::InvalidSweeps { .. }));
+    assert!(matches!(
+        plan(PlanSpec::stationary(2, 0.9, 0), &r),
+        PlannerError::InvalidSweeps { .. }
+    ));
     let tol = |tol, max_sweeps| PlanSpec {
         horizon: 2,
         discount: 0.9,
         mode: PlanMode::Stationary(Sweeps::Tolerance { tol, max_sweeps }),
     };
-    assert!(matches!(plan(tol(0.0, 10), &r), PlannerError::InvalidSweeps { .. }));
-    assert!(matches!(plan(tol(1e-3, 0), &r), PlannerError::InvalidSweeps { .. }));
     assert!(matches!(
-        plan(PlanSpec::time_indexed(2), &Reward::per_state(vec![0.0])),
-        PlannerError::Model(mdp_core::MdpError::Length { expected: 2, found: 1, .. })
+        plan(tol(0.0, 10), &r),
+        PlannerError::InvalidSweeps { .. }
     ));
     assert!(matches!(
-        plan(PlanSpec::time_indexed(2), &Reward::per_state(vec![0.0, f64::NAN])),
+        plan(tol(1e-3, 0), &r),
+        PlannerError::InvalidSweeps { .. }
+    ));
+    assert!(matches!(
+        plan(PlanSpec::time_indexed(2), &Reward::per_state(vec![0.0])),
+        PlannerError::Model(mdp_core::MdpError::Length {
+            expected: 2,
+            found: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        plan(
+            PlanSpec::time_indexed(2),
+            &Reward::per_state(vec![0.0, f64::NAN])
+        ),
         PlannerError::Model(mdp_core::MdpError::NotFinite { index: 1, .. })
     ));
     fn assert_send_sync<T: Send + Sync + 'static>() {}
