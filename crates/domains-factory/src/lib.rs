@@ -139,11 +139,17 @@ pub struct Rule {
 }
 
 fn o(effect: &[Literal], weight: f64) -> Outcome {
-    Outcome { effect: effect.to_vec(), weight }
+    Outcome {
+        effect: effect.to_vec(),
+        weight,
+    }
 }
 
 fn rule(precondition: &[Literal], outcomes: Vec<Outcome>) -> Rule {
-    Rule { precondition: precondition.to_vec(), outcomes }
+    Rule {
+        precondition: precondition.to_vec(),
+        outcomes,
+    }
 }
 
 /// The rules of `action`, tried in order (the last has an empty
@@ -152,7 +158,13 @@ fn rule(precondition: &[Literal], outcomes: Vec<Outcome>) -> Rule {
 pub fn rules(variant: FactoryVariant, action: Action) -> Vec<Rule> {
     use bit::*;
     // (clean, shaped, painted, drilled) bits of a part.
-    let part = |b: bool| if b { (B_CLEAN, B_SHAPED, B_PAINTED, B_DRILLED) } else { (A_CLEAN, A_SHAPED, A_PAINTED, A_DRILLED) };
+    let part = |b: bool| {
+        if b {
+            (B_CLEAN, B_SHAPED, B_PAINTED, B_DRILLED)
+        } else {
+            (A_CLEAN, A_SHAPED, A_PAINTED, A_DRILLED)
+        }
+    };
     let proto = variant == FactoryVariant::Prototype2015;
     match action {
         Action::PaintA | Action::PaintB => {
@@ -181,7 +193,10 @@ pub fn rules(variant: FactoryVariant, action: Action) -> Vec<Rule> {
         }
         Action::DrillA | Action::DrillB => {
             let (_, _, _, d) = part(action == Action::DrillB);
-            vec![rule(&[(JOINED, false)], vec![o(&[(d, true)], 0.9), o(&[], 0.1)]), rule(&[], vec![o(&[], 1.0)])]
+            vec![
+                rule(&[(JOINED, false)], vec![o(&[(d, true)], 0.9), o(&[], 0.1)]),
+                rule(&[], vec![o(&[], 1.0)]),
+            ]
         }
         Action::WashA | Action::WashB => {
             let (c, _, _, _) = part(action == Action::WashB);
@@ -189,7 +204,12 @@ pub fn rules(variant: FactoryVariant, action: Action) -> Vec<Rule> {
         }
         Action::Bolt => vec![
             rule(
-                &[(A_SHAPED, true), (B_SHAPED, true), (A_DRILLED, true), (B_DRILLED, true)],
+                &[
+                    (A_SHAPED, true),
+                    (B_SHAPED, true),
+                    (A_DRILLED, true),
+                    (B_DRILLED, true),
+                ],
                 vec![o(&[(JOINED, true)], 0.8), o(&[], 0.2)],
             ),
             rule(&[], vec![o(&[], 1.0)]),
@@ -209,7 +229,10 @@ pub fn rules(variant: FactoryVariant, action: Action) -> Vec<Rule> {
                     rule(&[], vec![o(&[], 1.0)]),
                 ]
             } else {
-                vec![rule(&[(A_SHAPED, true), (B_SHAPED, true)], join), rule(&[], spill)]
+                vec![
+                    rule(&[(A_SHAPED, true), (B_SHAPED, true)], join),
+                    rule(&[], spill),
+                ]
             }
         }
     }
@@ -220,7 +243,10 @@ fn holds(state: usize, lits: &[Literal]) -> bool {
 }
 
 fn apply(state: usize, lits: &[Literal]) -> usize {
-    lits.iter().fold(state, |s, &(b, v)| if v { s | (1 << b) } else { s & !(1 << b) })
+    lits.iter().fold(
+        state,
+        |s, &(b, v)| if v { s | (1 << b) } else { s & !(1 << b) },
+    )
 }
 
 /// The successor distribution of `(state, action)`: the merged and
@@ -232,7 +258,10 @@ fn apply(state: usize, lits: &[Literal]) -> usize {
 pub fn outcomes(variant: FactoryVariant, state: usize, action: Action) -> Vec<(usize, f64)> {
     assert!(state < N_STATES, "state {state} out of range");
     let rs = rules(variant, action);
-    let r = rs.iter().find(|r| holds(state, &r.precondition)).expect("the last rule always applies");
+    let r = rs
+        .iter()
+        .find(|r| holds(state, &r.precondition))
+        .expect("the last rule always applies");
     let mut merged: Vec<(usize, f64)> = Vec::new();
     for out in &r.outcomes {
         let next = apply(state, &out.effect);
@@ -253,7 +282,13 @@ pub fn outcomes(variant: FactoryVariant, state: usize, action: Action) -> Vec<(u
 }
 
 /// The 5 rewarded propositions, in feature order.
-pub const FEATURE_BITS: [u8; 5] = [bit::A_CLEAN, bit::B_CLEAN, bit::A_PAINTED, bit::B_PAINTED, bit::JOINED];
+pub const FEATURE_BITS: [u8; 5] = [
+    bit::A_CLEAN,
+    bit::B_CLEAN,
+    bit::A_PAINTED,
+    bit::B_PAINTED,
+    bit::JOINED,
+];
 /// Feature names, in order.
 pub const FEATURE_NAMES: [&str; 5] = ["AClean", "BClean", "APainted", "BPainted", "Joined"];
 /// `w^D*` of Table 1 (the benchmark's additive rewards).
@@ -267,7 +302,11 @@ pub const W_F: [f64; 5] = [1.0, -0.1, 0.4, 0.0, -2.0];
 /// None in practice (the map is valid by construction).
 pub fn features() -> Result<Features> {
     let rows: Vec<Vec<u32>> = (0..N_STATES)
-        .map(|s| (0..5u32).filter(|&k| (s >> FEATURE_BITS[k as usize]) & 1 == 1).collect())
+        .map(|s| {
+            (0..5u32)
+                .filter(|&k| (s >> FEATURE_BITS[k as usize]) & 1 == 1)
+                .collect()
+        })
         .collect();
     Features::sparse_binary_from_rows(Support::State, 5, &rows)
 }

@@ -16,7 +16,9 @@ const BLOCK: usize = 256;
 pub const DEFAULT_CHUNKS: usize = 4;
 
 /// What a forward pass accumulates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum Granularity {
     /// `D_m(s, a)`, needed for per-state-action features.
     #[default]
@@ -296,7 +298,12 @@ impl ForwardPass {
                 let (o, or) = occ_rest.split_at_mut(r.len() * occ_row);
                 let (b, br) = buf_rest.split_at_mut(s_n * m_n);
                 let (ms, mr) = mass_rest.split_at_mut(BLOCK * a_n * m_n);
-                parts.push(ChunkPart { states: r.clone(), occ: o, buf: b, mass: ms });
+                parts.push(ChunkPart {
+                    states: r.clone(),
+                    occ: o,
+                    buf: b,
+                    mass: ms,
+                });
                 occ_rest = or;
                 buf_rest = br;
                 mass_rest = mr;
@@ -309,7 +316,12 @@ impl ForwardPass {
             let pi = policy.at(t);
             let push = t + 1 < h;
             let step = |part: &mut ChunkPart<'_>| {
-                let ChunkPart { states: range, occ, buf, mass } = part;
+                let ChunkPart {
+                    states: range,
+                    occ,
+                    buf,
+                    mass,
+                } = part;
                 if push {
                     buf.fill(0.0);
                 }

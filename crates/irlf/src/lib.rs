@@ -119,7 +119,9 @@ impl Lambda {
             })
         };
         match *self {
-            Lambda::Fixed(l) if l.is_nan() || l <= 0.0 => bad("lambda", l, "positive (infinity allowed)"),
+            Lambda::Fixed(l) if l.is_nan() || l <= 0.0 => {
+                bad("lambda", l, "positive (infinity allowed)")
+            }
             Lambda::Annealed { initial, .. } if initial.is_nan() || initial <= 0.0 => {
                 bad("lambda.initial", initial, "positive (infinity allowed)")
             }

@@ -1,0 +1,32 @@
+//! # experiment
+//!
+//! The evaluation protocol of section 4 of Shiarlis, Messias & Whiteson
+//! (AAMAS 2016), written once for every domain. A domain supplies its model,
+//! ground-truth weights (`w^D*`, `w^F*`) and protocol defaults as a
+//! [`Scenario`] and a [`Protocol`]; [`run_scenario`] then
+//!
+//! 1. draws the test initial states once (seeded) and computes the reference
+//!    values of the soft-optimal policies of `R^D*` and `R^F*` on them;
+//! 2. for every run (seeded, in parallel, aggregated in run order) draws the
+//!    training initial states of D and F, computes the demonstrations'
+//!    feature expectations exactly (a forward pass of the expert policy) or
+//!    from sampled trajectories, and trains IRL (MCE IRL), IRLF with fixed
+//!    `lambda` and IRLF with annealed `lambda`;
+//! 3. records at every iteration `V_D,test = w^D* . mu_pi|test` and
+//!    `V_F,test = w^F* . mu_pi|test` of the current policy (undiscounted,
+//!    `h` steps, from the empirical distribution of the test states);
+//! 4. aggregates mean and standard error over runs.
+//!
+//! [`write_outputs`] writes `summary.json`, `curves.csv` and a claims table;
+//! figures are drawn by `xtask` from the same results.
+//!
+//! Sits above `irlf`, below the domain crates.
+
+mod protocol;
+mod report;
+
+pub use protocol::{
+    run_scenario, sample_dataset, Band, LearnerResult, Protocol, Reference, RunConfig, RunFinal,
+    Scenario, ScenarioConfig, ScenarioResult, Stat, LEARNERS,
+};
+pub use report::{claims_markdown, compare_final, write_outputs, Claim, Summary};

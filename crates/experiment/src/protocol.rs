@@ -1,0 +1,443 @@
+//! The protocol: scenarios, runs, learners and aggregation.
+
+use feature_expect::{feature_expectations, value, ForwardPass};
+use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Result};
+use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use mdp_core::{Dataset, Mdp, Par, StartDistribution, Trajectory};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+use soft_planner::{PlanSpec, Policy, SoftPlanner};
+
+/// The learners, in the order and with the keys of every output.
+pub const LEARNERS: [&str; 3] = ["irl", "irlf", "irlf_annealed"];
+
+/// Ground truth of one scenario.
+#[derive(Clone, Debug, Serialize)]
+pub struct Scenario {
+    /// Key in the outputs.
+    pub name: String,
+    /// `w^D*`: the successful demonstrator's reward weights.
+    pub w_d: Vec<f64>,
+    /// `w^F*`: the failed demonstrator's reward weights.
+    pub w_f: Vec<f64>,
+}
+
+/// Every setting of the protocol (recorded in the outputs).
+#[derive(Clone, Debug, Serialize)]
+pub struct Protocol {
+    /// Independent runs.
+    pub runs: usize,
+    /// Learner iterations per run.
+    pub iterations: usize,
+    /// Training initial states for D per run.
+    pub n_train_d: usize,
+    /// Training initial states for F per run.
+    pub n_train_f: usize,
+    /// Test initial states, drawn once.
+    pub n_test: usize,
+    /// Master seed: test states from `seed`, run `r` from its own stream.
+    pub seed: u64,
+    /// Step size of the `w^D` update.
+    pub learning_rate: f64,
+    /// Initial `w^D`.
+    pub initial_weights: InitialWeights,
+    /// `lambda` of the fixed-lambda IRLF.
+    pub lambda_fixed: f64,
+    /// Schedule of the annealed IRLF.
+    pub lambda_annealed: Lambda,
+    /// Planner of experts and learners (the experts' feature expectations use
+    /// its discount; test values are always undiscounted).
+    pub plan: PlanSpec,
+    /// `None`: exact expectations of the experts; `Some(n)`: `n` sampled
+    /// trajectories per training initial state.
+    pub sampled_trajectories: Option<usize>,
+}
+
+/// Mean and standard error of the mean over runs.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// `sd / sqrt(n)` (sample standard deviation; 0 for one run).
+    pub sem: f64,
+}
+
+impl Stat {
+    /// Mean and s.e.m. of `xs`.
+    pub fn of(xs: &[f64]) -> Stat {
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let sem = if xs.len() > 1 {
+            (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
+        } else {
+            0.0
+        };
+        Stat { mean, sem }
+    }
+}
+
+/// A curve over iterations: mean and s.e.m. at each.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Band {
+    /// Means.
+    pub mean: Vec<f64>,
+    /// Standard errors.
+    pub sem: Vec<f64>,
+}
+
+/// Final values of one run.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct RunFinal {
+    /// `V_D,test` after the last iteration.
+    pub v_d_test: f64,
+    /// `V_F,test` after the last iteration.
+    pub v_f_test: f64,
+}
+
+/// The finals, aggregated.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Finals {
+    /// `V_D,test`.
+    pub v_d_test: Stat,
+    /// `V_F,test`.
+    pub v_f_test: Stat,
+}
+
+/// One learner's results over all runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct LearnerResult {
+    /// `V_D,test` per iteration.
+    pub v_d_test: Band,
+    /// `V_F,test` per iteration.
+    pub v_f_test: Band,
+    /// After the last iteration.
+    #[serde(rename = "final")]
+    pub finals: Finals,
+    /// Per run, after the last iteration.
+    pub per_run_final: Vec<RunFinal>,
+    /// Total variation `sum_i |V_D(i+1) - V_D(i)|` of each run's curve, aggregated.
+    pub total_variation_v_d: Stat,
+    /// Each run's final `w^D`.
+    pub final_weights: Vec<Vec<f64>>,
+    /// Each run's final `w^F` (IRLF only).
+    pub final_weights_failure: Vec<Vec<f64>>,
+    /// Raw curves: `[run][iteration] = (V_D,test, V_F,test)`.
+    #[serde(skip)]
+    pub curves: Vec<Vec<(f64, f64)>>,
+}
+
+/// Test values of the two soft-optimal reference policies.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Reference {
+    /// `w^D* . mu|test` of the policy.
+    pub v_d_test: f64,
+    /// `w^F* . mu|test` of the policy.
+    pub v_f_test: f64,
+}
+
+/// One run's training initial states.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunConfig {
+    /// D's initial states.
+    pub train_states_d: Vec<u32>,
+    /// F's initial states.
+    pub train_states_f: Vec<u32>,
+}
+
+/// The configuration recorded with a scenario's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScenarioConfig {
+    /// Horizon.
+    pub horizon: usize,
+    /// Test initial states.
+    pub test_states: Vec<u32>,
+    /// Per-run training states.
+    pub runs: Vec<RunConfig>,
+    /// Every setting.
+    pub protocol: Protocol,
+    /// Ground truth.
+    pub w_d: Vec<f64>,
+    /// Ground truth.
+    pub w_f: Vec<f64>,
+}
+
+/// Results of one scenario.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScenarioResult {
+    /// Settings and every drawn state.
+    pub config: ScenarioConfig,
+    /// `success_policy` and `failure_policy`.
+    pub reference: std::collections::BTreeMap<String, Reference>,
+    /// `irl`, `irlf`, `irlf_annealed`.
+    pub learners: std::collections::BTreeMap<String, LearnerResult>,
+}
+
+fn draw_states(rng: &mut ChaCha8Rng, n: usize, n_states: usize) -> Vec<u32> {
+    (0..n)
+        .map(|_| rng.random_range(0..n_states) as u32)
+        .collect()
+}
+
+fn expectations(
+    mdp: &Mdp,
+    pi: &Policy,
+    start: &StartDistribution,
+    discount: f64,
+) -> Result<Vec<f64>> {
+    let occ = ForwardPass::new(Par::Rayon).occupancy(mdp.transition(), pi, &[start], discount)?;
+    Ok(feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0))
+}
+
+/// Samples `per_start` trajectories of `policy`'s horizon from each state in
+/// `starts`.
+///
+/// # Errors
+/// A dataset that does not fit the model (not expected).
+pub fn sample_dataset(
+    mdp: &Mdp,
+    policy: &Policy,
+    starts: &[u32],
+    per_start: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<Dataset> {
+    let t = mdp.transition();
+    let a_n = t.n_actions();
+    let mut draw = |probs: &mut dyn Iterator<Item = f64>| -> usize {
+        let u: f64 = rng.random();
+        let mut acc = 0.0;
+        let mut last = 0;
+        for (i, p) in probs.enumerate() {
+            acc += p;
+            last = i;
+            if u < acc {
+                return i;
+            }
+        }
+        last
+    };
+    let mut trajs = Vec::with_capacity(starts.len() * per_start);
+    for &s0 in starts {
+        for _ in 0..per_start {
+            let mut s = s0 as usize;
+            let (mut ss, mut aa) = (Vec::new(), Vec::new());
+            for step in 0..policy.horizon() {
+                let a = draw(&mut policy.at(step)[s * a_n..(s + 1) * a_n].iter().copied());
+                ss.push(s as u32);
+                aa.push(a as u32);
+                let (idx, val) = t.row(s, a);
+                s = idx[draw(&mut val.iter().copied())] as usize;
+            }
+            trajs.push(Trajectory::new(ss, aa));
+        }
+    }
+    Ok(Dataset::new(trajs, t.n_states(), a_n)?)
+}
+
+/// Runs the protocol on one scenario. `on_run` is called after each run
+/// (for a progress bar).
+///
+/// # Errors
+/// Any learner error (invalid protocol settings, weights of the wrong length).
+pub fn run_scenario(
+    mdp: &Mdp,
+    scenario: &Scenario,
+    protocol: &Protocol,
+    on_run: &(dyn Fn() + Sync),
+) -> Result<ScenarioResult> {
+    let s_n = mdp.n_states();
+    let phi = mdp.features();
+    phi.check_weights("w_d", &scenario.w_d)?;
+    phi.check_weights("w_f", &scenario.w_f)?;
+    let plan = protocol.plan;
+    let gamma = plan.discount;
+    let planner = SoftPlanner::new(plan, Par::Rayon);
+    let pi_d = planner.plan(mdp.transition(), &phi.reward(&scenario.w_d))?;
+    let pi_f = planner.plan(mdp.transition(), &phi.reward(&scenario.w_f))?;
+
+    let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
+    let test_states = draw_states(&mut rng, protocol.n_test, s_n);
+    let test = StartDistribution::from_states(&test_states, s_n)?;
+    let mut reference = std::collections::BTreeMap::new();
+    for (name, pi) in [("success_policy", &pi_d), ("failure_policy", &pi_f)] {
+        let mu = expectations(mdp, pi, &test, 1.0)?;
+        reference.insert(
+            name.to_string(),
+            Reference {
+                v_d_test: value(&scenario.w_d, &mu),
+                v_f_test: value(&scenario.w_f, &mu),
+            },
+        );
+    }
+
+    type RunOut = (
+        RunConfig,
+        Vec<(Vec<(f64, f64)>, Vec<f64>, Option<Vec<f64>>)>,
+    );
+    let runs: Vec<Result<RunOut>> = (0..protocol.runs)
+        .into_par_iter()
+        .map(|r| {
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                protocol
+                    .seed
+                    .wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(r as u64 + 1)),
+            );
+            let train_d = draw_states(&mut rng, protocol.n_train_d, s_n);
+            let train_f = draw_states(&mut rng, protocol.n_train_f, s_n);
+            let demos =
+                |pi: &Policy, states: &[u32], rng: &mut ChaCha8Rng| -> Result<Demonstrations> {
+                    match protocol.sampled_trajectories {
+                        None => {
+                            let start = StartDistribution::from_states(states, s_n)?;
+                            Demonstrations::from_expectations(
+                                expectations(mdp, pi, &start, gamma)?,
+                                start,
+                                phi,
+                            )
+                        }
+                        Some(n) => {
+                            let data = sample_dataset(mdp, pi, states, n, rng)?;
+                            Demonstrations::from_dataset(data, phi, s_n, mdp.n_actions(), gamma)
+                        }
+                    }
+                };
+            let d = demos(&pi_d, &train_d, &mut rng)?;
+            let f = demos(&pi_f, &train_f, &mut rng)?;
+            let learn = LearnConfig {
+                learning_rate: protocol.learning_rate,
+                max_iterations: protocol.iterations,
+                tolerance: 0.0,
+                initial_weights: protocol.initial_weights.clone(),
+                plan,
+                par: Par::Rayon,
+                forward_chunks: feature_expect::DEFAULT_CHUNKS,
+            };
+            let mut out = Vec::with_capacity(3);
+            for learner in LEARNERS {
+                let mut curve: Vec<(f64, f64)> = Vec::with_capacity(protocol.iterations);
+                let mut eval_err = None;
+                let mut observer = |v: &IterationView<'_>| {
+                    let mu_test = if gamma == 1.0 {
+                        v.extra_mu[0].clone()
+                    } else {
+                        match expectations(mdp, v.policy, &test, 1.0) {
+                            Ok(mu) => mu,
+                            Err(e) => {
+                                eval_err.get_or_insert(e);
+                                return;
+                            }
+                        }
+                    };
+                    curve.push((
+                        value(&scenario.w_d, &mu_test),
+                        value(&scenario.w_f, &mu_test),
+                    ));
+                };
+                let extra = std::slice::from_ref(&test);
+                let fit = match learner {
+                    "irl" => MaxEntIrl::new(learn.clone()).fit_with(
+                        mdp.transition(),
+                        phi,
+                        &d,
+                        extra,
+                        &mut observer,
+                    )?,
+                    _ => {
+                        let lambda = if learner == "irlf" {
+                            Lambda::Fixed(protocol.lambda_fixed)
+                        } else {
+                            protocol.lambda_annealed
+                        };
+                        let config = IrlfConfig {
+                            learn: learn.clone(),
+                            lambda,
+                        };
+                        Irlf::new(config).fit_with(
+                            mdp.transition(),
+                            phi,
+                            &d,
+                            Some(Failures::new(phi, &f)),
+                            extra,
+                            &mut observer,
+                        )?
+                    }
+                };
+                if let Some(e) = eval_err {
+                    return Err(e);
+                }
+                out.push((curve, fit.weights, fit.weights_failure));
+            }
+            on_run();
+            Ok((
+                RunConfig {
+                    train_states_d: train_d,
+                    train_states_f: train_f,
+                },
+                out,
+            ))
+        })
+        .collect();
+    let runs: Vec<RunOut> = runs.into_iter().collect::<Result<_>>()?;
+
+    let mut learners = std::collections::BTreeMap::new();
+    for (li, name) in LEARNERS.iter().enumerate() {
+        let curves: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, o)| o[li].0.clone()).collect();
+        let n_it = curves.iter().map(|c| c.len()).min().unwrap_or(0);
+        let band = |pick: fn(&(f64, f64)) -> f64| {
+            let stats: Vec<Stat> = (0..n_it)
+                .map(|i| Stat::of(&curves.iter().map(|c| pick(&c[i])).collect::<Vec<_>>()))
+                .collect();
+            Band {
+                mean: stats.iter().map(|s| s.mean).collect(),
+                sem: stats.iter().map(|s| s.sem).collect(),
+            }
+        };
+        let per_run_final: Vec<RunFinal> = curves
+            .iter()
+            .map(|c| {
+                let last = c.last().copied().unwrap_or((f64::NAN, f64::NAN));
+                RunFinal {
+                    v_d_test: last.0,
+                    v_f_test: last.1,
+                }
+            })
+            .collect();
+        let tv: Vec<f64> = curves
+            .iter()
+            .map(|c| c.windows(2).map(|w| (w[1].0 - w[0].0).abs()).sum())
+            .collect();
+        learners.insert(
+            name.to_string(),
+            LearnerResult {
+                v_d_test: band(|x| x.0),
+                v_f_test: band(|x| x.1),
+                finals: Finals {
+                    v_d_test: Stat::of(
+                        &per_run_final.iter().map(|f| f.v_d_test).collect::<Vec<_>>(),
+                    ),
+                    v_f_test: Stat::of(
+                        &per_run_final.iter().map(|f| f.v_f_test).collect::<Vec<_>>(),
+                    ),
+                },
+                per_run_final,
+                total_variation_v_d: Stat::of(&tv),
+                final_weights: runs.iter().map(|(_, o)| o[li].1.clone()).collect(),
+                final_weights_failure: runs.iter().filter_map(|(_, o)| o[li].2.clone()).collect(),
+                curves,
+            },
+        );
+    }
+    Ok(ScenarioResult {
+        config: ScenarioConfig {
+            horizon: plan.horizon,
+            test_states,
+            runs: runs.into_iter().map(|(c, _)| c).collect(),
+            protocol: protocol.clone(),
+            w_d: scenario.w_d.clone(),
+            w_f: scenario.w_f.clone(),
+        },
+        reference,
+        learners,
+    })
+}

@@ -1,0 +1,116 @@
+//! Outputs: `summary.json`, `curves.csv` and the claims table.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::protocol::{ScenarioResult, LEARNERS};
+
+/// Everything one domain's reproduction produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Domain name.
+    pub domain: String,
+    /// `n_states`, `n_actions`, `n_features`, `nnz`.
+    pub model: BTreeMap<String, usize>,
+    /// Results by scenario name.
+    pub scenarios: BTreeMap<String, ScenarioResult>,
+    /// Free-form notes recorded with the results (preset, variant, ...).
+    pub notes: BTreeMap<String, String>,
+}
+
+/// One claim of the paper, checked against measured numbers.
+#[derive(Clone, Debug, Serialize)]
+pub struct Claim {
+    /// Where the claim is made.
+    pub source: String,
+    /// The claim, in words.
+    pub statement: String,
+    /// The numbers measured, in words.
+    pub measured: String,
+    /// Whether the numbers support the claim.
+    pub holds: bool,
+}
+
+/// Compares the final mean of `metric` (`"v_d_test"` or `"v_f_test"`) of
+/// learner `a` against learner `b`: `higher = true` claims `a > b`. The claim
+/// holds if the difference has the claimed sign; the measured text gives both
+/// means with their s.e.m.
+pub fn compare_final(
+    r: &ScenarioResult,
+    metric: &str,
+    a: &str,
+    b: &str,
+    higher: bool,
+) -> (bool, String) {
+    let pick = |l: &str| {
+        let f = &r.learners[l].finals;
+        if metric == "v_d_test" {
+            f.v_d_test
+        } else {
+            f.v_f_test
+        }
+    };
+    let (x, y) = (pick(a), pick(b));
+    let holds = if higher {
+        x.mean > y.mean
+    } else {
+        x.mean < y.mean
+    };
+    (
+        holds,
+        format!(
+            "{a} {:.4} ± {:.4} vs {b} {:.4} ± {:.4}",
+            x.mean, x.sem, y.mean, y.sem
+        ),
+    )
+}
+
+/// The claims as a Markdown table.
+pub fn claims_markdown(title: &str, claims: &[Claim]) -> String {
+    let mut s = format!("## {title}\n\n| source | claim | measured (final mean ± s.e.m.) | holds |\n|---|---|---|---|\n");
+    for c in claims {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            c.source,
+            c.statement,
+            c.measured.replace('|', "\\|"),
+            if c.holds { "yes" } else { "**no**" }
+        ));
+    }
+    s
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp-irlf");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Writes `summary.json` and `curves.csv` (tidy: scenario, learner, run,
+/// iteration, v_d_test, v_f_test) under `dir`, each atomically.
+///
+/// # Errors
+/// I/O errors.
+pub fn write_outputs(dir: &Path, summary: &Summary) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let json = serde_json::to_string_pretty(summary).map_err(std::io::Error::other)?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    let mut csv = String::from("scenario,learner,run,iteration,v_d_test,v_f_test\n");
+    for (name, r) in &summary.scenarios {
+        for learner in LEARNERS {
+            for (run, curve) in r.learners[learner].curves.iter().enumerate() {
+                for (it, (vd, vf)) in curve.iter().enumerate() {
+                    csv.push_str(&format!("{name},{learner},{run},{it},{vd},{vf}\n"));
+                }
+            }
+        }
+    }
+    write_atomic(&dir.join("curves.csv"), csv.as_bytes())
+}

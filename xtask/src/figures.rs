@@ -1,0 +1,154 @@
+//! Figures drawn with plotters into PNG files, with the DejaVu Sans font
+//! embedded (no system font library needed).
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+/// One curve with its standard-error band.
+pub struct Curve<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// Mean per iteration.
+    pub mean: &'a [f64],
+    /// Standard error per iteration.
+    pub sem: &'a [f64],
+}
+
+/// One panel: curves over iterations and horizontal reference lines.
+pub struct Panel<'a> {
+    /// Title.
+    pub title: String,
+    /// Y axis label.
+    pub y_label: &'a str,
+    /// Curves.
+    pub curves: Vec<Curve<'a>>,
+    /// `(label, value)` lines drawn dashed.
+    pub references: Vec<(&'a str, f64)>,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(0, 0, 0),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // Registration only fails for bytes that are not a font; these are.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// Draws `panels` side by side (`rows x cols`) into `path`.
+pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -> Result<()> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (560 * cols as u32, 420 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let areas = root.split_evenly((rows, cols));
+    for (area, panel) in areas.iter().zip(panels) {
+        let n = panel
+            .curves
+            .iter()
+            .map(|c| c.mean.len())
+            .max()
+            .unwrap_or(1)
+            .max(2);
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for c in &panel.curves {
+            for (m, s) in c.mean.iter().zip(c.sem) {
+                lo = lo.min(m - s);
+                hi = hi.max(m + s);
+            }
+        }
+        for (_, v) in &panel.references {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        let pad = ((hi - lo) * 0.08).max(1e-6);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0f64..(n - 1) as f64, (lo - pad)..(hi + pad))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .y_desc(panel.y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (i, c) in panel.curves.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let mut band: Vec<(f64, f64)> = c
+                .mean
+                .iter()
+                .zip(c.sem)
+                .enumerate()
+                .map(|(x, (m, s))| (x as f64, m + s))
+                .collect();
+            band.extend(
+                c.mean
+                    .iter()
+                    .zip(c.sem)
+                    .enumerate()
+                    .rev()
+                    .map(|(x, (m, s))| (x as f64, m - s)),
+            );
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, color.mix(0.18))))
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(LineSeries::new(
+                    c.mean.iter().enumerate().map(|(x, m)| (x as f64, *m)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(&e))?
+                .label(c.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        for (j, (label, v)) in panel.references.iter().enumerate() {
+            let color = COLORS[(panel.curves.len() + j) % COLORS.len()];
+            let last = (n - 1) as f64;
+            chart
+                .draw_series((0..n - 1).step_by(2).map(|x| {
+                    PathElement::new(
+                        vec![(x as f64, *v), ((x as f64 + 1.0).min(last), *v)],
+                        color.stroke_width(2),
+                    )
+                }))
+                .map_err(|e| err(&e))?
+                .label(*label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 7, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
