@@ -28,8 +28,18 @@ use crate::error::{MdpError, Result};
 /// Largest allowed deviation of a transition row sum from one.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-9;
 
-/// A validated sparse transition model with rows `s * A + a` (see the
-/// [module docs](self) for a worked example).
+/// A validated sparse transition model with rows `s * A + a`.
+///
+/// For `S = 2`, `A = 2`:
+///
+/// ```text
+/// row (s,a)   P(.|s,a)        indptr   indices   values
+/// 0  (0,0)    [1.0, 0.0]      0        [0]       [1.0]
+/// 1  (0,1)    [0.2, 0.8]      1        [0, 1]    [0.2, 0.8]
+/// 2  (1,0)    [0.0, 1.0]      3        [1]       [1.0]
+/// 3  (1,1)    [0.5, 0.5]      4        [0, 1]    [0.5, 0.5]
+///                             6
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Transition {
     n_states: usize,
