@@ -152,3 +152,173 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// One heatmap: `values[y][x]` drawn with `y = 0` at the bottom.
+pub struct Heatmap<'a> {
+    /// Title.
+    pub title: &'a str,
+    /// Row-major values, `values[y][x]`.
+    pub values: Vec<Vec<f64>>,
+}
+
+/// Heatmaps side by side, each with its own colour scale and the value
+/// written in every cell.
+pub fn heatmaps_png(path: &Path, maps: &[Heatmap<'_>]) -> Result<()> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (360 * maps.len() as u32, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    for (area, map) in root.split_evenly((1, maps.len())).iter().zip(maps) {
+        let ny = map.values.len();
+        let nx = map.values.first().map_or(0, |r| r.len());
+        let lo = map
+            .values
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let hi = map
+            .values
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut chart = ChartBuilder::on(area)
+            .caption(map.title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(30)
+            .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(nx + 1)
+            .y_labels(ny + 1)
+            .x_desc("robot x")
+            .y_desc("robot y")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (y, row) in map.values.iter().enumerate() {
+            for (x, &v) in row.iter().enumerate() {
+                let t = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+                // From dark blue (low) to yellow (high).
+                let c = RGBColor(
+                    (40.0 + 215.0 * t) as u8,
+                    (40.0 + 180.0 * t) as u8,
+                    (140.0 - 100.0 * t) as u8,
+                );
+                let (x0, y0) = (x as f64, y as f64);
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                        c.filled(),
+                    )))
+                    .map_err(|e| err(&e))?;
+                let text_color = if t > 0.6 { BLACK } else { WHITE };
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!("{v:.1}"),
+                        (x0 + 0.18, y0 + 0.62),
+                        ("sans-serif", 13).into_font().color(&text_color),
+                    )))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Points with error bars over categories, one series per learner.
+pub struct Series<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// `(mean, sem)` per category.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A chart of `series` over the categories `x_labels`.
+pub fn errorbars_png(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    x_labels: &[String],
+    series: &[Series<'_>],
+) -> Result<()> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (640, 440)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for s in series {
+        for (m, e) in &s.points {
+            lo = lo.min(m - e);
+            hi = hi.max(m + e);
+        }
+    }
+    let pad = ((hi - lo) * 0.1).max(1e-6);
+    let n = x_labels.len();
+    let labels = x_labels.to_vec();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (lo - pad)..(hi + pad))
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_labels(n)
+        .x_label_formatter(&|x| {
+            let i = x.round() as i64;
+            if (x - i as f64).abs() < 1e-6 && i >= 0 && (i as usize) < labels.len() {
+                labels[i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (j, s) in series.iter().enumerate() {
+        let color = COLORS[j % COLORS.len()];
+        let offset = (j as f64 - (series.len() as f64 - 1.0) / 2.0) * 0.08;
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, (m, _))| (i as f64 + offset, *m))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(s.label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(s.points.iter().enumerate().map(|(i, (m, e))| {
+                let x = i as f64 + offset;
+                PathElement::new(vec![(x, m - e), (x, m + e)], color.stroke_width(2))
+            }))
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .map_err(|e| err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

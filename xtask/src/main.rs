@@ -9,6 +9,7 @@
 
 mod bench;
 mod figures;
+mod grid;
 mod reproduce;
 mod tidy;
 
@@ -39,7 +40,8 @@ usage: cargo xtask <command> [options]
 
 commands:
   reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
-                     run the reproduction suite (default: quick, every domain)
+            [--preset default|authors|both] [--variant canonical|prototype2015] [--sampled N]
+                     run the reproduction suite (default: quick, every domain: grid, factory)
   bench [--quick] [--out FILE]
                      paper-scale core benchmark (837,808 states x 9 actions)
   tidy               repository checks: crate stack, file docs";

@@ -20,16 +20,17 @@ use crate::figures::{curves_png, Curve, Panel};
 use crate::{project_root, Flags};
 
 /// The domains that exist, in the order they run.
-const DOMAINS: &[&str] = &["factory"];
+const DOMAINS: &[&str] = &["grid", "factory"];
 
-struct Options {
-    full: bool,
-    runs: Option<usize>,
-    iterations: Option<usize>,
-    seed: u64,
-    out: Option<PathBuf>,
-    variant: FactoryVariant,
-    sampled: Option<usize>,
+pub struct Options {
+    pub full: bool,
+    pub runs: Option<usize>,
+    pub iterations: Option<usize>,
+    pub seed: u64,
+    pub out: Option<PathBuf>,
+    pub variant: FactoryVariant,
+    pub sampled: Option<usize>,
+    pub preset: Option<String>,
 }
 
 pub fn run(args: &[String]) -> Result<()> {
@@ -52,6 +53,7 @@ pub fn run(args: &[String]) -> Result<()> {
         out: flags.value::<String>("--out")?.map(PathBuf::from),
         variant,
         sampled: flags.value("--sampled")?,
+        preset: flags.value("--preset")?,
     };
     let positional = flags.finish()?;
     let domains: Vec<String> = if positional.is_empty() {
@@ -67,6 +69,7 @@ pub fn run(args: &[String]) -> Result<()> {
     for d in &domains {
         let section = match d.as_str() {
             "factory" => factory(&opts, &root.join("factory"))?,
+            "grid" => crate::grid::run(&opts, &root.join("grid"))?,
             other => bail!("unknown domain `{other}` (known: {})", DOMAINS.join(", ")),
         };
         report.push_str(&section);
@@ -79,7 +82,7 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-fn progress(total: u64, name: &str) -> indicatif::ProgressBar {
+pub fn progress(total: u64, name: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} runs ({elapsed})")
@@ -90,7 +93,7 @@ fn progress(total: u64, name: &str) -> indicatif::ProgressBar {
     bar
 }
 
-fn model_info(mdp: &Mdp) -> std::collections::BTreeMap<String, usize> {
+pub fn model_info(mdp: &Mdp) -> std::collections::BTreeMap<String, usize> {
     [
         ("n_states", mdp.n_states()),
         ("n_actions", mdp.n_actions()),
@@ -128,6 +131,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
             min: 1.0 / 0.7,
         },
         plan: PlanSpec::time_indexed(Defaults::HORIZON),
+        expert_plan: PlanSpec::time_indexed(Defaults::HORIZON),
         sampled_trajectories: opts.sampled,
     };
     let scenario = Scenario {
@@ -164,6 +168,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
             .into_iter()
             .collect(),
         notes,
+        extra: Default::default(),
     };
     write_outputs(dir, &summary).with_context(|| format!("writing {}", dir.display()))?;
     fig_curves(&dir.join("fig5.png"), "Factory", &result)?;

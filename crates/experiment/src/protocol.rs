@@ -47,9 +47,11 @@ pub struct Protocol {
     pub lambda_fixed: f64,
     /// Schedule of the annealed IRLF.
     pub lambda_annealed: Lambda,
-    /// Planner of experts and learners (the experts' feature expectations use
-    /// its discount; test values are always undiscounted).
+    /// Planner of the learners (their forward passes use its discount).
     pub plan: PlanSpec,
+    /// Planner of the two experts (their demonstrations' feature
+    /// expectations use its discount). Test values are always undiscounted.
+    pub expert_plan: PlanSpec,
     /// `None`: exact expectations of the experts; `Some(n)`: `n` sampled
     /// trajectories per training initial state.
     pub sampled_trajectories: Option<usize>,
@@ -252,7 +254,8 @@ pub fn run_scenario(
     phi.check_weights("w_f", &scenario.w_f)?;
     let plan = protocol.plan;
     let gamma = plan.discount;
-    let planner = SoftPlanner::new(plan, Par::Rayon);
+    let expert_gamma = protocol.expert_plan.discount;
+    let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
     let pi_d = planner.plan(mdp.transition(), &phi.reward(&scenario.w_d))?;
     let pi_f = planner.plan(mdp.transition(), &phi.reward(&scenario.w_f))?;
 
@@ -285,23 +288,25 @@ pub fn run_scenario(
             );
             let train_d = draw_states(&mut rng, protocol.n_train_d, s_n);
             let train_f = draw_states(&mut rng, protocol.n_train_f, s_n);
-            let demos =
-                |pi: &Policy, states: &[u32], rng: &mut ChaCha8Rng| -> Result<Demonstrations> {
-                    match protocol.sampled_trajectories {
-                        None => {
-                            let start = StartDistribution::from_states(states, s_n)?;
-                            Demonstrations::from_expectations(
-                                expectations(mdp, pi, &start, gamma)?,
-                                start,
-                                phi,
-                            )
-                        }
-                        Some(n) => {
-                            let data = sample_dataset(mdp, pi, states, n, rng)?;
-                            Demonstrations::from_dataset(data, phi, s_n, mdp.n_actions(), gamma)
-                        }
+            let demos = |pi: &Policy,
+                         states: &[u32],
+                         rng: &mut ChaCha8Rng|
+             -> Result<Demonstrations> {
+                match protocol.sampled_trajectories {
+                    None => {
+                        let start = StartDistribution::from_states(states, s_n)?;
+                        Demonstrations::from_expectations(
+                            expectations(mdp, pi, &start, expert_gamma)?,
+                            start,
+                            phi,
+                        )
                     }
-                };
+                    Some(n) => {
+                        let data = sample_dataset(mdp, pi, states, n, rng)?;
+                        Demonstrations::from_dataset(data, phi, s_n, mdp.n_actions(), expert_gamma)
+                    }
+                }
+            };
             let d = demos(&pi_d, &train_d, &mut rng)?;
             let f = demos(&pi_f, &train_f, &mut rng)?;
             let learn = LearnConfig {

@@ -19,6 +19,9 @@ pub struct Summary {
     pub scenarios: BTreeMap<String, ScenarioResult>,
     /// Free-form notes recorded with the results (preset, variant, ...).
     pub notes: BTreeMap<String, String>,
+    /// Further top-level sections of `summary.json` (for example `fig3`).
+    #[serde(flatten)]
+    pub extra: BTreeMap<String, serde_json::Value>,
 }
 
 /// One claim of the paper, checked against measured numbers.

@@ -23,6 +23,7 @@ fn protocol(runs: usize, iterations: usize) -> Protocol {
             min: 1.0 / 0.7,
         },
         plan: PlanSpec::time_indexed(15),
+        expert_plan: PlanSpec::time_indexed(15),
         sampled_trajectories: None,
     }
 }
@@ -49,6 +50,7 @@ fn quick_run_has_the_stable_keys_and_finite_curves() {
         .collect(),
         scenarios: [("factory".to_string(), r.clone())].into_iter().collect(),
         notes: Default::default(),
+        extra: Default::default(),
     };
     let v = serde_json::to_value(&summary).unwrap();
     let s = &v["scenarios"]["factory"];

@@ -1,0 +1,537 @@
+//! Section 4.1: the simulated navigation gridworld, Figures 2, 3 and 4.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use domains_grid::{weights, Grid, HORIZON, SCENARIOS};
+use experiment::{
+    compare_final, run_scenario, write_outputs, Claim, Protocol, Scenario, ScenarioResult, Stat,
+    Summary, LEARNERS,
+};
+use irl_maxent::InitialWeights;
+use irlf::Lambda;
+use mdp_core::Mdp;
+use serde_json::json;
+use soft_planner::PlanSpec;
+
+use crate::figures::{curves_png, errorbars_png, heatmaps_png, Curve, Heatmap, Panel, Series};
+use crate::reproduce::{model_info, progress, Options};
+
+/// Numbers of D's initial states in Figure 3.
+const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
+
+/// The two presets: ours (the paper's equations, exact finite-horizon
+/// policies) and the authors' code's settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// Exact time-indexed undiscounted policies for experts and learners.
+    Default,
+    /// Stationary policies from 15 discounted sweeps; gamma 0.9 for the
+    /// experts, 0.95 for the learners.
+    Authors,
+}
+
+fn protocol(opts: &Options, preset: Preset) -> Protocol {
+    let (plan, expert_plan) = match preset {
+        Preset::Default => (
+            PlanSpec::time_indexed(HORIZON),
+            PlanSpec::time_indexed(HORIZON),
+        ),
+        Preset::Authors => (
+            PlanSpec::stationary(HORIZON, 0.95, HORIZON),
+            PlanSpec::stationary(HORIZON, 0.9, HORIZON),
+        ),
+    };
+    Protocol {
+        runs: opts.runs.unwrap_or(if opts.full { 20 } else { 4 }),
+        iterations: opts.iterations.unwrap_or(if opts.full { 60 } else { 30 }),
+        n_train_d: 5,
+        n_train_f: 5,
+        n_test: 100,
+        seed: opts.seed,
+        // The authors' step; both presets use it (not tuned).
+        learning_rate: 0.08,
+        initial_weights: InitialWeights::Zeros,
+        lambda_fixed: 1.0 / 0.9,
+        lambda_annealed: Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.96,
+            min: 1.0 / 0.7,
+        },
+        plan,
+        expert_plan,
+        sampled_trajectories: opts.sampled,
+    }
+}
+
+pub fn run(opts: &Options, dir: &Path) -> Result<String> {
+    let presets: Vec<Preset> = match opts.preset.as_deref() {
+        None | Some("both") => vec![Preset::Default, Preset::Authors],
+        Some("default") => vec![Preset::Default],
+        Some("authors") => vec![Preset::Authors],
+        Some(p) => anyhow::bail!("--preset {p}: expected default, authors or both"),
+    };
+    let grid = Grid::default();
+    let mdp = grid.build()?;
+    let mut out = String::new();
+    for preset in presets {
+        let d = if preset == Preset::Default && opts.preset.as_deref() != Some("authors") {
+            dir.to_path_buf()
+        } else {
+            dir.join("authors")
+        };
+        out.push_str(&run_preset(opts, &d, &grid, &mdp, preset)?);
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+fn run_preset(
+    opts: &Options,
+    dir: &Path,
+    grid: &Grid,
+    mdp: &Mdp,
+    preset: Preset,
+) -> Result<String> {
+    let protocol = protocol(opts, preset);
+    let mut results = BTreeMap::new();
+    for (name, d, f) in SCENARIOS {
+        let scenario = Scenario {
+            name: name.to_string(),
+            w_d: weights(d, grid.size)?,
+            w_f: weights(f, grid.size)?,
+        };
+        let bar = progress(protocol.runs as u64, &format!("grid {preset:?} {name}"));
+        let r = run_scenario(mdp, &scenario, &protocol, &|| bar.inc(1))
+            .with_context(|| format!("grid scenario {name}"))?;
+        bar.finish_and_clear();
+        results.insert(name.to_string(), r);
+    }
+
+    // Figure 3: the contrasting scenario with more initial states for D.
+    let fig3_runs = protocol.runs.max(6);
+    let mut fig3 = BTreeMap::new();
+    let contrasting = Scenario {
+        name: "contrasting".into(),
+        w_d: weights("reach_avoid", grid.size)?,
+        w_f: weights("collide", grid.size)?,
+    };
+    for n_d in FIG3_SIZES {
+        let p = Protocol {
+            n_train_d: n_d,
+            runs: fig3_runs,
+            ..protocol.clone()
+        };
+        let bar = progress(
+            p.runs as u64,
+            &format!("grid {preset:?} fig3 |D starts| = {n_d}"),
+        );
+        let r = run_scenario(mdp, &contrasting, &p, &|| bar.inc(1))?;
+        bar.finish_and_clear();
+        let expert = r.reference["success_policy"].v_d_test;
+        let gaps: BTreeMap<String, Stat> = LEARNERS
+            .iter()
+            .map(|l| {
+                let g: Vec<f64> = r.learners[*l]
+                    .per_run_final
+                    .iter()
+                    .map(|f| expert - f.v_d_test)
+                    .collect();
+                (l.to_string(), Stat::of(&g))
+            })
+            .collect();
+        fig3.insert(n_d, gaps);
+    }
+
+    // Figure 4: reward maps with the obstacle static at (2, 2).
+    let c = &results["contrasting"];
+    let mean_w = |ws: &[Vec<f64>]| -> Vec<f64> {
+        let k = ws[0].len();
+        (0..k)
+            .map(|i| ws.iter().map(|w| w[i]).sum::<f64>() / ws.len() as f64)
+            .collect()
+    };
+    let w_irl = mean_w(&c.learners["irl"].final_weights);
+    let ann = &c.learners["irlf_annealed"];
+    let w_irlf: Vec<f64> = mean_w(&ann.final_weights)
+        .iter()
+        .zip(mean_w(&ann.final_weights_failure))
+        .map(|(a, b)| a + b)
+        .collect();
+    let map = |w: &[f64]| -> Vec<Vec<f64>> {
+        (0..grid.size)
+            .map(|y| {
+                (0..grid.size)
+                    .map(|x| {
+                        let s = grid.encode(domains_grid::State {
+                            robot: (x, y),
+                            obstacle: (2, 2),
+                            motion: 0,
+                        });
+                        grid.active_features(s).iter().map(|&k| w[k as usize]).sum()
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let maps = [
+        ("w_D* (true success reward)", map(&c.config.w_d)),
+        ("w_F* (true failure reward)", map(&c.config.w_f)),
+        ("IRL: w_D", map(&w_irl)),
+        ("IRLF annealed: w_D + w_F", map(&w_irlf)),
+    ];
+    let dip = |m: &Vec<Vec<f64>>| {
+        // Mean reward at the obstacle and its 4 neighbours minus the mean elsewhere.
+        let (mut near, mut nn, mut far, mut nf) = (0.0, 0, 0.0, 0);
+        for (y, row) in m.iter().enumerate() {
+            for (x, v) in row.iter().enumerate() {
+                if x.abs_diff(2) + y.abs_diff(2) <= 1 {
+                    near += v;
+                    nn += 1;
+                } else {
+                    far += v;
+                    nf += 1;
+                }
+            }
+        }
+        near / nn as f64 - far / nf as f64
+    };
+    let dips: Vec<f64> = maps.iter().map(|(_, m)| dip(m)).collect();
+
+    std::fs::create_dir_all(dir)?;
+    let mut extra = BTreeMap::new();
+    extra.insert(
+        "fig3".to_string(),
+        json!({
+            "scenario": "contrasting",
+            "runs": fig3_runs,
+            "n_train_f": protocol.n_train_f,
+            "quantity": "w_D* . mu~D_test - V_D,test after the last iteration (success policy's test value minus the learner's)",
+            "sizes": FIG3_SIZES,
+            "gap": fig3.iter().map(|(n, g)| (n.to_string(), json!(g))).collect::<serde_json::Map<_, _>>(),
+        }),
+    );
+    extra.insert(
+        "fig4".to_string(),
+        json!({
+            "scenario": "contrasting",
+            "obstacle": [2, 2],
+            "weights": "mean over runs of the final weights",
+            "maps": maps.iter().map(|(t, m)| json!({"title": t, "reward": m})).collect::<Vec<_>>(),
+            "obstacle_dip": maps.iter().zip(&dips).map(|((t, _), d)| (t.to_string(), json!(d))).collect::<serde_json::Map<_, _>>(),
+        }),
+    );
+    let mut notes = BTreeMap::new();
+    notes.insert("preset".to_string(), format!("{preset:?}"));
+    notes.insert(
+        "mode".to_string(),
+        if opts.full { "full" } else { "quick" }.to_string(),
+    );
+    notes.insert(
+        "planner".to_string(),
+        match preset {
+            Preset::Default => "exact finite-horizon time-indexed soft policies, h = 15, undiscounted, experts and learners".to_string(),
+            Preset::Authors => "stationary soft policies from 15 discounted sweeps applied at every step; gamma 0.9 for the experts (and their expectations), 0.95 for the learners".to_string(),
+        },
+    );
+    let summary = Summary {
+        domain: "grid".into(),
+        model: model_info(mdp),
+        scenarios: results.clone(),
+        notes,
+        extra,
+    };
+    write_outputs(dir, &summary)?;
+
+    // Figures.
+    let labels = [
+        ("irl", "IRL"),
+        ("irlf", "IRLF"),
+        ("irlf_annealed", "IRLF (annealed)"),
+    ];
+    let mut panels = Vec::new();
+    for metric in ["d", "f"] {
+        for (name, _, _) in SCENARIOS {
+            let r = &results[name];
+            let y = if metric == "d" {
+                "V_D,test"
+            } else {
+                "V_F,test"
+            };
+            panels.push(Panel {
+                title: format!("{name}: {y}"),
+                y_label: y,
+                curves: labels
+                    .iter()
+                    .map(|(k, label)| {
+                        let band = if metric == "d" {
+                            &r.learners[*k].v_d_test
+                        } else {
+                            &r.learners[*k].v_f_test
+                        };
+                        Curve {
+                            label,
+                            mean: &band.mean,
+                            sem: &band.sem,
+                        }
+                    })
+                    .collect(),
+                references: vec![
+                    (
+                        "success policy",
+                        if metric == "d" {
+                            r.reference["success_policy"].v_d_test
+                        } else {
+                            r.reference["success_policy"].v_f_test
+                        },
+                    ),
+                    (
+                        "failure policy",
+                        if metric == "d" {
+                            r.reference["failure_policy"].v_d_test
+                        } else {
+                            r.reference["failure_policy"].v_f_test
+                        },
+                    ),
+                ],
+            });
+        }
+    }
+    curves_png(&dir.join("fig2.png"), &panels, 2, 3)?;
+    let x_labels: Vec<String> = FIG3_SIZES.iter().map(|n| n.to_string()).collect();
+    let series: Vec<Series<'_>> = labels
+        .iter()
+        .map(|(k, label)| Series {
+            label,
+            points: FIG3_SIZES
+                .iter()
+                .map(|n| (fig3[n][*k].mean, fig3[n][*k].sem))
+                .collect(),
+        })
+        .collect();
+    errorbars_png(
+        &dir.join("fig3.png"),
+        "contrasting: expert value minus learner's V_D,test",
+        "initial states for D",
+        "w_D* . mu~D_test - V_D,test",
+        &x_labels,
+        &series,
+    )?;
+    let heat: Vec<Heatmap<'_>> = maps
+        .iter()
+        .map(|(t, m)| Heatmap {
+            title: t,
+            values: m.clone(),
+        })
+        .collect();
+    heatmaps_png(&dir.join("fig4.png"), &heat)?;
+
+    // Claims.
+    let claims = claims(&results, &fig3, &dips);
+    let mut section = experiment::claims_markdown(
+        &format!(
+            "Gridworld (section 4.1, Figures 2-4), preset `{}`: {} runs x {} iterations (Figure 3: {} runs)",
+            match preset {
+                Preset::Default => "default",
+                Preset::Authors => "authors",
+            },
+            protocol.runs,
+            protocol.iterations,
+            fig3_runs
+        ),
+        &claims,
+    );
+    section.push_str("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
+    for (name, r) in &results {
+        for l in LEARNERS {
+            let x = &r.learners[l];
+            section.push_str(&format!(
+                "| {name} | {l} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
+                x.finals.v_d_test.mean,
+                x.finals.v_d_test.sem,
+                x.finals.v_f_test.mean,
+                x.finals.v_f_test.sem,
+                x.total_variation_v_d.mean,
+                x.total_variation_v_d.sem
+            ));
+        }
+        section.push_str(&format!(
+            "| {name} | success policy | {:.3} | {:.3} | |\n| {name} | failure policy | {:.3} | {:.3} | |\n",
+            r.reference["success_policy"].v_d_test, r.reference["success_policy"].v_f_test, r.reference["failure_policy"].v_d_test, r.reference["failure_policy"].v_f_test
+        ));
+    }
+    section.push_str(&format!(
+        "\nFiles: `summary.json`, `curves.csv`, `fig2.png`, `fig3.png`, `fig4.png` in `{}`.\n",
+        dir.display()
+    ));
+    std::fs::write(dir.join("REPORT.md"), &section)?;
+    Ok(section)
+}
+
+fn claims(
+    results: &BTreeMap<String, ScenarioResult>,
+    fig3: &BTreeMap<usize, BTreeMap<String, Stat>>,
+    dips: &[f64],
+) -> Vec<Claim> {
+    let mut out = Vec::new();
+    let mut push = |source: &str, statement: String, (holds, measured): (bool, String)| {
+        out.push(Claim {
+            source: source.into(),
+            statement,
+            measured,
+            holds,
+        });
+    };
+    for (name, fig) in [
+        ("contrasting", "2a"),
+        ("overlapping", "2b"),
+        ("complementary", "2c"),
+    ] {
+        for l in ["irlf", "irlf_annealed"] {
+            push(
+                &format!("4.1, Fig. {fig}"),
+                format!("{name}: {l} above IRL on V_D,test"),
+                compare_final(&results[name], "v_d_test", l, "irl", true),
+            );
+        }
+    }
+    let comp = &results["complementary"];
+    for l in ["irlf", "irlf_annealed"] {
+        push(
+            "4.1, Fig. 2f",
+            format!("complementary: {l} below IRL on V_F,test"),
+            compare_final(comp, "v_f_test", l, "irl", false),
+        );
+        let v = comp.learners[l].finals.v_f_test;
+        let own = comp.reference["success_policy"].v_f_test;
+        push(
+            "4.1, Fig. 2f",
+            format!("complementary: {l}'s V_F,test below the successful data's own"),
+            (
+                v.mean < own,
+                format!(
+                    "{l} {:.4} ± {:.4} vs success policy {own:.4}",
+                    v.mean, v.sem
+                ),
+            ),
+        );
+    }
+    for (name, r) in results {
+        let a = r.learners["irlf_annealed"].total_variation_v_d;
+        let f = r.learners["irlf"].total_variation_v_d;
+        push(
+            "4.1, Fig. 2",
+            format!("{name}: annealed IRLF more stable than fixed-lambda IRLF (smaller total variation of V_D,test)"),
+            (a.mean < f.mean, format!("annealed {:.4} ± {:.4} vs fixed {:.4} ± {:.4}", a.mean, a.sem, f.mean, f.sem)),
+        );
+    }
+    for l in ["irlf", "irlf_annealed"] {
+        let all = fig3.values().all(|g| g[l].mean < g["irl"].mean);
+        let measured = fig3
+            .iter()
+            .map(|(n, g)| format!("{n}: {:.3} vs IRL {:.3}", g[l].mean, g["irl"].mean))
+            .collect::<Vec<_>>()
+            .join("; ");
+        push(
+            "4.1, Fig. 3",
+            format!("contrasting: {l}'s gap to the expert below IRL's at every number of D starts"),
+            (all, measured),
+        );
+    }
+    // dips: [w_D*, w_F*, IRL, IRLF annealed]
+    push(
+        "4.1, Fig. 4",
+        "IRLF's reward is low at and around the obstacle where IRL's is flat (dip = mean at the obstacle and its 4 neighbours minus mean elsewhere)".into(),
+        (dips[3] < 0.0 && dips[3] < dips[2], format!("dip IRLF {:.3}, IRL {:.3} (true w_D*: {:.3})", dips[3], dips[2], dips[0])),
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn finite_numbers(v: &serde_json::Value, path: &str) {
+        match v {
+            serde_json::Value::Number(n) => {
+                assert!(n.as_f64().is_some_and(f64::is_finite), "{path}")
+            }
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .for_each(|(i, x)| finite_numbers(x, &format!("{path}[{i}]"))),
+            serde_json::Value::Object(o) => o
+                .iter()
+                .for_each(|(k, x)| finite_numbers(x, &format!("{path}.{k}"))),
+            // serde_json writes NaN and infinities as null: only the one
+            // optional setting may be null.
+            serde_json::Value::Null => assert!(
+                path.ends_with("sampled_trajectories"),
+                "null (non-finite?) at {path}"
+            ),
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn quick_driver_writes_the_stable_keys_and_files() {
+        let dir = std::env::temp_dir().join(format!("grid-driver-{}", std::process::id()));
+        let opts = Options {
+            full: false,
+            runs: Some(2),
+            iterations: Some(4),
+            seed: 3,
+            out: Some(dir.clone()),
+            variant: Default::default(),
+            sampled: None,
+            preset: Some("default".into()),
+        };
+        let report = run(&opts, &dir).unwrap();
+        assert!(report.contains("| 4.1, Fig. 3 |"));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["model"]["n_states"], 3125);
+        assert_eq!(v["model"]["n_actions"], 5);
+        assert_eq!(v["model"]["n_features"], 20);
+        assert_eq!(v["model"]["nnz"], 15625);
+        for (name, _, _) in SCENARIOS {
+            let s = &v["scenarios"][name];
+            assert_eq!(s["config"]["horizon"], 15);
+            assert_eq!(s["config"]["test_states"].as_array().unwrap().len(), 100);
+            let runs = s["config"]["runs"].as_array().unwrap();
+            assert_eq!(runs.len(), 2);
+            assert!(runs
+                .iter()
+                .all(|r| r["train_states_d"].as_array().unwrap().len() == 5
+                    && r["train_states_f"].as_array().unwrap().len() == 5));
+            for p in ["success_policy", "failure_policy"] {
+                for m in ["v_d_test", "v_f_test"] {
+                    assert!(s["reference"][p][m].is_number());
+                }
+            }
+            for l in LEARNERS {
+                for m in ["v_d_test", "v_f_test"] {
+                    for k in ["mean", "sem"] {
+                        assert_eq!(
+                            s["learners"][l][m][k].as_array().unwrap().len(),
+                            4,
+                            "{name}.{l}.{m}.{k}"
+                        );
+                        assert!(s["learners"][l]["final"][m][k].is_number());
+                    }
+                }
+            }
+        }
+        assert_eq!(v["fig3"]["gap"].as_object().unwrap().len(), 4);
+        assert_eq!(v["fig4"]["maps"].as_array().unwrap().len(), 4);
+        finite_numbers(&v, "summary");
+        let csv = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 3 * 3 * 2 * 4);
+        for f in ["fig2.png", "fig3.png", "fig4.png", "REPORT.md"] {
+            assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 0, "{f}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
