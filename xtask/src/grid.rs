@@ -342,6 +342,21 @@ fn run_preset(
         ),
         &claims,
     );
+    section.push_str(&format!(
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at 0, fixed lambda {:.4}, annealed lambda {:?}, learners' planner {:?}, experts' planner {:?}, {} test and {} + {} training initial states, demonstrations {}. IRLF's closed-form w^F (eq. 38) is a saddle-point step, so its curves oscillate; the total variation below measures it.\n",
+        protocol.learning_rate,
+        protocol.lambda_fixed,
+        protocol.lambda_annealed,
+        protocol.plan,
+        protocol.expert_plan,
+        protocol.n_test,
+        protocol.n_train_d,
+        protocol.n_train_f,
+        match protocol.sampled_trajectories {
+            None => "exact (forward pass of the expert policy)".to_string(),
+            Some(n) => format!("{n} sampled trajectories per initial state"),
+        }
+    ));
     section.push_str("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
     for (name, r) in &results {
         for l in LEARNERS {

@@ -181,6 +181,20 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         ),
         &claims,
     );
+    section.push_str(&format!(
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at 0, fixed lambda {:.4}, annealed lambda {:?}, planner {:?}, {} test and {} + {} training initial states, demonstrations {}.\n",
+        protocol.learning_rate,
+        protocol.lambda_fixed,
+        protocol.lambda_annealed,
+        protocol.plan,
+        protocol.n_test,
+        protocol.n_train_d,
+        protocol.n_train_f,
+        match protocol.sampled_trajectories {
+            None => "exact (forward pass of the expert policy)".to_string(),
+            Some(n) => format!("{n} sampled trajectories per initial state"),
+        }
+    ));
     let r = &result.reference;
     section.push_str(&format!(
         "\nReference (original) policies on the test states: success policy V_D,test = {:.4}, V_F,test = {:.4}; failure policy V_D,test = {:.4}, V_F,test = {:.4}.\n",

@@ -326,3 +326,27 @@ fn bad_lambda_and_mismatched_failures_are_errors() {
         })
     ));
 }
+
+#[test]
+fn failed_trajectories_of_another_length_are_an_error() {
+    let s = setup(7);
+    let (t, phi) = (s.mdp.transition(), s.mdp.features());
+    let data = mdp_core::Dataset::new(
+        vec![mdp_core::Trajectory::new(vec![0, 1, 2], vec![0, 1, 2])],
+        30,
+        3,
+    )
+    .unwrap();
+    let f = Demonstrations::from_dataset(data, phi, 30, 3, 1.0).unwrap();
+    let e = Irlf::new(config(s.h, Lambda::Fixed(1.0)))
+        .fit(t, phi, &s.d, Some(Failures::new(phi, &f)))
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        IrlError::HorizonMismatch {
+            which: "failed",
+            expected: 6,
+            found: 3
+        }
+    ));
+}

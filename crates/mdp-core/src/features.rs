@@ -5,7 +5,9 @@
 //! - dense: a row-major `rows x K` array of reals (small models), viewable as
 //!   a `faer` matrix;
 //! - sparse binary: for each row, the sorted list of features that are `1`
-//!   (large models: a few active features per row, never an `S x K` array).
+//!   (large models: a few active features per row, never an `S x K` array);
+//! - sparse valued: the same with a real value per stored entry (a CSR
+//!   matrix, for example `scipy.sparse.csr_matrix` features).
 
 use serde::{Deserialize, Serialize};
 
@@ -48,6 +50,11 @@ enum Storage {
         indptr: Vec<usize>,
         indices: Vec<u32>,
     },
+    Sparse {
+        indptr: Vec<usize>,
+        indices: Vec<u32>,
+        values: Vec<f64>,
+    },
 }
 
 /// A validated feature map.
@@ -77,6 +84,11 @@ impl RawFeatureParts {
             Storage::SparseBinary { indptr, indices } => {
                 Features::sparse_binary(self.support, self.n_features, indptr, indices)
             }
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            } => Features::sparse(self.support, self.n_features, indptr, indices, values),
         }?;
         if f.rows != self.rows {
             return Err(MdpError::Length {
@@ -221,6 +233,56 @@ impl Features {
         Features::sparse_binary(support, n_features, indptr, indices)
     }
 
+    /// A sparse map with values: row `r` has `values[q]` at feature
+    /// `indices[q]` for `q` in `indptr[r]..indptr[r+1]` (strictly increasing
+    /// features), zero elsewhere. A map whose values are all one is stored as
+    /// sparse binary.
+    ///
+    /// # Errors
+    /// As [`Features::sparse_binary`], plus [`MdpError::IndicesValuesLength`]
+    /// and [`MdpError::BadFeatureValue`] for a NaN or infinity.
+    pub fn sparse(
+        support: Support,
+        n_features: usize,
+        indptr: Vec<usize>,
+        indices: Vec<u32>,
+        values: Vec<f64>,
+    ) -> Result<Self> {
+        if indices.len() != values.len() {
+            return Err(MdpError::IndicesValuesLength {
+                indices: indices.len(),
+                values: values.len(),
+            });
+        }
+        let structure = Features::sparse_binary(support, n_features, indptr, indices)?;
+        let Storage::SparseBinary { indptr, indices } = structure.storage else {
+            unreachable!("sparse_binary builds sparse binary storage")
+        };
+        if let Some(q) = values.iter().position(|v| !v.is_finite()) {
+            let row = indptr.partition_point(|&p| p <= q) - 1;
+            return Err(MdpError::BadFeatureValue {
+                row,
+                feature: indices[q] as usize,
+                value: values[q],
+            });
+        }
+        let storage = if values.iter().all(|&v| v == 1.0) {
+            Storage::SparseBinary { indptr, indices }
+        } else {
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            }
+        };
+        Ok(Features {
+            support,
+            rows: structure.rows,
+            n_features,
+            storage,
+        })
+    }
+
     /// Rows are states or state-actions.
     pub fn support(&self) -> Support {
         self.support
@@ -236,9 +298,9 @@ impl Features {
         self.n_features
     }
 
-    /// Whether the storage is sparse binary.
+    /// Whether the storage is sparse (binary or valued).
     pub fn is_sparse(&self) -> bool {
-        matches!(self.storage, Storage::SparseBinary { .. })
+        !matches!(self.storage, Storage::Dense { .. })
     }
 
     /// Checks that the map has the rows a model of `n_states x n_actions` needs.
@@ -298,6 +360,15 @@ impl Features {
                     f(k as usize, 1.0);
                 }
             }
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            } => {
+                for q in indptr[row]..indptr[row + 1] {
+                    f(indices[q] as usize, values[q]);
+                }
+            }
         }
     }
 
@@ -316,6 +387,13 @@ impl Features {
             Storage::SparseBinary { indptr, indices } => indices[indptr[row]..indptr[row + 1]]
                 .iter()
                 .map(|&k| w[k as usize])
+                .sum(),
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            } => (indptr[row]..indptr[row + 1])
+                .map(|q| values[q] * w[indices[q] as usize])
                 .sum(),
         }
     }
@@ -369,14 +447,18 @@ impl Features {
                 self.rows,
                 self.n_features,
             )),
-            Storage::SparseBinary { .. } => None,
+            Storage::SparseBinary { .. } | Storage::Sparse { .. } => None,
         }
     }
 
-    /// The sparse binary structure `(indptr, indices)`, or `None` for a dense map.
+    /// The sparse structure `(indptr, indices)` (binary or valued), or
+    /// `None` for a dense map.
     pub fn sparse_parts(&self) -> Option<(&[usize], &[u32])> {
         match &self.storage {
-            Storage::SparseBinary { indptr, indices } => Some((indptr, indices)),
+            Storage::SparseBinary { indptr, indices }
+            | Storage::Sparse {
+                indptr, indices, ..
+            } => Some((indptr, indices)),
             Storage::Dense { .. } => None,
         }
     }
@@ -386,6 +468,11 @@ impl Features {
         match &self.storage {
             Storage::Dense { values } => values.len() * 8,
             Storage::SparseBinary { indptr, indices } => indptr.len() * 8 + indices.len() * 4,
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            } => indptr.len() * 8 + indices.len() * 4 + values.len() * 8,
         }
     }
 }
@@ -481,5 +568,30 @@ mod tests {
         let m = dense.as_faer().unwrap();
         assert_eq!(m[(2, 3)], 1.0);
         assert!(sparse.as_faer().is_none());
+        // The same map with values: all ones is stored as binary; other
+        // values scale the reward.
+        let (ip, ix) = sparse.sparse_parts().unwrap();
+        let ones =
+            Features::sparse(Support::State, 4, ip.to_vec(), ix.to_vec(), vec![1.0; 6]).unwrap();
+        assert_eq!(ones, sparse);
+        let valued =
+            Features::sparse(Support::State, 4, ip.to_vec(), ix.to_vec(), vec![2.0; 6]).unwrap();
+        assert_eq!(valued.reward(&w).values, vec![5.0, -2.0, 7.0]);
+        let e = Features::sparse(
+            Support::State,
+            4,
+            ip.to_vec(),
+            ix.to_vec(),
+            vec![1.0, 1.0, f64::NAN, 1.0, 1.0, 1.0],
+        )
+        .unwrap_err();
+        assert!(matches!(
+            e,
+            MdpError::BadFeatureValue {
+                row: 1,
+                feature: 1,
+                ..
+            }
+        ));
     }
 }

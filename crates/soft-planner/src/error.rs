@@ -35,6 +35,16 @@ pub enum PlannerError {
         /// The policy's horizon.
         horizon: usize,
     },
+    /// A given policy row is not a probability distribution.
+    #[error("policy at step {step} (from 0), state {state} is not a distribution: entries must be finite and non-negative and sum to 1, they sum to {sum}")]
+    PolicyRow {
+        /// Step index.
+        step: usize,
+        /// State.
+        state: usize,
+        /// Row sum.
+        sum: f64,
+    },
     /// The model or the reward is malformed.
     #[error(transparent)]
     Model(#[from] mdp_core::MdpError),

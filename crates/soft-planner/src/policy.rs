@@ -45,6 +45,63 @@ impl Policy {
         }
     }
 
+    /// A policy from its probabilities (for example read from a file):
+    /// `h` step policies laid out `t * S * A + s * A + a`, or one stationary
+    /// policy. Every row must be a distribution (finite, non-negative,
+    /// summing to one within 1e-9). The values are unknown and set to 0.
+    ///
+    /// # Errors
+    /// [`mdp_core::MdpError::Length`] for a wrong size,
+    /// [`PlannerError::PolicyRow`] for a row that is not a distribution.
+    pub fn from_probs(
+        n_states: usize,
+        n_actions: usize,
+        horizon: usize,
+        stationary: bool,
+        probs: Vec<f64>,
+    ) -> Result<Self> {
+        use mdp_core::MdpError;
+        if horizon == 0 {
+            return Err(PlannerError::InvalidHorizon { horizon });
+        }
+        let steps = if stationary { 1 } else { horizon };
+        let expected = steps * n_states * n_actions;
+        if probs.len() != expected || n_actions == 0 {
+            return Err(MdpError::Length {
+                what: "policy probabilities",
+                expected,
+                found: probs.len(),
+            }
+            .into());
+        }
+        for (r, row) in probs.chunks_exact(n_actions).enumerate() {
+            let sum: f64 = row.iter().sum();
+            if row.iter().any(|p| !p.is_finite() || *p < 0.0) || (sum - 1.0).abs() > 1e-9 {
+                return Err(PlannerError::PolicyRow {
+                    step: r / n_states,
+                    state: r % n_states,
+                    sum,
+                });
+            }
+        }
+        Ok(Policy {
+            n_states,
+            n_actions,
+            horizon,
+            stationary,
+            probs,
+            values: vec![0.0; steps * n_states],
+            scratch: Vec::new(),
+            sweeps: 0,
+            residual: 0.0,
+        })
+    }
+
+    /// The stored probabilities (`h * S * A`, or `S * A` if stationary).
+    pub fn probs(&self) -> &[f64] {
+        &self.probs
+    }
+
     /// Number of states.
     pub fn n_states(&self) -> usize {
         self.n_states

@@ -321,3 +321,45 @@ fn invalid_requests_are_errors() {
     fn assert_send_sync<T: Send + Sync + 'static>() {}
     assert_send_sync::<PlannerError>();
 }
+
+#[test]
+fn policies_from_probabilities_are_validated() {
+    use soft_planner::Policy;
+    let p = Policy::from_probs(2, 2, 3, true, vec![0.5, 0.5, 1.0, 0.0]).unwrap();
+    assert_eq!(p.prob(2, 1, 0), 1.0);
+    assert!(matches!(
+        Policy::from_probs(2, 2, 2, false, vec![0.5; 8]).map(|p| p.horizon()),
+        Ok(2)
+    ));
+    assert!(matches!(
+        Policy::from_probs(2, 2, 1, true, vec![0.5, 0.5, 0.7, 0.2]).unwrap_err(),
+        PlannerError::PolicyRow {
+            step: 0,
+            state: 1,
+            ..
+        }
+    ));
+    assert!(matches!(
+        Policy::from_probs(
+            2,
+            2,
+            2,
+            false,
+            vec![0.5, 0.5, 0.5, 0.5, 0.5, 0.5, f64::NAN, 0.5]
+        )
+        .unwrap_err(),
+        PlannerError::PolicyRow {
+            step: 1,
+            state: 1,
+            ..
+        }
+    ));
+    assert!(matches!(
+        Policy::from_probs(2, 2, 1, true, vec![0.5; 3]).unwrap_err(),
+        PlannerError::Model(mdp_core::MdpError::Length {
+            expected: 4,
+            found: 3,
+            ..
+        })
+    ));
+}

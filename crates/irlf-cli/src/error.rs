@@ -1,0 +1,62 @@
+//! The error type of the `irlf` command and its exit codes.
+
+use std::path::PathBuf;
+
+/// Result alias.
+pub type Result<T, E = CliError> = std::result::Result<T, E>;
+
+/// What went wrong, with the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CliError {
+    /// A file is malformed or its content is invalid: exit code 2.
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, and where.
+        message: String,
+    },
+    /// Arguments that do not fit together: exit code 2.
+    #[error("{0}")]
+    Usage(String),
+    /// The model, data or settings were refused by the library: exit code 2.
+    #[error(transparent)]
+    Model(#[from] mdp_core::MdpError),
+    /// As [`CliError::Model`].
+    #[error(transparent)]
+    Learn(#[from] irl_maxent::IrlError),
+    /// As [`CliError::Model`].
+    #[error(transparent)]
+    Plan(#[from] soft_planner::PlannerError),
+    /// As [`CliError::Model`].
+    #[error(transparent)]
+    Expect(#[from] feature_expect::ExpectError),
+    /// Reading or writing a file failed: exit code 1.
+    #[error("i/o error on {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl CliError {
+    /// `2` for bad input or usage, `1` for anything else.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Io { .. } => 1,
+            _ => 2,
+        }
+    }
+
+    /// A [`CliError::Input`] for `path`.
+    pub fn input(path: &std::path::Path, message: impl Into<String>) -> Self {
+        CliError::Input {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+}

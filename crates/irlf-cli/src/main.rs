@@ -1,0 +1,472 @@
+//! The `irlf` command: inspect, plan, learn, evaluate and export MDP bundles
+//! written with NumPy/SciPy. Exit codes: 0 ok, 2 bad input or usage,
+//! 1 internal error (for example an unwritable output).
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand, ValueEnum};
+use feature_expect::{feature_expectations, value, ForwardPass};
+use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl};
+use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
+use irlf_cli::npz::{npz_bytes, write_atomic, Npz, Out};
+use irlf_cli::{CliError, Result};
+use mdp_core::{Mdp, Par, StartDistribution};
+use serde_json::json;
+use soft_planner::{PlanSpec, Policy, SoftPlanner};
+
+#[derive(Parser)]
+#[command(
+    name = "irlf",
+    version,
+    about = "MCE IRL and IRL from failure on NumPy/SciPy MDP bundles"
+)]
+struct Cli {
+    /// Machine-readable JSON on stdout.
+    #[arg(long, global = true)]
+    json: bool,
+    /// No progress bar.
+    #[arg(long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Algo {
+    Maxent,
+    Irlf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Domain {
+    Grid,
+    Factory,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a bundle and print its sizes.
+    Inspect { mdp: PathBuf },
+    /// Soft value iteration and a forward pass.
+    Plan {
+        mdp: PathBuf,
+        #[arg(long)]
+        weights: PathBuf,
+        #[arg(long)]
+        horizon: usize,
+        #[arg(long, default_value_t = 1.0)]
+        discount: f64,
+        /// A stationary policy from `horizon` discounted sweeps.
+        #[arg(long)]
+        stationary: bool,
+        /// Start distribution (.npy (S,) or JSON list of states); uniform if absent.
+        #[arg(long)]
+        start: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// MCE IRL or IRLF from demonstrations.
+    Learn {
+        mdp: PathBuf,
+        #[arg(long)]
+        success: PathBuf,
+        #[arg(long)]
+        failure: Option<PathBuf>,
+        #[arg(long, value_enum, default_value_t = Algo::Maxent)]
+        algo: Algo,
+        #[arg(long)]
+        horizon: usize,
+        #[arg(long, default_value_t = 100)]
+        iterations: usize,
+        #[arg(long, default_value_t = 0.1)]
+        step: f64,
+        #[arg(long, default_value_t = 1.0 / 0.9)]
+        lambda: f64,
+        /// Anneal lambda by this factor per iteration (IRLF).
+        #[arg(long)]
+        lambda_decay: Option<f64>,
+        #[arg(long)]
+        lambda_min: Option<f64>,
+        /// Stop when the feature mismatch is below this.
+        #[arg(long, default_value_t = 1e-6)]
+        tolerance: f64,
+        /// Random initial weights (uniform on [-0.1, 0.1]) from this seed; zeros if absent.
+        #[arg(long)]
+        seed: Option<u64>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The value w . mu of a policy from a start distribution.
+    Evaluate {
+        mdp: PathBuf,
+        #[arg(long)]
+        weights: PathBuf,
+        #[arg(long)]
+        policy: PathBuf,
+        #[arg(long)]
+        start: PathBuf,
+    },
+    /// Write a built-in domain as a bundle, with its ground-truth weights.
+    Export {
+        #[arg(value_enum)]
+        domain: Domain,
+        #[arg(long)]
+        scenario: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let json = cli.json;
+    match run(cli) {
+        Ok(()) => {}
+        Err(e) => {
+            if json {
+                println!(
+                    "{}",
+                    json!({"error": e.to_string(), "exit_code": e.exit_code()})
+                );
+            }
+            eprintln!("irlf: error: {e}");
+            std::process::exit(e.exit_code());
+        }
+    }
+}
+
+fn emit(json: bool, value: serde_json::Value, text: String) {
+    if json {
+        println!("{value}");
+    } else {
+        println!("{text}");
+    }
+}
+
+/// The policy array and its horizon (a stationary policy is applied for
+/// `horizon` steps).
+fn policy_arrays(p: &Policy) -> [Out; 2] {
+    let (s, a) = (p.n_states(), p.n_actions());
+    let policy = if p.is_stationary() {
+        Out::f64s("policy", &[s, a], p.probs())
+    } else {
+        Out::f64s("policy", &[p.horizon(), s, a], p.probs())
+    };
+    [policy, Out::i64s("horizon", &[], &[p.horizon() as i64])]
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let json = cli.json;
+    match cli.command {
+        Command::Inspect { mdp } => {
+            let m = read_bundle(&mdp)?;
+            let t = m.transition();
+            let phi = m.features();
+            let bytes = t.memory_bytes() + phi.memory_bytes();
+            emit(
+                json,
+                json!({"n_states": m.n_states(), "n_actions": m.n_actions(), "n_features": phi.n_features(), "nnz": t.nnz(),
+                       "features": if phi.is_sparse() { "sparse" } else { "dense" }, "support": phi.support().name(), "memory_bytes": bytes, "valid": true}),
+                format!(
+                    "{}: valid\n  states {}\n  actions {}\n  features {} ({}, {})\n  transition non-zeros {}\n  memory {:.1} MB",
+                    mdp.display(), m.n_states(), m.n_actions(), phi.n_features(), if phi.is_sparse() { "sparse" } else { "dense" }, phi.support().name(), t.nnz(), bytes as f64 / 1e6
+                ),
+            );
+        }
+        Command::Plan {
+            mdp,
+            weights,
+            horizon,
+            discount,
+            stationary,
+            start,
+            out,
+        } => {
+            let m = read_bundle(&mdp)?;
+            let w = read_weights(&weights, m.features())?;
+            let spec = if stationary {
+                PlanSpec::stationary(horizon, discount, horizon)
+            } else {
+                PlanSpec::time_indexed(horizon).with_discount(discount)
+            };
+            let pi = SoftPlanner::new(spec, Par::Rayon)
+                .plan(m.transition(), &m.features().reward(&w))?;
+            let start = match start {
+                Some(p) => read_start(&p, m.n_states())?,
+                None => StartDistribution::uniform(m.n_states()),
+            };
+            let occ =
+                ForwardPass::new(Par::Rayon).occupancy(m.transition(), &pi, &[&start], discount)?;
+            let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
+            let visitation = occ.state_action(0);
+            let mut arrays: Vec<Out> = policy_arrays(&pi).into_iter().collect();
+            arrays.extend([
+                Out::f64s("state_action_visitation", &[visitation.len()], &visitation),
+                Out::f64s("feature_expectations", &[mu.len()], &mu),
+            ]);
+            write_atomic(&out, &npz_bytes(&arrays))?;
+            let v = value(&w, &mu);
+            emit(
+                json,
+                json!({"out": out, "value": v, "feature_expectations": mu}),
+                format!("wrote {} (value w . mu = {v})", out.display()),
+            );
+        }
+        Command::Learn {
+            mdp,
+            success,
+            failure,
+            algo,
+            horizon,
+            iterations,
+            step,
+            lambda,
+            lambda_decay,
+            lambda_min,
+            tolerance,
+            seed,
+            out,
+        } => {
+            let m = read_bundle(&mdp)?;
+            let (s_n, a_n) = (m.n_states(), m.n_actions());
+            let phi = m.features();
+            let d =
+                Demonstrations::from_dataset(read_demos(&success, s_n, a_n)?, phi, s_n, a_n, 1.0)?;
+            let f = match &failure {
+                Some(p) => Some(Demonstrations::from_dataset(
+                    read_demos(p, s_n, a_n)?,
+                    phi,
+                    s_n,
+                    a_n,
+                    1.0,
+                )?),
+                None => None,
+            };
+            if matches!(algo, Algo::Irlf) && f.is_none() {
+                return Err(CliError::Usage("--algo irlf needs --failure".into()));
+            }
+            if matches!(algo, Algo::Maxent) && f.is_some() {
+                return Err(CliError::Usage(
+                    "--failure is only used by --algo irlf".into(),
+                ));
+            }
+            let learn = LearnConfig {
+                learning_rate: step,
+                max_iterations: iterations,
+                tolerance,
+                initial_weights: match seed {
+                    Some(seed) => InitialWeights::Random { seed, scale: 0.1 },
+                    None => InitialWeights::Zeros,
+                },
+                ..LearnConfig::new(horizon)
+            };
+            let bar = progress(cli.quiet, iterations as u64);
+            let mut observer = |_: &IterationView<'_>| bar.inc(1);
+            let fit = match (algo, &f) {
+                (Algo::Irlf, Some(f)) => {
+                    let schedule = match (lambda_decay, lambda_min) {
+                        (Some(decay), min) => Lambda::Annealed {
+                            initial: lambda,
+                            decay,
+                            min: min.unwrap_or(lambda),
+                        },
+                        (None, None) => Lambda::Fixed(lambda),
+                        (None, Some(_)) => {
+                            return Err(CliError::Usage("--lambda-min needs --lambda-decay".into()))
+                        }
+                    };
+                    Irlf::new(IrlfConfig {
+                        learn,
+                        lambda: schedule,
+                    })
+                    .fit_with(
+                        m.transition(),
+                        phi,
+                        &d,
+                        Some(Failures::new(phi, f)),
+                        &[],
+                        &mut observer,
+                    )?
+                }
+                _ => MaxEntIrl::new(learn).fit_with(m.transition(), phi, &d, &[], &mut observer)?,
+            };
+            bar.finish_and_clear();
+            let occ = ForwardPass::new(Par::Rayon).occupancy(
+                m.transition(),
+                &fit.policy,
+                &[d.start()],
+                1.0,
+            )?;
+            let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
+            let visitation = occ.state_action(0);
+            let mut arrays: Vec<Out> = policy_arrays(&fit.policy).into_iter().collect();
+            arrays.extend([
+                Out::f64s("state_action_visitation", &[visitation.len()], &visitation),
+                Out::f64s("feature_expectations", &[mu.len()], &mu),
+                Out::f64s("weights", &[fit.weights.len()], &fit.weights),
+            ]);
+            if let Some(wf) = &fit.weights_failure {
+                arrays.push(Out::f64s("weights_failure", &[wf.len()], wf));
+            }
+            write_atomic(&out, &npz_bytes(&arrays))?;
+            let summary = json!({
+                "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
+                "stop": format!("{:?}", fit.stop),
+                "iterations": fit.history.len(),
+                "weights": fit.weights,
+                "weights_failure": fit.weights_failure,
+                "mu_tilde_success": d.mu_tilde(),
+                "mu_policy_success": mu,
+                "history": fit.history,
+            });
+            let summary_path = out.with_extension("json");
+            write_atomic(
+                &summary_path,
+                serde_json::to_string_pretty(&summary)
+                    .expect("serialisable")
+                    .as_bytes(),
+            )?;
+            let last = fit.history.last().expect("at least one iteration");
+            emit(
+                json,
+                json!({"out": out, "summary": summary_path, "iterations": fit.history.len(), "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
+                format!(
+                    "wrote {} and {} after {} iterations ({:?}; feature mismatch {:.3e})",
+                    out.display(),
+                    summary_path.display(),
+                    fit.history.len(),
+                    fit.stop,
+                    last.feature_mismatch
+                ),
+            );
+        }
+        Command::Evaluate {
+            mdp,
+            weights,
+            policy,
+            start,
+        } => {
+            let m = read_bundle(&mdp)?;
+            let w = read_weights(&weights, m.features())?;
+            let pi = read_policy(&policy, &m)?;
+            let start = read_start(&start, m.n_states())?;
+            let occ =
+                ForwardPass::new(Par::Rayon).occupancy(m.transition(), &pi, &[&start], 1.0)?;
+            let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
+            let v = value(&w, &mu);
+            emit(
+                json,
+                json!({"value": v, "feature_expectations": mu, "horizon": pi.horizon()}),
+                format!("{v}"),
+            );
+        }
+        Command::Export {
+            domain,
+            scenario,
+            out,
+        } => {
+            let (m, w_d, w_f, name) = match domain {
+                Domain::Grid => {
+                    let name = scenario.unwrap_or_else(|| "contrasting".into());
+                    let (_, d, f) = domains_grid::SCENARIOS
+                        .iter()
+                        .find(|(n, _, _)| *n == name)
+                        .ok_or_else(|| CliError::Usage(format!("unknown grid scenario `{name}` (contrasting, overlapping, complementary)")))?;
+                    let g = domains_grid::Grid::default();
+                    (
+                        g.build()?,
+                        domains_grid::weights(d, g.size)?,
+                        domains_grid::weights(f, g.size)?,
+                        name,
+                    )
+                }
+                Domain::Factory => {
+                    if let Some(s) = scenario.filter(|s| s != "factory") {
+                        return Err(CliError::Usage(format!(
+                            "the factory domain has one scenario, `factory`, not `{s}`"
+                        )));
+                    }
+                    (
+                        domains_factory::build(Default::default())?,
+                        domains_factory::W_D.to_vec(),
+                        domains_factory::W_F.to_vec(),
+                        "factory".into(),
+                    )
+                }
+            };
+            let mut arrays = bundle_arrays(&m);
+            arrays.push(Out::f64s("w_d", &[w_d.len()], &w_d));
+            arrays.push(Out::f64s("w_f", &[w_f.len()], &w_f));
+            write_atomic(&out, &npz_bytes(&arrays))?;
+            emit(
+                json,
+                json!({"out": out, "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions()}),
+                format!(
+                    "wrote {} ({name}: {} states, {} actions, with w_d and w_f)",
+                    out.display(),
+                    m.n_states(),
+                    m.n_actions()
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+fn progress(quiet: bool, n: u64) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(n);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "learning [{bar:30}] {pos}/{len} iterations ({elapsed})",
+        )
+        .expect("valid template"),
+    );
+    bar
+}
+
+fn read_policy(path: &Path, m: &Mdp) -> Result<Policy> {
+    let mut npz = Npz::open(path)?;
+    let p = npz.f64s("policy")?;
+    let p = npz.require("policy", p)?;
+    let (s_n, a_n) = (m.n_states(), m.n_actions());
+    let (h, stationary) =
+        match p.shape.as_slice() {
+            [h, s, a] if *s == s_n && *a == a_n => (*h, false),
+            [s, a] if *s == s_n && *a == a_n => (1, true),
+            other => return Err(CliError::input(
+                path,
+                format!(
+                    "`policy` has shape {other:?}; expected (h, {s_n}, {a_n}) or ({s_n}, {a_n})"
+                ),
+            )),
+        };
+    // A stationary policy is applied for `horizon` steps (written by `plan`
+    // and `learn`); without it, for one step.
+    let h = if stationary && npz.has("horizon") {
+        let h = npz.scalar("horizon")?;
+        if h < 1 {
+            return Err(CliError::input(
+                path,
+                format!("`horizon` = {h} must be at least 1"),
+            ));
+        }
+        h as usize
+    } else {
+        h
+    };
+    Policy::from_probs(s_n, a_n, h, stationary, p.data)
+        .map_err(|e| CliError::input(path, e.to_string()))
+}

@@ -1,0 +1,454 @@
+//! The `irlf` command end to end, every kind of bad input, and a property
+//! test that mutated bundles load as the original or fail cleanly.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use irlf_cli::bundle::{bundle_arrays, bundle_from_bytes};
+use irlf_cli::npz::{npz_bytes, Npz, Out};
+use mdp_core::SyntheticMdp;
+use proptest::prelude::*;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "irlf-cli-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn irlf(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_irlf"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// A valid 2-state, 2-action bundle: rows (0,0) -> 0, (0,1) -> {0: .2, 1: .8},
+/// (1,0) -> 1, (1,1) -> {0: .5, 1: .5}; one dense feature "in state 1".
+fn arrays() -> Vec<Out> {
+    vec![
+        Out::i64s("n_states", &[], &[2]),
+        Out::i64s("n_actions", &[], &[2]),
+        Out::i64s("transition_indptr", &[5], &[0, 1, 3, 4, 6]),
+        Out::i32s("transition_indices", &[6], &[0, 0, 1, 1, 0, 1]),
+        Out::f64s("transition_data", &[6], &[1.0, 0.2, 0.8, 1.0, 0.5, 0.5]),
+        Out::f64s("features", &[2, 1], &[0.0, 1.0]),
+    ]
+}
+
+fn replace(mut a: Vec<Out>, name: &str, with: Option<Out>) -> Vec<Out> {
+    let i = a.iter().position(|o| o_name(o) == name).unwrap();
+    match with {
+        Some(o) => a[i] = o,
+        None => {
+            a.remove(i);
+        }
+    }
+    a
+}
+
+fn o_name(o: &Out) -> String {
+    // The name is the file name inside the archive; recover it from the encoding.
+    let bytes = npz_bytes(std::slice::from_ref(o));
+    let npz = Npz::from_bytes(bytes, Path::new("x")).unwrap();
+    npz.names()[0].clone()
+}
+
+fn load(a: &[Out]) -> Result<mdp_core::Mdp, irlf_cli::CliError> {
+    bundle_from_bytes(npz_bytes(a), Path::new("bad.npz"))
+}
+
+fn err(a: &[Out]) -> String {
+    let e = load(a).unwrap_err();
+    assert_eq!(e.exit_code(), 2, "{e}");
+    e.to_string()
+}
+
+#[test]
+fn a_valid_bundle_loads() {
+    let m = load(&arrays()).unwrap();
+    assert_eq!(
+        (m.n_states(), m.n_actions(), m.transition().nnz()),
+        (2, 2, 6)
+    );
+    assert_eq!(m.transition().prob(0, 1, 1), 0.8);
+}
+
+#[test]
+fn every_bad_input_is_a_clear_error() {
+    let cases: Vec<(Vec<Out>, &str)> = vec![
+        (
+            replace(arrays(), "transition_data", None),
+            "missing array `transition_data`",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_data",
+                Some(Out::raw("transition_data", "<f4", &[6], vec![0; 24])),
+            ),
+            "dtype <f4; expected float64",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indices",
+                Some(Out::f64s("transition_indices", &[6], &[0.0; 6])),
+            ),
+            "expected an integer type",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indptr",
+                Some(Out::i64s("transition_indptr", &[4], &[0, 1, 3, 6])),
+            ),
+            "`transition_indptr` has shape (4,), expected (5,)",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indptr",
+                Some(Out::i64s("transition_indptr", &[5], &[0, 3, 1, 4, 6])),
+            ),
+            "not monotone at row 1",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indptr",
+                Some(Out::i64s("transition_indptr", &[5], &[0, 1, 3, 4, 5])),
+            ),
+            "indptr ends at 5 but there are 6",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indices",
+                Some(Out::i32s("transition_indices", &[6], &[0, 0, 7, 1, 0, 1])),
+            ),
+            "(state 0, action 1) names successor 7",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_indices",
+                Some(Out::i32s("transition_indices", &[6], &[0, 0, -1, 1, 0, 1])),
+            ),
+            "`transition_indices`[2] = -1",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_data",
+                Some(Out::f64s(
+                    "transition_data",
+                    &[6],
+                    &[1.0, -0.2, 1.2, 1.0, 0.5, 0.5],
+                )),
+            ),
+            "= -0.2 is not a finite non-negative probability",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_data",
+                Some(Out::f64s(
+                    "transition_data",
+                    &[6],
+                    &[1.0, f64::NAN, 0.8, 1.0, 0.5, 0.5],
+                )),
+            ),
+            "NaN is not a finite non-negative probability",
+        ),
+        (
+            replace(
+                arrays(),
+                "transition_data",
+                Some(Out::f64s(
+                    "transition_data",
+                    &[6],
+                    &[1.0, 0.2, 0.8, 0.9, 0.5, 0.5],
+                )),
+            ),
+            "(state 1, action 0) sums to 0.9",
+        ),
+        (
+            replace(
+                arrays(),
+                "n_actions",
+                Some(Out::i64s("n_actions", &[], &[3])),
+            ),
+            "expected (7,) (S*A + 1",
+        ),
+        (
+            replace(
+                arrays(),
+                "features",
+                Some(Out::f64s("features", &[3, 1], &[0.0, 1.0, 0.0])),
+            ),
+            "features have 3 rows; expected S = 2",
+        ),
+        (replace(arrays(), "features", None), "missing features"),
+        (
+            replace(
+                arrays(),
+                "n_states",
+                Some(Out::f64s("n_states", &[], &[2.0])),
+            ),
+            "expected an integer type",
+        ),
+        (
+            replace(
+                arrays(),
+                "n_states",
+                Some(Out::i64s("n_states", &[2], &[2, 2])),
+            ),
+            "must be an integer scalar",
+        ),
+    ];
+    for (a, want) in cases {
+        let msg = err(&a);
+        assert!(msg.contains(want), "expected `{want}` in `{msg}`");
+        assert!(msg.starts_with("bad.npz"), "{msg}");
+    }
+}
+
+#[test]
+fn truncated_and_flipped_files_are_errors() {
+    let bytes = npz_bytes(&arrays());
+    for cut in [0, 10, bytes.len() / 3, bytes.len() / 2, bytes.len() - 5] {
+        let e = bundle_from_bytes(bytes[..cut].to_vec(), Path::new("cut.npz")).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+    }
+    // A flipped byte inside an array's data is caught by the zip CRC-32.
+    let needle = 0.8f64.to_le_bytes();
+    let pos = bytes.windows(8).position(|w| w == needle).unwrap();
+    let mut flipped = bytes.clone();
+    flipped[pos + 3] ^= 0x10;
+    let e = bundle_from_bytes(flipped, Path::new("flip.npz")).unwrap_err();
+    assert!(e.to_string().contains("transition_data"), "{e}");
+}
+
+#[test]
+fn sparse_features_and_int32_or_int64_indices() {
+    let mdp = SyntheticMdp {
+        dense_features: false,
+        ..SyntheticMdp::small(30, 3, 6, 4)
+    }
+    .build()
+    .unwrap();
+    let a = bundle_arrays(&mdp);
+    assert_eq!(load(&a).unwrap(), mdp);
+    let dense = SyntheticMdp::small(30, 3, 6, 4).build().unwrap();
+    assert_eq!(load(&bundle_arrays(&dense)).unwrap(), dense);
+    // CSR features without n_features: a clear error.
+    let e = err(&replace(bundle_arrays(&mdp), "n_features", None));
+    assert!(e.contains("n_features"), "{e}");
+}
+
+fn write(path: &Path, a: &[Out]) {
+    std::fs::write(path, npz_bytes(a)).unwrap();
+}
+
+#[test]
+fn commands_end_to_end() {
+    let d = dir();
+    let mdp_path = d.join("factory.npz");
+    let (code, out, e) = irlf(&["export", "factory", "--out", mdp_path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{e}");
+    assert!(out.contains("512 states"));
+    let (code, out, _) = irlf(&["inspect", mdp_path.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["nnz"], 7872);
+
+    // plan with w_D*, uniform start: the specification's sanity value 9.194.
+    let w = d.join("w.json");
+    std::fs::write(&w, serde_json::to_string(&domains_factory::W_D).unwrap()).unwrap();
+    let plan = d.join("plan.npz");
+    let (code, out, e) = irlf(&[
+        "plan",
+        mdp_path.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--horizon",
+        "15",
+        "--out",
+        plan.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!((v["value"].as_f64().unwrap() - 9.194).abs() < 5e-4);
+    let mut npz = Npz::open(&plan).unwrap();
+    assert_eq!(
+        npz.f64s("policy").unwrap().unwrap().shape,
+        vec![15, 512, 10]
+    );
+    assert_eq!(
+        npz.f64s("state_action_visitation").unwrap().unwrap().shape,
+        vec![5120]
+    );
+
+    // evaluate the written policy from the uniform start gives the same value.
+    let start = d.join("start.json");
+    std::fs::write(
+        &start,
+        serde_json::to_string(&(0..512).collect::<Vec<u32>>()).unwrap(),
+    )
+    .unwrap();
+    let (code, out, e) = irlf(&[
+        "evaluate",
+        mdp_path.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--policy",
+        plan.to_str().unwrap(),
+        "--start",
+        start.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{e}");
+    assert!((out.trim().parse::<f64>().unwrap() - v["value"].as_f64().unwrap()).abs() < 1e-12);
+
+    // learn from JSONL demonstrations.
+    let demos = d.join("d.jsonl");
+    let lines: Vec<String> = (0..20)
+        .map(|i| {
+            let s: Vec<u32> = (0..15).map(|t| (i * 7 + t * 3) % 512).collect();
+            let a: Vec<u32> = (0..15).map(|t| (i + t) % 10).collect();
+            serde_json::json!({"states": s, "actions": a}).to_string()
+        })
+        .collect();
+    std::fs::write(&demos, lines.join("\n")).unwrap();
+    let learned = d.join("learned.npz");
+    let (code, _, e) = irlf(&[
+        "learn",
+        mdp_path.to_str().unwrap(),
+        "--success",
+        demos.to_str().unwrap(),
+        "--failure",
+        demos.to_str().unwrap(),
+        "--algo",
+        "irlf",
+        "--horizon",
+        "15",
+        "--iterations",
+        "5",
+        "--out",
+        learned.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let mut npz = Npz::open(&learned).unwrap();
+    assert_eq!(npz.f64s("weights").unwrap().unwrap().shape, vec![5]);
+    assert_eq!(npz.f64s("weights_failure").unwrap().unwrap().shape, vec![5]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(learned.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["history"].as_array().unwrap().len(), 5);
+
+    // Bad demonstrations and usage: exit code 2 with the reason.
+    let bad = d.join("bad.jsonl");
+    for (text, want) in [
+        (
+            r#"{"states": [0, 9999], "actions": [0, 1]}"#,
+            "state 9999 out of range",
+        ),
+        (
+            r#"{"states": [0, 1], "actions": [0, 10]}"#,
+            "action 10 out of range",
+        ),
+        (
+            r#"{"states": [0, 1], "actions": [0]}"#,
+            "2 states but 1 actions",
+        ),
+        ("", "dataset is empty"),
+        ("{not json", "line 1"),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let (code, _, e) = irlf(&[
+            "learn",
+            mdp_path.to_str().unwrap(),
+            "--success",
+            bad.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--out",
+            learned.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{text}: {e}");
+        assert!(e.contains(want), "expected `{want}` in `{e}`");
+    }
+    let (code, _, e) = irlf(&[
+        "learn",
+        mdp_path.to_str().unwrap(),
+        "--success",
+        demos.to_str().unwrap(),
+        "--algo",
+        "irlf",
+        "--horizon",
+        "15",
+        "--out",
+        learned.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(e.contains("needs --failure"));
+    let (code, _, _) = irlf(&["plan", "--nonsense"]);
+    assert_eq!(code, 2);
+    let missing = d.join("missing.npz");
+    let (code, _, e) = irlf(&["inspect", missing.to_str().unwrap()]);
+    assert_eq!(code, 1, "{e}");
+
+    // A bundle with a bad row: exit 2 naming state, action and sum.
+    let badmdp = d.join("bad.npz");
+    write(
+        &badmdp,
+        &replace(
+            arrays(),
+            "transition_data",
+            Some(Out::f64s(
+                "transition_data",
+                &[6],
+                &[1.0, 0.2, 0.7, 1.0, 0.5, 0.5],
+            )),
+        ),
+    );
+    let (code, _, e) = irlf(&["inspect", badmdp.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(e.contains("(state 0, action 1) sums to 0.89"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Any truncation or up to three flipped bytes: the bundle loads as the
+    /// original (a flip in a field the reader ignores) or is an error.
+    #[test]
+    fn mutated_bundles_load_as_the_original_or_fail(cut in 0usize..2000, flips in proptest::collection::vec((0usize..100_000, 1u8..=255), 0..4)) {
+        let original = bundle_arrays(&SyntheticMdp::small(6, 2, 3, 1).build().unwrap());
+        let bytes = npz_bytes(&original);
+        let model = load(&original).unwrap();
+        let mut b = bytes.clone();
+        for (at, x) in &flips {
+            let i = at % b.len();
+            b[i] ^= x;
+        }
+        if !flips.is_empty() || cut < b.len() {
+            b.truncate(b.len().min(if flips.is_empty() { cut } else { b.len() }));
+        }
+        match bundle_from_bytes(b, Path::new("m.npz")) {
+            Ok(m) => prop_assert_eq!(m, model),
+            Err(e) => prop_assert_eq!(e.exit_code(), 2),
+        }
+    }
+}
