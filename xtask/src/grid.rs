@@ -378,7 +378,10 @@ fn run_preset(
     }
     section.push_str(&format!(
         "\nFiles: `summary.json`, `curves.csv`, `fig2.png`, `fig3.png`, `fig4.png` in `{}`.\n",
-        dir.display()
+        match preset {
+            Preset::Default => "grid/",
+            Preset::Authors => "grid/authors/",
+        }
     ));
     std::fs::write(dir.join("REPORT.md"), &section)?;
     Ok(section)
