@@ -442,17 +442,18 @@ fn read_policy(path: &Path, m: &Mdp) -> Result<Policy> {
     let p = npz.f64s("policy")?;
     let p = npz.require("policy", p)?;
     let (s_n, a_n) = (m.n_states(), m.n_actions());
-    let (h, stationary) =
-        match p.shape.as_slice() {
-            [h, s, a] if *s == s_n && *a == a_n => (*h, false),
-            [s, a] if *s == s_n && *a == a_n => (1, true),
-            other => return Err(CliError::input(
+    let (h, stationary) = match p.shape.as_slice() {
+        [h, s, a] if *s == s_n && *a == a_n => (*h, false),
+        [s, a] if *s == s_n && *a == a_n => (1, true),
+        other => {
+            return Err(CliError::input(
                 path,
                 format!(
                     "`policy` has shape {other:?}; expected (h, {s_n}, {a_n}) or ({s_n}, {a_n})"
                 ),
-            )),
-        };
+            ))
+        }
+    };
     // A stationary policy is applied for `horizon` steps (written by `plan`
     // and `learn`); without it, for one step.
     let h = if stationary && npz.has("horizon") {
