@@ -147,10 +147,8 @@ fn support_of(path: &Path, rows: usize, s_n: usize, a_n: usize) -> Result<Suppor
 /// # Errors
 /// As [`bundle_from_bytes`], or [`CliError::Io`].
 pub fn read_bundle(path: &Path) -> Result<Mdp> {
-    let bytes = std::fs::read(path).map_err(|source| CliError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
     bundle_from_bytes(bytes, path)
 }
 
@@ -221,10 +219,8 @@ fn is_json(path: &Path) -> bool {
 /// [`CliError::Input`] for another shape or type, non-finite or wrong length.
 pub fn read_weights(path: &Path, features: &Features) -> Result<Vec<f64>> {
     let w = if is_json(path) {
-        let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
         serde_json::from_str::<Vec<f64>>(&text)
             .map_err(|e| CliError::input(path, format!("expected a JSON list of numbers: {e}")))?
     } else {
@@ -250,10 +246,8 @@ pub fn read_weights(path: &Path, features: &Features) -> Result<Vec<f64>> {
 /// [`CliError::Input`] naming the problem.
 pub fn read_start(path: &Path, n_states: usize) -> Result<StartDistribution> {
     let r = if is_json(path) {
-        let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
         let states = serde_json::from_str::<Vec<u64>>(&text).map_err(|e| {
             CliError::input(path, format!("expected a JSON list of state indices: {e}"))
         })?;
@@ -324,10 +318,8 @@ pub fn read_demos(path: &Path, n_states: usize, n_actions: usize) -> Result<Data
             ));
         }
     } else {
-        let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
         for (i, line) in text
             .lines()
             .enumerate()

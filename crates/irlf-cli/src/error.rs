@@ -32,7 +32,8 @@ pub enum CliError {
     /// As [`CliError::Model`].
     #[error(transparent)]
     Expect(#[from] feature_expect::ExpectError),
-    /// Reading or writing a file failed: exit code 1.
+    /// Writing an output failed: exit code 1 (an unreadable input is
+    /// [`CliError::Input`]).
     #[error("i/o error on {path}: {source}")]
     Io {
         /// The file.

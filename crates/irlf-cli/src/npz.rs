@@ -45,10 +45,8 @@ impl Npz {
     /// [`CliError::Io`] if it cannot be read, [`CliError::Input`] if it is not
     /// a zip archive (truncated, corrupted, another format).
     pub fn open(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| CliError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
         Npz::from_bytes(bytes, path)
     }
 
@@ -287,10 +285,8 @@ impl Npz {
 /// # Errors
 /// [`CliError::Io`] or [`CliError::Input`].
 pub fn read_npy_f64(path: &Path) -> Result<Array<f64>> {
-    let bytes = std::fs::read(path).map_err(|source| CliError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
     let total = bytes.len() as u64;
     let npy = npyz::NpyFile::new(&bytes[..])
         .map_err(|e| CliError::input(path, format!("not a .npy file ({e})")))?;

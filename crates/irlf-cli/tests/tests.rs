@@ -406,6 +406,15 @@ fn commands_end_to_end() {
     assert_eq!(code, 2);
     let missing = d.join("missing.npz");
     let (code, _, e) = irlf(&["inspect", missing.to_str().unwrap()]);
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("cannot read the file"), "{e}");
+    // An output that cannot be written is an internal error: exit code 1.
+    let (code, _, e) = irlf(&[
+        "export",
+        "factory",
+        "--out",
+        d.join("no/such/dir/x.npz").to_str().unwrap(),
+    ]);
     assert_eq!(code, 1, "{e}");
 
     // A bundle with a bad row: exit 2 naming state, action and sum.
@@ -425,6 +434,36 @@ fn commands_end_to_end() {
     let (code, _, e) = irlf(&["inspect", badmdp.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(e.contains("(state 0, action 1) sums to 0.89"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn demonstrations_from_npz_and_jsonl_agree() {
+    let d = dir().join("demos");
+    std::fs::create_dir_all(&d).unwrap();
+    let npz = d.join("d.npz");
+    write(
+        &npz,
+        &[
+            Out::i64s("states", &[2, 3], &[0, 1, 1, 1, 0, 0]),
+            Out::i32s("actions", &[2, 3], &[1, 0, 0, 1, 1, 1]),
+        ],
+    );
+    let jsonl = d.join("d.jsonl");
+    std::fs::write(&jsonl, "{\"states\": [0, 1, 1], \"actions\": [1, 0, 0]}\n{\"states\": [1, 0, 0], \"actions\": [1, 1, 1]}\n").unwrap();
+    let a = irlf_cli::bundle::read_demos(&npz, 2, 2).unwrap();
+    let b = irlf_cli::bundle::read_demos(&jsonl, 2, 2).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.len(), 2);
+    write(
+        &npz,
+        &[
+            Out::i64s("states", &[2, 3], &[0, 1, 1, 1, 0, 0]),
+            Out::i32s("actions", &[3, 2], &[1, 0, 0, 1, 1, 1]),
+        ],
+    );
+    let e = irlf_cli::bundle::read_demos(&npz, 2, 2).unwrap_err();
+    assert!(e.to_string().contains("must both have shape (N, h)"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
 
