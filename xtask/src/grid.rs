@@ -15,8 +15,8 @@ use mdp_core::Mdp;
 use serde_json::json;
 use soft_planner::PlanSpec;
 
-use crate::figures::{curves_png, errorbars_png, heatmaps_png, Curve, Heatmap, Panel, Series};
-use crate::reproduce::{model_info, progress, Options};
+use crate::figures::{curves_png, errorbars_png, heatmaps_png, Heatmap, Series};
+use crate::reproduce::{model_info, progress, settings_line, value_panel, Options};
 
 /// Numbers of D's initial states in Figure 3.
 const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
@@ -251,51 +251,9 @@ fn run_preset(
         ("irlf_annealed", "IRLF (annealed)"),
     ];
     let mut panels = Vec::new();
-    for metric in ["d", "f"] {
+    for failure in [false, true] {
         for (name, _, _) in SCENARIOS {
-            let r = &results[name];
-            let y = if metric == "d" {
-                "V_D,test"
-            } else {
-                "V_F,test"
-            };
-            panels.push(Panel {
-                title: format!("{name}: {y}"),
-                y_label: y,
-                curves: labels
-                    .iter()
-                    .map(|(k, label)| {
-                        let band = if metric == "d" {
-                            &r.learners[*k].v_d_test
-                        } else {
-                            &r.learners[*k].v_f_test
-                        };
-                        Curve {
-                            label,
-                            mean: &band.mean,
-                            sem: &band.sem,
-                        }
-                    })
-                    .collect(),
-                references: vec![
-                    (
-                        "success policy",
-                        if metric == "d" {
-                            r.reference["success_policy"].v_d_test
-                        } else {
-                            r.reference["success_policy"].v_f_test
-                        },
-                    ),
-                    (
-                        "failure policy",
-                        if metric == "d" {
-                            r.reference["failure_policy"].v_d_test
-                        } else {
-                            r.reference["failure_policy"].v_f_test
-                        },
-                    ),
-                ],
-            });
+            panels.push(value_panel(name, &results[name], failure));
         }
     }
     curves_png(&dir.join("fig2.png"), &panels, 2, 3)?;
@@ -342,21 +300,8 @@ fn run_preset(
         ),
         &claims,
     );
-    section.push_str(&format!(
-        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at 0, fixed lambda {:.4}, annealed lambda {:?}, learners' planner {:?}, experts' planner {:?}, {} test and {} + {} training initial states, demonstrations {}. IRLF's closed-form w^F (eq. 38) is a saddle-point step, so its curves oscillate; the total variation below measures it.\n",
-        protocol.learning_rate,
-        protocol.lambda_fixed,
-        protocol.lambda_annealed,
-        protocol.plan,
-        protocol.expert_plan,
-        protocol.n_test,
-        protocol.n_train_d,
-        protocol.n_train_f,
-        match protocol.sampled_trajectories {
-            None => "exact (forward pass of the expert policy)".to_string(),
-            Some(n) => format!("{n} sampled trajectories per initial state"),
-        }
-    ));
+    section.push_str(&settings_line(&protocol));
+    section.push_str("IRLF's closed-form w^F (eq. 38) is a saddle-point step, so its curves oscillate; the total variation below measures it.\n");
     section.push_str("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
     for (name, r) in &results {
         for l in LEARNERS {

@@ -181,20 +181,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         ),
         &claims,
     );
-    section.push_str(&format!(
-        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at 0, fixed lambda {:.4}, annealed lambda {:?}, planner {:?}, {} test and {} + {} training initial states, demonstrations {}.\n",
-        protocol.learning_rate,
-        protocol.lambda_fixed,
-        protocol.lambda_annealed,
-        protocol.plan,
-        protocol.n_test,
-        protocol.n_train_d,
-        protocol.n_train_f,
-        match protocol.sampled_trajectories {
-            None => "exact (forward pass of the expert policy)".to_string(),
-            Some(n) => format!("{n} sampled trajectories per initial state"),
-        }
-    ));
+    section.push_str(&settings_line(&protocol));
     let r = &result.reference;
     section.push_str(&format!(
         "\nReference (original) policies on the test states: success policy V_D,test = {:.4}, V_F,test = {:.4}; failure policy V_D,test = {:.4}, V_F,test = {:.4}.\n",
@@ -259,24 +246,34 @@ fn factory_claims(r: &ScenarioResult) -> Vec<Claim> {
     claims
 }
 
-/// The two-panel figure of one scenario: V_D,test and V_F,test over
-/// iterations, mean ± s.e.m., with the reference policies as dashed lines.
-fn fig_curves(path: &Path, title: &str, r: &ScenarioResult) -> Result<()> {
-    let labels = [
+/// One panel of a value curve: `V_D,test` (or `V_F,test` if `failure`)
+/// over iterations for the three learners, mean ± s.e.m., with the two
+/// reference policies as dashed lines.
+pub fn value_panel<'a>(title: &str, r: &'a ScenarioResult, failure: bool) -> Panel<'a> {
+    const LABELS: [(&str, &str); 3] = [
         ("irl", "IRL"),
         ("irlf", "IRLF"),
         ("irlf_annealed", "IRLF (annealed)"),
     ];
-    let panel = |metric: &str, y: &'static str| Panel {
+    let y = if failure { "V_F,test" } else { "V_D,test" };
+    let pick = |p: &str| {
+        let x = &r.reference[p];
+        if failure {
+            x.v_f_test
+        } else {
+            x.v_d_test
+        }
+    };
+    Panel {
         title: format!("{title}: {y}"),
         y_label: y,
-        curves: labels
+        curves: LABELS
             .iter()
             .map(|(k, label)| {
-                let band = if metric == "d" {
-                    &r.learners[*k].v_d_test
-                } else {
+                let band = if failure {
                     &r.learners[*k].v_f_test
+                } else {
+                    &r.learners[*k].v_d_test
                 };
                 Curve {
                     label,
@@ -286,27 +283,37 @@ fn fig_curves(path: &Path, title: &str, r: &ScenarioResult) -> Result<()> {
             })
             .collect(),
         references: vec![
-            (
-                "success policy",
-                if metric == "d" {
-                    r.reference["success_policy"].v_d_test
-                } else {
-                    r.reference["success_policy"].v_f_test
-                },
-            ),
-            (
-                "failure policy",
-                if metric == "d" {
-                    r.reference["failure_policy"].v_d_test
-                } else {
-                    r.reference["failure_policy"].v_f_test
-                },
-            ),
+            ("success policy", pick("success_policy")),
+            ("failure policy", pick("failure_policy")),
         ],
-    };
+    }
+}
+
+/// The protocol's settings as one sentence for the reports.
+pub fn settings_line(protocol: &Protocol) -> String {
+    format!(
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {:?}, fixed lambda {:.4}, annealed lambda {:?}, learners' planner {:?}, experts' planner {:?}, {} test and {} + {} training initial states, demonstrations {}.\n",
+        protocol.learning_rate,
+        protocol.initial_weights,
+        protocol.lambda_fixed,
+        protocol.lambda_annealed,
+        protocol.plan,
+        protocol.expert_plan,
+        protocol.n_test,
+        protocol.n_train_d,
+        protocol.n_train_f,
+        match protocol.sampled_trajectories {
+            None => "exact (forward pass of the expert policy)".to_string(),
+            Some(n) => format!("{n} sampled trajectories per initial state"),
+        }
+    )
+}
+
+/// The two-panel figure of one scenario.
+fn fig_curves(path: &Path, title: &str, r: &ScenarioResult) -> Result<()> {
     curves_png(
         path,
-        &[panel("d", "V_D,test"), panel("f", "V_F,test")],
+        &[value_panel(title, r, false), value_panel(title, r, true)],
         1,
         2,
     )

@@ -336,47 +336,58 @@ pub struct Out {
 
 impl Out {
     /// A float64 array of `shape`.
+    ///
+    /// # Panics
+    /// If `shape` does not hold `data.len()` values (a caller bug).
+    #[track_caller]
     pub fn f64s(name: &str, shape: &[usize], data: &[f64]) -> Self {
-        assert_eq!(
-            shape.iter().product::<usize>(),
+        Out::little_endian(
+            name,
+            "<f8",
+            shape,
             data.len(),
-            "shape of `{name}`"
-        );
-        Out {
-            name: name.into(),
-            descr: "<f8",
-            shape: shape.to_vec(),
-            bytes: data.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        }
+            data.iter().flat_map(|x| x.to_le_bytes()),
+        )
     }
 
     /// An int64 array of `shape`.
+    #[track_caller]
     pub fn i64s(name: &str, shape: &[usize], data: &[i64]) -> Self {
-        assert_eq!(
-            shape.iter().product::<usize>(),
+        Out::little_endian(
+            name,
+            "<i8",
+            shape,
             data.len(),
-            "shape of `{name}`"
-        );
-        Out {
-            name: name.into(),
-            descr: "<i8",
-            shape: shape.to_vec(),
-            bytes: data.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        }
+            data.iter().flat_map(|x| x.to_le_bytes()),
+        )
     }
 
     /// An int32 array of `shape`.
+    #[track_caller]
     pub fn i32s(name: &str, shape: &[usize], data: &[i32]) -> Self {
-        assert_eq!(
-            shape.iter().product::<usize>(),
+        Out::little_endian(
+            name,
+            "<i4",
+            shape,
             data.len(),
-            "shape of `{name}`"
-        );
+            data.iter().flat_map(|x| x.to_le_bytes()),
+        )
+    }
+
+    #[track_caller]
+    fn little_endian(
+        name: &str,
+        descr: &'static str,
+        shape: &[usize],
+        n: usize,
+        bytes: impl Iterator<Item = u8>,
+    ) -> Self {
+        assert_eq!(shape.iter().product::<usize>(), n, "shape of `{name}`");
         Out {
             name: name.into(),
-            descr: "<i4",
+            descr,
             shape: shape.to_vec(),
-            bytes: data.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            bytes: bytes.collect(),
         }
     }
 
