@@ -13,8 +13,10 @@ use crate::error::{PlannerError, Result};
 ///
 /// Memory: a time-indexed policy holds `h * S * A` probabilities and `h * S`
 /// values in `f64`: for 837,808 states x 9 actions and `h = 30`, 1.81 GB and
-/// 0.20 GB. Storing `pi_t` rather than recomputing it from `V_{t+1}` in the
-/// forward pass was measured 3-4x faster for the forward pass.
+/// 0.20 GB. `pi_t` is stored rather than recomputed from `V_{t+1}` in the
+/// forward pass: earlier measurements on this kind of machine (reported in
+/// the project's core-engine issue, not repeated here) found recomputing it
+/// 3-4x slower.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Policy {
     pub(crate) n_states: usize,
