@@ -16,7 +16,7 @@ use serde_json::json;
 use soft_planner::PlanSpec;
 
 use crate::figures::{curves_png, errorbars_png, heatmaps_png, Heatmap, Series};
-use crate::reproduce::{model_info, progress, settings_line, value_panel, Options};
+use crate::reproduce::{finals_table, model_info, progress, settings_line, value_panel, Options};
 
 /// Numbers of D's initial states in Figure 3.
 const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
@@ -302,25 +302,7 @@ fn run_preset(
     );
     section.push_str(&settings_line(&protocol));
     section.push_str("IRLF's closed-form w^F (eq. 38) is a saddle-point step, so its curves oscillate; the total variation below measures it.\n");
-    section.push_str("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
-    for (name, r) in &results {
-        for l in LEARNERS {
-            let x = &r.learners[l];
-            section.push_str(&format!(
-                "| {name} | {l} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
-                x.finals.v_d_test.mean,
-                x.finals.v_d_test.sem,
-                x.finals.v_f_test.mean,
-                x.finals.v_f_test.sem,
-                x.total_variation_v_d.mean,
-                x.total_variation_v_d.sem
-            ));
-        }
-        section.push_str(&format!(
-            "| {name} | success policy | {:.3} | {:.3} | |\n| {name} | failure policy | {:.3} | {:.3} | |\n",
-            r.reference["success_policy"].v_d_test, r.reference["success_policy"].v_f_test, r.reference["failure_policy"].v_d_test, r.reference["failure_policy"].v_f_test
-        ));
-    }
+    section.push_str(&finals_table(&results));
     section.push_str(&format!(
         "\nFiles: `summary.json`, `curves.csv`, `fig2.png`, `fig3.png`, `fig4.png` in `{}`.\n",
         match preset {

@@ -182,23 +182,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         &claims,
     );
     section.push_str(&settings_line(&protocol));
-    let r = &result.reference;
-    section.push_str(&format!(
-        "\nReference (original) policies on the test states: success policy V_D,test = {:.4}, V_F,test = {:.4}; failure policy V_D,test = {:.4}, V_F,test = {:.4}.\n",
-        r["success_policy"].v_d_test, r["success_policy"].v_f_test, r["failure_policy"].v_d_test, r["failure_policy"].v_f_test
-    ));
-    for l in LEARNERS {
-        let x = &result.learners[l];
-        section.push_str(&format!(
-            "- {l}: final V_D,test {:.4} ± {:.4}, V_F,test {:.4} ± {:.4}; total variation of the V_D curve {:.4} ± {:.4}\n",
-            x.finals.v_d_test.mean,
-            x.finals.v_d_test.sem,
-            x.finals.v_f_test.mean,
-            x.finals.v_f_test.sem,
-            x.total_variation_v_d.mean,
-            x.total_variation_v_d.sem
-        ));
-    }
+    section.push_str(&finals_table(&summary.scenarios));
     section
         .push_str("\nFiles: `summary.json`, `curves.csv`, `fig5.png` in this domain's folder.\n");
     std::fs::write(dir.join("REPORT.md"), &section)?;
@@ -287,6 +271,37 @@ pub fn value_panel<'a>(title: &str, r: &'a ScenarioResult, failure: bool) -> Pan
             ("failure policy", pick("failure_policy")),
         ],
     }
+}
+
+/// Final values (mean ± s.e.m. over runs), the total variation of each
+/// learner's V_D,test curve (its oscillation) and the reference policies'
+/// values, one Markdown table for all scenarios.
+pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>) -> String {
+    let mut t = String::from("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
+    for (name, r) in results {
+        for l in LEARNERS {
+            let x = &r.learners[l];
+            t.push_str(&format!(
+                "| {name} | {l} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
+                x.finals.v_d_test.mean,
+                x.finals.v_d_test.sem,
+                x.finals.v_f_test.mean,
+                x.finals.v_f_test.sem,
+                x.total_variation_v_d.mean,
+                x.total_variation_v_d.sem
+            ));
+        }
+        for p in ["success_policy", "failure_policy"] {
+            let x = &r.reference[p];
+            t.push_str(&format!(
+                "| {name} | {} | {:.3} | {:.3} | |\n",
+                p.replace('_', " "),
+                x.v_d_test,
+                x.v_f_test
+            ));
+        }
+    }
+    t
 }
 
 /// The protocol's settings as one sentence for the reports.
