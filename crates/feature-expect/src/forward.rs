@@ -330,34 +330,19 @@ impl ForwardPass {
                 let mut s0 = range.start;
                 while s0 < range.end {
                     let s1 = (s0 + BLOCK).min(range.end);
+                    let d = &cur[s0 * m_n..s1 * m_n];
+                    let p = &pi[s0 * a_n..s1 * a_n];
                     let mass = &mut mass[..(s1 - s0) * a_n * m_n];
-                    for s in s0..s1 {
-                        let d = &cur[s * m_n..(s + 1) * m_n];
-                        let row = (s - s0) * a_n * m_n;
-                        let orow = (s - range.start) * occ_row;
-                        if per_state {
-                            // sum_a d(s) pi(a|s) = d(s): no need to read pi here.
-                            for m in 0..m_n {
-                                occ[orow + m] += g * d[m];
-                            }
-                            if push {
-                                for a in 0..a_n {
-                                    let p = pi[s * a_n + a];
-                                    for m in 0..m_n {
-                                        mass[row + a * m_n + m] = d[m] * p;
-                                    }
-                                }
-                            }
-                        } else {
-                            for a in 0..a_n {
-                                let p = pi[s * a_n + a];
-                                for m in 0..m_n {
-                                    let x = d[m] * p;
-                                    mass[row + a * m_n + m] = x;
-                                    occ[orow + a * m_n + m] += g * x;
-                                }
-                            }
+                    let o = &mut occ[(s0 - range.start) * occ_row..(s1 - range.start) * occ_row];
+                    if per_state {
+                        // sum_a d(s) pi(a|s) = d(s): no need to read pi here.
+                        axpy(g, d, o);
+                        if push {
+                            spread(d, p, a_n, m_n, mass);
                         }
+                    } else {
+                        spread(d, p, a_n, m_n, mass);
+                        axpy(g, mass, o);
                     }
                     if push {
                         dynamics.push(s0..s1, mass, m_n, buf);
@@ -397,6 +382,71 @@ impl ForwardPass {
 }
 
 const REDUCE_BLOCK: usize = 8192;
+
+/// `y += g * x`, element by element.
+#[inline]
+fn axpy(g: f64, x: &[f64], y: &mut [f64]) {
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y += g * x;
+    }
+}
+
+/// The mass each state-action sends on: `mass[(s*A + a)*M + m] = d[s*M + m] *
+/// pi[s*A + a]` for the states of one block. Written with exact-size chunks
+/// (and `M` known at compile time for 1 to 4 distributions) so that the loop
+/// carries no bounds checks: the indexed version of this loop cost as much as
+/// the push itself (measured: 41 of 100 ms per step on one thread at the
+/// paper's scale).
+#[inline]
+fn spread(d: &[f64], pi: &[f64], a_n: usize, m_n: usize, mass: &mut [f64]) {
+    match m_n {
+        1 => spread_fixed::<1>(d, pi, a_n, mass),
+        2 => spread_fixed::<2>(d, pi, a_n, mass),
+        3 => spread_fixed::<3>(d, pi, a_n, mass),
+        4 => spread_fixed::<4>(d, pi, a_n, mass),
+        _ => {
+            for ((d, p), ms) in d
+                .chunks_exact(m_n)
+                .zip(pi.chunks_exact(a_n))
+                .zip(mass.chunks_exact_mut(a_n * m_n))
+            {
+                for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(m_n)) {
+                    for (x, &dm) in mm.iter_mut().zip(d) {
+                        *x = dm * pa;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn spread_fixed<const M: usize>(d: &[f64], pi: &[f64], a_n: usize, mass: &mut [f64]) {
+    if M == 1 {
+        for ((&d, p), ms) in d
+            .iter()
+            .zip(pi.chunks_exact(a_n))
+            .zip(mass.chunks_exact_mut(a_n))
+        {
+            for (x, &pa) in ms.iter_mut().zip(p) {
+                *x = d * pa;
+            }
+        }
+        return;
+    }
+    for ((d, p), ms) in d
+        .chunks_exact(M)
+        .zip(pi.chunks_exact(a_n))
+        .zip(mass.chunks_exact_mut(a_n * M))
+    {
+        let d: &[f64; M] = d.try_into().expect("chunks_exact gives M");
+        for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(M)) {
+            for (x, &dm) in mm.iter_mut().zip(d) {
+                *x = dm * pa;
+            }
+        }
+    }
+}
 
 /// One chunk's share of the work: its states, its slice of the occupancy,
 /// its scatter buffer and its mass scratch.

@@ -80,74 +80,224 @@ pub fn exp_nonpositive(x: f64) -> f64 {
 /// `v_out(s) = logsumexp_a Q(s,a)` and `pi_out[s*A+a] = exp(Q(s,a) - v_out(s))`.
 ///
 /// Each state is computed by itself, so the result does not depend on the
-/// blocking or the number of threads. Within a block, `Q` is computed into
-/// the block's slice of `pi_out`, the row maxima into `v_out`, then one pass
-/// of [`exp_nonpositive`] runs over the whole block (it vectorises; the
-/// scalar `f64::exp` per entry was the bottleneck of the pass), and a last
-/// pass normalises rows and writes `V = max + ln(sum)`.
+/// blocking, the number of threads or the instruction set the kernel was
+/// compiled for (see [`Isa`]). A parallel block of [`BLOCK`] states is
+/// worked through in sub-blocks of [`SUB_BLOCK`] states; within one, `Q` is
+/// computed into the sub-block's slice of `pi_out`, the row maxima into
+/// `v_out`, then one pass of [`exp_nonpositive`] runs over the whole
+/// sub-block (it vectorises; the scalar `f64::exp` per entry was the
+/// bottleneck of the pass), and a last pass normalises rows and writes
+/// `V = max + ln(sum)`. Sub-blocks are short enough (a few hundred
+/// instructions per phase) that the out-of-order core overlaps one
+/// sub-block's `exp` with the next one's loads from the transition.
 pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
-    dynamics: &D,
-    reward: &Reward,
-    gamma: f64,
-    v_next: Option<&[f64]>,
+    args: &BlockArgs<'_, D>,
     v_out: &mut [f64],
     pi_out: &mut [f64],
     par: Par,
+    isa: Isa,
 ) {
-    let a_n = dynamics.n_actions();
+    let a_n = args.dynamics.n_actions();
+    let isa = isa.or_supported();
     par.for_each_block2(pi_out, BLOCK * a_n, v_out, BLOCK, |b, pi, v| {
         let s0 = b * BLOCK;
-        let s1 = s0 + v.len();
-        match v_next {
-            Some(vn) => dynamics.expected_next(vn, s0..s1, pi),
-            None => pi.fill(0.0),
-        }
-        let mut all_finite = true;
-        for (i, (row, vs)) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()).enumerate() {
-            let s = s0 + i;
-            match reward.support {
-                Support::State => {
-                    let r = reward.values[s];
-                    for q in row.iter_mut() {
-                        *q = r + gamma * *q;
-                    }
-                }
-                Support::StateAction => {
-                    let r = &reward.values[s * a_n..(s + 1) * a_n];
-                    for (q, &r) in row.iter_mut().zip(r) {
-                        *q = r + gamma * *q;
-                    }
-                }
-            }
-            let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            all_finite &= m.is_finite();
-            *vs = m;
-        }
-        if !all_finite {
-            // A row maximum of +-inf (rewards near f64::MAX, or -inf values):
-            // the careful per-row path.
-            for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
-                *vs = softmax_in_place(row);
-            }
-            return;
-        }
-        for (row, &m) in pi.chunks_exact_mut(a_n).zip(v.iter()) {
-            for q in row.iter_mut() {
-                *q -= m;
-            }
-        }
-        for q in pi.iter_mut() {
-            *q = exp_nonpositive(*q);
-        }
-        for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
-            let sum: f64 = row.iter().sum();
-            let inv = 1.0 / sum;
-            for q in row.iter_mut() {
-                *q *= inv;
-            }
-            *vs += sum.ln();
-        }
+        isa.run(args, s0, pi, v);
     });
+}
+
+/// Sub-block size in states (see [`soft_backup`]).
+pub(crate) const SUB_BLOCK: usize = 8;
+
+/// What a backup reads: the model, `R`, `gamma` and `V_{t+1}` (`None`: 0).
+pub(crate) struct BlockArgs<'a, D: ?Sized> {
+    pub(crate) dynamics: &'a D,
+    pub(crate) reward: &'a Reward,
+    pub(crate) gamma: f64,
+    pub(crate) v_next: Option<&'a [f64]>,
+}
+
+/// The instruction set the block kernel runs with, chosen once per backup
+/// from what the CPU reports. The kernel's source is the same for every
+/// variant and uses only additions, multiplications and divisions that Rust
+/// never contracts into fused multiply-adds, so every variant gives the same
+/// bits; the wider ones only run more lanes of [`exp_nonpositive`] at once
+/// (measured on a Sapphire Rapids core: 49 -> 23 ms per sweep of 7.5 M
+/// values with AVX-512F). [`SoftPlanner::new`](crate::SoftPlanner::new)
+/// uses [`Isa::detect`]; [`SoftPlanner::with_isa`](crate::SoftPlanner::with_isa)
+/// picks another (for comparisons).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// x86-64 with AVX2.
+    Avx2,
+    /// x86-64 with AVX-512F.
+    Avx512,
+}
+
+impl Isa {
+    /// The widest variant this CPU supports.
+    pub fn detect() -> Isa {
+        Isa::best_supported()
+    }
+
+    /// Whether this CPU can run the variant.
+    pub fn is_supported(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// `self` if supported, else the next narrower variant that is.
+    pub fn or_supported(self) -> Isa {
+        match self {
+            Isa::Avx512 if !self.is_supported() => Isa::Avx2.or_supported(),
+            Isa::Avx2 if !self.is_supported() => Isa::Baseline,
+            isa => isa,
+        }
+    }
+
+    fn best_supported() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    #[inline]
+    fn run<D: Dynamics + ?Sized>(
+        self,
+        args: &BlockArgs<'_, D>,
+        s0: usize,
+        pi: &mut [f64],
+        v: &mut [f64],
+    ) {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `soft_backup` passes only variants that
+            // `or_supported` checked against what the CPU reports.
+            #[allow(unsafe_code)]
+            Isa::Avx512 => unsafe { block_avx512(args, s0, pi, v) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            Isa::Avx2 => unsafe { block_avx2(args, s0, pi, v) },
+            _ => block(args, s0, pi, v),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn block_avx512<D: Dynamics + ?Sized>(
+    args: &BlockArgs<'_, D>,
+    s0: usize,
+    pi: &mut [f64],
+    v: &mut [f64],
+) {
+    block(args, s0, pi, v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn block_avx2<D: Dynamics + ?Sized>(
+    args: &BlockArgs<'_, D>,
+    s0: usize,
+    pi: &mut [f64],
+    v: &mut [f64],
+) {
+    block(args, s0, pi, v)
+}
+
+/// The backup of states `s0..s0 + v.len()`, sub-block by sub-block.
+#[inline(always)]
+fn block<D: Dynamics + ?Sized>(args: &BlockArgs<'_, D>, s0: usize, pi: &mut [f64], v: &mut [f64]) {
+    let a_n = args.dynamics.n_actions();
+    for (j, (pi, v)) in pi
+        .chunks_mut(SUB_BLOCK * a_n)
+        .zip(v.chunks_mut(SUB_BLOCK))
+        .enumerate()
+    {
+        sub_block(args, s0 + j * SUB_BLOCK, pi, v);
+    }
+}
+
+#[inline(always)]
+fn sub_block<D: Dynamics + ?Sized>(
+    args: &BlockArgs<'_, D>,
+    s0: usize,
+    pi: &mut [f64],
+    v: &mut [f64],
+) {
+    let BlockArgs {
+        dynamics,
+        reward,
+        gamma,
+        v_next,
+    } = *args;
+    let a_n = dynamics.n_actions();
+    let s1 = s0 + v.len();
+    match v_next {
+        Some(vn) => dynamics.expected_next(vn, s0..s1, pi),
+        None => pi.fill(0.0),
+    }
+    let mut all_finite = true;
+    for (i, (row, vs)) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()).enumerate() {
+        let s = s0 + i;
+        match reward.support {
+            Support::State => {
+                let r = reward.values[s];
+                for q in row.iter_mut() {
+                    *q = r + gamma * *q;
+                }
+            }
+            Support::StateAction => {
+                let r = &reward.values[s * a_n..(s + 1) * a_n];
+                for (q, &r) in row.iter_mut().zip(r) {
+                    *q = r + gamma * *q;
+                }
+            }
+        }
+        let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        all_finite &= m.is_finite();
+        *vs = m;
+    }
+    if !all_finite {
+        // A row maximum of +-inf (rewards near f64::MAX, or -inf values):
+        // the careful per-row path.
+        for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+            *vs = softmax_in_place(row);
+        }
+        return;
+    }
+    for (row, &m) in pi.chunks_exact_mut(a_n).zip(v.iter()) {
+        for q in row.iter_mut() {
+            *q -= m;
+        }
+    }
+    for q in pi.iter_mut() {
+        *q = exp_nonpositive(*q);
+    }
+    for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+        let sum: f64 = row.iter().sum();
+        let inv = 1.0 / sum;
+        for q in row.iter_mut() {
+            *q *= inv;
+        }
+        *vs += sum.ln();
+    }
 }
 
 #[cfg(test)]

@@ -48,7 +48,7 @@ mod error;
 mod policy;
 mod spec;
 
-pub use backup::{exp_nonpositive, softmax_in_place};
+pub use backup::{exp_nonpositive, softmax_in_place, Isa};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use spec::{PlanMode, PlanSpec, Sweeps};
@@ -60,12 +60,31 @@ use mdp_core::{Dynamics, Par, Reward};
 pub struct SoftPlanner {
     spec: PlanSpec,
     par: Par,
+    isa: Isa,
 }
 
 impl SoftPlanner {
-    /// A planner for `spec`, using threads as `par` says.
+    /// A planner for `spec`, using threads as `par` says and the widest
+    /// instruction set the CPU supports ([`Isa::detect`]).
     pub fn new(spec: PlanSpec, par: Par) -> Self {
-        SoftPlanner { spec, par }
+        SoftPlanner {
+            spec,
+            par,
+            isa: Isa::detect(),
+        }
+    }
+
+    /// The same planner with the backup kernel compiled for `isa` (or the
+    /// next narrower variant the CPU supports). Every variant gives the same
+    /// bits; this exists to measure and to test that.
+    pub fn with_isa(mut self, isa: Isa) -> Self {
+        self.isa = isa.or_supported();
+        self
+    }
+
+    /// The instruction set the backup kernel runs with.
+    pub fn isa(&self) -> Isa {
+        self.isa
     }
 
     /// The request this planner serves.
@@ -115,7 +134,13 @@ impl SoftPlanner {
                     let v_next = (t + 1 < h).then(|| &later[..s_n]);
                     let v_out = &mut now[t * s_n..];
                     let pi = &mut out.probs[t * sa..(t + 1) * sa];
-                    backup::soft_backup(dynamics, reward, gamma, v_next, v_out, pi, self.par);
+                    let args = backup::BlockArgs {
+                        dynamics,
+                        reward,
+                        gamma,
+                        v_next,
+                    };
+                    backup::soft_backup(&args, v_out, pi, self.par, self.isa);
                 }
                 out.sweeps = h;
                 out.residual = 0.0;
@@ -134,14 +159,18 @@ impl SoftPlanner {
                 let mut done = 0;
                 for k in 0..max {
                     let v_next = (k > 0).then_some(&out.values[..]);
-                    backup::soft_backup(
+                    let args = backup::BlockArgs {
                         dynamics,
                         reward,
                         gamma,
                         v_next,
+                    };
+                    backup::soft_backup(
+                        &args,
                         &mut out.scratch,
                         &mut out.probs,
                         self.par,
+                        self.isa,
                     );
                     residual = sup_diff(&out.scratch, &out.values);
                     std::mem::swap(&mut out.values, &mut out.scratch);

@@ -2,7 +2,7 @@
 //! dense planner, invariants and determinism.
 
 use mdp_core::{Dataset, Par, Reward, SyntheticMdp, Trajectory, Transition, TransitionBuilder};
-use soft_planner::{PlanMode, PlanSpec, PlannerError, SoftPlanner, Sweeps};
+use soft_planner::{Isa, PlanMode, PlanSpec, PlannerError, SoftPlanner, Sweeps};
 
 fn close(a: f64, b: f64, tol: f64) {
     assert!((a - b).abs() <= tol * (1.0 + b.abs()), "{a} vs {b}");
@@ -242,6 +242,40 @@ fn same_bits_for_any_thread_count() {
         });
         assert_eq!(par, seq, "{threads} threads");
     }
+}
+
+#[test]
+fn same_bits_for_every_instruction_set() {
+    // The kernel's source is the same for every variant and Rust never
+    // contracts a * b + c into a fused multiply-add, so the wider vectors
+    // must reproduce the baseline bit for bit, including the careful path
+    // taken for rewards near f64::MAX and the stationary mode.
+    let mdp = SyntheticMdp::small(700, 7, 6, 21).build().unwrap();
+    let mut checked = 0;
+    for w in [
+        vec![0.4, -1.3, 2.0, 0.1, -0.7, 1.1],
+        vec![3e2, -1e3, 7e2, 0.0, 1.0, -5e2],
+        vec![1e307, -1e307, 0.0, 0.0, 0.0, 0.0],
+    ] {
+        let r = mdp.features().reward(&w);
+        for spec in [PlanSpec::time_indexed(9), PlanSpec::stationary(9, 0.95, 9)] {
+            let base = SoftPlanner::new(spec, Par::Rayon).with_isa(Isa::Baseline);
+            assert_eq!(base.isa(), Isa::Baseline);
+            let want = base.plan(mdp.transition(), &r).unwrap();
+            for isa in [Isa::Avx2, Isa::Avx512] {
+                let planner = SoftPlanner::new(spec, Par::Rayon).with_isa(isa);
+                assert!(planner.isa().is_supported());
+                let got = planner.plan(mdp.transition(), &r).unwrap();
+                assert_eq!(got, want, "{isa:?} ({:?} ran)", planner.isa());
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 12);
+    assert_eq!(
+        SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).isa(),
+        Isa::detect()
+    );
 }
 
 #[test]
