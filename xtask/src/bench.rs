@@ -15,9 +15,9 @@ use anyhow::{Context, Result};
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use mdp_core::{Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
+use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
 use serde_json::{json, Value};
-use soft_planner::{PlanSpec, Policy, SoftPlanner};
+use soft_planner::{Isa, PlanSpec, Policy, SoftPlanner};
 
 use crate::{project_root, Flags};
 
@@ -34,7 +34,15 @@ pub fn run(args: &[String]) -> Result<()> {
         .unwrap_or(if quick { 2 } else { 3 });
     let seed: u64 = flags.value("--seed")?.unwrap_or(2016);
     let out: Option<String> = flags.value("--out")?;
+    let models: String = flags
+        .value("--models")?
+        .unwrap_or_else(|| "both".to_string());
     flags.finish()?;
+    let with_uniform = match models.as_str() {
+        "both" => true,
+        "main" => false,
+        other => anyhow::bail!("--models takes main or both, not {other:?}"),
+    };
 
     let n_states = if quick { 50_000 } else { 837_808 };
     let local = SyntheticMdp {
@@ -56,14 +64,20 @@ pub fn run(args: &[String]) -> Result<()> {
         eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
         stream.insert(threads.to_string(), json!(gbps));
     }
-    let local_report = measure(&local, repeats, seed, &stream)?;
-    let uniform_report = measure(&uniform, repeats, seed, &stream)?;
+    let local_report = measure(&local, repeats, seed, &stream, true)?;
+    let uniform_report = if with_uniform {
+        measure(&uniform, repeats, seed, &stream, false)?
+    } else {
+        Value::Null
+    };
     let peak = peak_rss_bytes();
 
     let mut report = local_report.clone();
     let obj = report.as_object_mut().expect("an object");
     obj.insert("stream_read_gbps".into(), Value::Object(stream.clone()));
-    obj.insert("uniform_successors".into(), uniform_report.clone());
+    if with_uniform {
+        obj.insert("uniform_successors".into(), uniform_report.clone());
+    }
     obj.insert("peak_rss_bytes".into(), json!(peak));
     obj.insert(
         "versions".into(),
@@ -80,17 +94,27 @@ pub fn run(args: &[String]) -> Result<()> {
     std::fs::write(&path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", path.display()))?;
 
-    for (name, r) in [
-        (
-            format!("successors within +-{WINDOW} states (main)"),
+    let mut tables = vec![(
+        format!("successors within +-{WINDOW} states (main), f64 Transition"),
+        &local_report,
+        &local_report,
+    )];
+    if !local_report["compact"].is_null() {
+        tables.push((
+            format!("successors within +-{WINDOW} states (main), f32 CompactTransition"),
+            &local_report["compact"],
             &local_report,
-        ),
-        (
-            "successors uniform over all states".to_string(),
+        ));
+    }
+    if !uniform_report.is_null() {
+        tables.push((
+            "successors uniform over all states, f64 Transition".to_string(),
             &uniform_report,
-        ),
-    ] {
-        print_table(&name, r);
+            &uniform_report,
+        ));
+    }
+    for (name, r, parent) in tables {
+        print_table(&name, r, &parent["model"]);
     }
     println!(
         "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads)",
@@ -102,8 +126,7 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-fn print_table(name: &str, r: &Value) {
-    let m = &r["model"];
+fn print_table(name: &str, r: &Value, m: &Value) {
     println!(
         "\nmodel ({name}): {} states x {} actions, {} non-zeros, {} features; h = {HORIZON}",
         m["n_states"], m["n_actions"], m["nnz"], m["n_features"]
@@ -111,6 +134,7 @@ fn print_table(name: &str, r: &Value) {
     println!("{:<34} {:>10} {:>10}", "", "1 thread", "2 threads");
     let keys = [
         ("backward_s", "backward pass [s]"),
+        ("backward_baseline_isa_s", "backward, baseline kernel [s]"),
         ("forward_s", "forward pass [s]"),
         ("forward_state_action_s", "forward, state-action occ. [s]"),
         ("features_s", "feature expectations [s]"),
@@ -144,6 +168,7 @@ fn measure(
     repeats: usize,
     seed: u64,
     stream: &serde_json::Map<String, Value>,
+    with_compact: bool,
 ) -> Result<Value> {
     eprintln!(
         "building a random MDP: {} states x {} actions, {} successors ({}), {} features ({} active) ...",
@@ -168,12 +193,82 @@ fn measure(
     );
 
     let k = mdp.features().n_features();
+    let exact = measure_kernels(mdp.transition(), &mdp, repeats, seed, stream)?;
+    let compact = if with_compact {
+        let t0 = Instant::now();
+        let c = CompactTransition::from_transition(mdp.transition())?;
+        let compact_build_s = t0.elapsed().as_secs_f64();
+        eprintln!(
+            "compact model: {:.0} MB, worst row-sum error {:.2e} (built in {compact_build_s:.2} s)",
+            c.memory_bytes() as f64 / 1e6,
+            c.max_row_error()
+        );
+        let mut r = measure_kernels(&c, &mdp, repeats, seed, stream)?;
+        let obj = r.as_object_mut().expect("an object");
+        obj.insert("transition_bytes".into(), json!(c.memory_bytes()));
+        obj.insert("max_row_error".into(), json!(c.max_row_error()));
+        obj.insert("build_s".into(), json!(compact_build_s));
+        obj.insert(
+            "storage".into(),
+            json!("f32 probabilities, u32 row pointers and successors (CompactTransition)"),
+        );
+        r
+    } else {
+        Value::Null
+    };
+    let mut report = json!({
+        "model": {
+            "n_states": s_n,
+            "n_actions": a_n,
+            "nnz": nnz,
+            "n_features": k,
+            "active_features_per_state": spec.active_features,
+            "successors": match spec.successor_window {
+                Some(w) => format!("{} distinct, uniform within +-{w} states of s", spec.successors),
+                None => format!("{} distinct, uniform over all states", spec.successors),
+            },
+            "transition_bytes": mdp.transition().memory_bytes(),
+            "storage": "f64 probabilities, usize row pointers, u32 successors (Transition)",
+            "build_s": build_s,
+            "seed": seed,
+        },
+        "config": {
+            "horizon": HORIZON,
+            "plan": "time-indexed, undiscounted",
+            "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
+            "repeats": repeats,
+            "statistic": "minimum over repeats after one warm-up (iterations: minimum over steady-state iterations)",
+            "forward_chunks": feature_expect::DEFAULT_CHUNKS,
+            "backup_isa": format!("{:?}", Isa::detect()),
+        },
+    });
+    let obj = report.as_object_mut().expect("an object");
+    for (key, value) in exact.as_object().expect("an object") {
+        obj.insert(key.clone(), value.clone());
+    }
+    if !compact.is_null() {
+        obj.insert("compact".into(), compact);
+    }
+    Ok(report)
+}
+
+/// Times every kernel on `dynamics` (with the features of `mdp`) with 1 and
+/// 2 threads: `threads`, `speedup_2_threads` and `bytes_per_pass`.
+fn measure_kernels<D: Dynamics>(
+    dynamics: &D,
+    mdp: &Mdp,
+    repeats: usize,
+    seed: u64,
+    stream: &serde_json::Map<String, Value>,
+) -> Result<Value> {
+    let s_n = dynamics.n_states();
+    let k = mdp.features().n_features();
     let w_true: Vec<f64> = (0..k)
         .map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 2.0)
         .collect();
     let start_uniform = StartDistribution::uniform(s_n);
-    let bytes = pass_bytes(&mdp, 1);
-    let bytes_two = pass_bytes(&mdp, 2);
+    let bytes = pass_bytes(dynamics, mdp, 1);
+    let bytes_two = pass_bytes(dynamics, mdp, 2);
 
     let mut per_threads = serde_json::Map::new();
     for threads in [1usize, 2] {
@@ -183,19 +278,31 @@ fn measure(
             .build()?;
         let row = pool.install(|| -> Result<Value> {
             let planner = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon);
+            let baseline = planner.with_isa(Isa::Baseline);
             let reward = mdp.features().reward(&w_true);
             let mut policy = Policy::empty();
             let backward_s = time(repeats, || {
                 planner
-                    .plan_into(mdp.transition(), &reward, &mut policy)
+                    .plan_into(dynamics, &reward, &mut policy)
                     .expect("valid request")
             });
-            eprintln!("[{threads} thread(s)] backward {backward_s:.3} s");
+            eprintln!(
+                "[{threads} thread(s)] backward {backward_s:.3} s ({:?} kernel)",
+                planner.isa()
+            );
+            let backward_baseline_s = time(repeats, || {
+                baseline
+                    .plan_into(dynamics, &reward, &mut policy)
+                    .expect("valid request")
+            });
+            eprintln!(
+                "[{threads} thread(s)] backward {backward_baseline_s:.3} s (baseline kernel)"
+            );
 
             let mut fp = ForwardPass::new(Par::Rayon);
             let mut occ = Occupancy::new();
             let forward_sa_s = time(repeats, || {
-                fp.occupancy_into(mdp.transition(), &policy, &[&start_uniform], 1.0, &mut occ)
+                fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
                     .expect("valid request")
             });
             eprintln!("[{threads} thread(s)] forward (state-action occupancy) {forward_sa_s:.3} s");
@@ -203,7 +310,7 @@ fn measure(
             // features are per state: that is the pass timed as `forward_s`.
             fp.set_granularity(Granularity::State);
             let forward_s = time(repeats, || {
-                fp.occupancy_into(mdp.transition(), &policy, &[&start_uniform], 1.0, &mut occ)
+                fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
                     .expect("valid request")
             });
             eprintln!("[{threads} thread(s)] forward (state occupancy) {forward_s:.3} s");
@@ -227,7 +334,7 @@ fn measure(
             };
             let maxent_iteration_s = iteration_time(|obs| {
                 irl_maxent::MaxEntIrl::new(config.clone())
-                    .fit_with(mdp.transition(), mdp.features(), &demos, &[], obs)
+                    .fit_with(dynamics, mdp.features(), &demos, &[], obs)
                     .map(|_| ())
             })?;
             eprintln!("[{threads} thread(s)] MCE IRL iteration {maxent_iteration_s:.3} s");
@@ -253,7 +360,7 @@ fn measure(
             let irlf_iteration_s = iteration_time(|obs| {
                 Irlf::new(irlf_config.clone())
                     .fit_with(
-                        mdp.transition(),
+                        dynamics,
                         mdp.features(),
                         &demos,
                         Some(Failures::new(mdp.features(), &failures)),
@@ -267,6 +374,7 @@ fn measure(
             let bw = |b: usize, s: f64| b as f64 / s / 1e9;
             Ok(json!({
                 "backward_s": backward_s,
+                "backward_baseline_isa_s": backward_baseline_s,
                 "forward_s": forward_s,
                 "forward_state_action_s": forward_sa_s,
                 "features_s": features_s,
@@ -288,28 +396,6 @@ fn measure(
     let speedup =
         |key: &str| t1[key].as_f64().unwrap_or(f64::NAN) / t2[key].as_f64().unwrap_or(f64::NAN);
     Ok(json!({
-        "model": {
-            "n_states": s_n,
-            "n_actions": a_n,
-            "nnz": nnz,
-            "n_features": k,
-            "active_features_per_state": spec.active_features,
-            "successors": match spec.successor_window {
-                Some(w) => format!("{} distinct, uniform within +-{w} states of s", spec.successors),
-                None => format!("{} distinct, uniform over all states", spec.successors),
-            },
-            "transition_bytes": mdp.transition().memory_bytes(),
-            "build_s": build_s,
-            "seed": seed,
-        },
-        "config": {
-            "horizon": HORIZON,
-            "plan": "time-indexed, undiscounted",
-            "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
-            "repeats": repeats,
-            "statistic": "minimum over repeats after one warm-up (iterations: minimum over steady-state iterations)",
-            "forward_chunks": feature_expect::DEFAULT_CHUNKS,
-        },
         "threads": per_threads,
         "speedup_2_threads": {
             "backward": speedup("backward_s"),
@@ -323,7 +409,7 @@ fn measure(
             "forward_state_action": bytes.forward_state_action,
             "features": bytes.features,
             "forward_two_starts": bytes_two.forward,
-            "counting": "every byte a pass must read or write once: the CSR arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers",
+            "counting": "every byte a pass must read or write once: the transition's arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers",
         },
     }))
 }
@@ -336,8 +422,7 @@ struct PassBytes {
     features: usize,
 }
 
-fn pass_bytes(mdp: &Mdp, n_dists: usize) -> PassBytes {
-    let t = mdp.transition();
+fn pass_bytes<D: Dynamics>(t: &D, mdp: &Mdp, n_dists: usize) -> PassBytes {
     let (s, sa) = (t.n_states(), t.n_states() * t.n_actions());
     let csr = t.sweep_bytes();
     let h = HORIZON;
@@ -389,7 +474,10 @@ fn iteration_time(
 }
 
 /// A STREAM-like read: the sum of a 1 GiB array of f64, in fixed chunks,
-/// on the current pool; GB/s of the fastest of `repeats` runs.
+/// on the current pool; GB/s of the fastest of `repeats` runs. Each chunk is
+/// summed into 8 independent accumulators: a single running sum is a chain
+/// of dependent additions (4 cycles each) that caps the read below what the
+/// memory delivers (measured: 5.7 against 8.7 GB/s on one thread).
 fn stream_read_gbps(repeats: usize) -> f64 {
     use rayon::prelude::*;
     let n = (1usize << 30) / 8;
@@ -398,10 +486,23 @@ fn stream_read_gbps(repeats: usize) -> f64 {
         .enumerate()
         .for_each(|(i, c)| c.fill(i as f64 * 1e-9));
     let secs = time(repeats, || {
-        let s: f64 = a.par_chunks(1 << 16).map(|c| c.iter().sum::<f64>()).sum();
+        let s: f64 = a.par_chunks(1 << 16).map(sum8).sum();
         std::hint::black_box(s);
     });
     (n * 8) as f64 / secs / 1e9
+}
+
+/// The sum of `c` in 8 interleaved partial sums, so the additions do not
+/// wait on each other and the loop vectorises.
+fn sum8(c: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let mut it = c.chunks_exact(8);
+    for x in &mut it {
+        for k in 0..8 {
+            acc[k] += x[k];
+        }
+    }
+    acc.iter().sum::<f64>() + it.remainder().iter().sum::<f64>()
 }
 
 fn peak_rss_bytes() -> u64 {

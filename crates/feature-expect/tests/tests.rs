@@ -320,3 +320,57 @@ fn state_granularity_agrees_with_summing_actions() {
         Granularity::State
     );
 }
+
+#[test]
+fn same_bits_for_any_thread_count_with_a_compact_model_close_to_exact() {
+    use mdp_core::CompactTransition;
+    let mdp = SyntheticMdp {
+        dense_features: false,
+        ..SyntheticMdp::small(3000, 5, 20, 4)
+    }
+    .build()
+    .unwrap();
+    let t = mdp.transition();
+    let c = CompactTransition::from_transition(t).unwrap();
+    let w: Vec<f64> = (0..20).map(|k| ((k * 5) % 9) as f64 * 0.2 - 0.8).collect();
+    let r = mdp.features().reward(&w);
+    let start = StartDistribution::from_states(&[3, 70, 2999], 3000).unwrap();
+    let h = 10;
+    let run = |par: Par| {
+        let pi = SoftPlanner::new(PlanSpec::time_indexed(h), par)
+            .plan(&c, &r)
+            .unwrap();
+        let occ = ForwardPass::new(par)
+            .occupancy(&c, &pi, &[&start], 1.0)
+            .unwrap();
+        let mu = feature_expectations(&occ, mdp.features(), par).unwrap();
+        (pi, occ, mu)
+    };
+    let base = run(Par::Seq);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let got = pool.install(|| run(Par::Rayon));
+        assert_eq!(got.0, base.0, "{threads} threads");
+        assert_eq!(got.1, base.1, "{threads} threads");
+        assert_eq!(got.2, base.2, "{threads} threads");
+    }
+    // Against the exact model: rounding P by 2^-24 relative moves the
+    // visitation by about h^2 * 1e-7 at most, far below anything learned.
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Rayon)
+        .plan(t, &r)
+        .unwrap();
+    let occ = ForwardPass::new(Par::Rayon)
+        .occupancy(t, &pi, &[&start], 1.0)
+        .unwrap();
+    let mu = feature_expectations(&occ, mdp.features(), Par::Rayon).unwrap();
+    for (a, b) in pi.probs().iter().zip(base.0.probs()) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    for (a, b) in mu[0].iter().zip(&base.2[0]) {
+        assert!((a - b).abs() < 1e-5 * (1.0 + a.abs()), "{a} vs {b}");
+    }
+    assert!((occ.total(0) - base.1.total(0)).abs() < h as f64 * 1e-6);
+}

@@ -30,6 +30,14 @@ pub enum MdpError {
         /// Largest supported number of states.
         limit: usize,
     },
+    /// The model stores more entries than 32-bit row pointers can address.
+    #[error("{nnz} stored transition entries exceed the u32 row-pointer limit of {limit}")]
+    TooManyEntries {
+        /// Stored entries.
+        nnz: usize,
+        /// The largest number allowed.
+        limit: usize,
+    },
     /// The CSR row pointer has the wrong length.
     #[error("indptr has length {found}, expected S*A + 1 = {expected}")]
     IndptrLength {

@@ -9,6 +9,10 @@
 //! - [`Transition`]: `P(s' | s, a)` as a validated CSR matrix of shape
 //!   `(S * A, S)`, rows numbered `s * A + a`, `u32` successor indices. It is
 //!   never densified; [`Transition::as_sprs`] gives a zero-copy `sprs` view.
+//! - [`CompactTransition`]: the same model with `f32` probabilities and
+//!   `u32` row pointers (36 % fewer bytes per sweep), for the memory-bound
+//!   passes at the paper's scale; see its documentation for what the
+//!   rounding costs.
 //! - [`Features`]: reward features `phi_k` (eq. 2), per state or per
 //!   state-action, dense (viewable through `faer`) or sparse binary, and the
 //!   reward `R = w . phi` ([`Features::reward`], [`Reward`]).
@@ -54,15 +58,18 @@
 //! # Ok::<(), mdp_core::MdpError>(())
 //! ```
 
+mod compact;
 mod data;
 mod dynamics;
 mod error;
 mod features;
+mod kernels;
 mod model;
 mod par;
 mod synthetic;
 mod transition;
 
+pub use compact::CompactTransition;
 pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
 pub use dynamics::Dynamics;
 pub use error::{MdpError, Result};

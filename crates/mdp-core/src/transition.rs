@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
 use crate::error::{MdpError, Result};
+use crate::kernels;
 
 /// Largest allowed deviation of a transition row sum from one.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-9;
@@ -311,21 +312,8 @@ impl Dynamics for Transition {
         let a_n = self.n_actions;
         debug_assert_eq!(v.len(), self.n_states);
         debug_assert_eq!(out.len(), states.len() * a_n);
-        // Row k's entries are indptr[k]..indptr[k+1]; carrying the start
-        // from the previous row and indexing (rather than zipping two
-        // sub-slices per row) was measured 1.3-2x faster on the paper-scale
-        // model: the loop is bound by the random gather of v.
         let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        let (indices, values) = (&self.indices[..], &self.values[..]);
-        let mut lo = ptr[0];
-        for (o, &hi) in out.iter_mut().zip(&ptr[1..]) {
-            let mut acc = 0.0;
-            for q in lo..hi {
-                acc += values[q] * v[indices[q] as usize];
-            }
-            *o = acc;
-            lo = hi;
-        }
+        kernels::gather(ptr, &self.indices, &self.values, v, out);
     }
 
     #[inline]
@@ -334,28 +322,7 @@ impl Dynamics for Transition {
         debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
         debug_assert_eq!(out.len(), self.n_states * n_dists);
         let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        let (indices, values) = (&self.indices[..], &self.values[..]);
-        match n_dists {
-            1 => push_fixed::<1>(ptr, indices, values, mass, out),
-            2 => push_fixed::<2>(ptr, indices, values, mass, out),
-            3 => push_fixed::<3>(ptr, indices, values, mass, out),
-            4 => push_fixed::<4>(ptr, indices, values, mass, out),
-            _ => {
-                let mut lo = ptr[0];
-                for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
-                    if m.iter().any(|&x| x != 0.0) {
-                        for q in lo..hi {
-                            let j = indices[q] as usize * n_dists;
-                            let p = values[q];
-                            for (o, &x) in out[j..j + n_dists].iter_mut().zip(m) {
-                                *o += x * p;
-                            }
-                        }
-                    }
-                    lo = hi;
-                }
-            }
-        }
+        kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out);
     }
 
     fn work_before(&self, s: usize) -> usize {
@@ -365,34 +332,6 @@ impl Dynamics for Transition {
 
     fn sweep_bytes(&self) -> usize {
         self.memory_bytes()
-    }
-}
-
-/// The push for `M` distributions known at compile time, so the inner loop
-/// over distributions unrolls (the common cases: D alone, D and F, D, F and
-/// a test set).
-#[inline]
-fn push_fixed<const M: usize>(
-    ptr: &[usize],
-    indices: &[u32],
-    values: &[f64],
-    mass: &[f64],
-    out: &mut [f64],
-) {
-    let mut lo = ptr[0];
-    for (m, &hi) in mass.chunks_exact(M).zip(&ptr[1..]) {
-        let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
-        if m.iter().any(|&x| x != 0.0) {
-            for q in lo..hi {
-                let j = indices[q] as usize * M;
-                let p = values[q];
-                let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M entries");
-                for k in 0..M {
-                    o[k] += m[k] * p;
-                }
-            }
-        }
-        lo = hi;
     }
 }
 

@@ -519,3 +519,62 @@ fn synthetic_paper_scale_shape_without_building() {
     assert_eq!(m.transition().nnz(), 10_000 * 9 * 4);
     assert!(m.features().is_sparse());
 }
+
+#[test]
+fn compact_transition_is_the_rounded_model() {
+    use mdp_core::{CompactTransition, Dynamics};
+    let mdp = SyntheticMdp::small(400, 6, 3, 17).build().unwrap();
+    let t = mdp.transition();
+    let c = CompactTransition::from_transition(t).unwrap();
+    assert_eq!((c.n_states(), c.n_actions(), c.nnz()), (400, 6, t.nnz()));
+    // 4 + 4 bytes per entry and 4 per row pointer, against 4 + 8 and 8.
+    assert_eq!(c.memory_bytes(), t.nnz() * 8 + (400 * 6 + 1) * 4);
+    assert_eq!(c.sweep_bytes(), c.memory_bytes());
+    let mut worst: f64 = 0.0;
+    for s in 0..400 {
+        for a in 0..6 {
+            let (ti, tv) = t.row(s, a);
+            let (ci, cv) = c.row(s, a);
+            assert_eq!(ti, ci);
+            for (&p, &q) in tv.iter().zip(cv) {
+                assert_eq!(q, p as f32);
+                // Round to nearest: within half an f32 ulp, 2^-24 relative.
+                assert!((f64::from(q) - p).abs() <= p * 2f64.powi(-24));
+            }
+            let sum: f64 = cv.iter().map(|&q| f64::from(q)).sum();
+            worst = worst.max((sum - 1.0).abs());
+        }
+    }
+    assert_eq!(c.max_row_error(), worst);
+    assert!(worst > 0.0 && worst < 2.4e-7, "{worst:e}");
+    // Cost splitting sees the same structure.
+    assert_eq!(c.work_before(123), t.work_before(123));
+}
+
+#[test]
+fn compact_operators_agree_with_the_exact_ones() {
+    use mdp_core::{CompactTransition, Dynamics};
+    let mdp = SyntheticMdp::small(300, 4, 3, 8).build().unwrap();
+    let t = mdp.transition();
+    let c = CompactTransition::from_transition(t).unwrap();
+    let v: Vec<f64> = (0..300).map(|s| ((s * 13) % 29) as f64 - 14.0).collect();
+    let (mut pv_t, mut pv_c) = (vec![0.0; 300 * 4], vec![0.0; 300 * 4]);
+    t.expected_next(&v, 0..300, &mut pv_t);
+    c.expected_next(&v, 0..300, &mut pv_c);
+    for (a, b) in pv_t.iter().zip(&pv_c) {
+        // |P v - P' v| <= max|v| * sum|P - P'| <= 14 * 2^-24 per row.
+        assert!((a - b).abs() <= 14.0 * 2f64.powi(-24) + 1e-12, "{a} vs {b}");
+    }
+    // Two distributions side by side, over a sub-range of states.
+    let mass: Vec<f64> = (0..100 * 4 * 2).map(|k| (k % 7) as f64 * 0.01).collect();
+    let (mut out_t, mut out_c) = (vec![0.0; 600], vec![0.0; 600]);
+    t.push(100..200, &mass, 2, &mut out_t);
+    c.push(100..200, &mass, 2, &mut out_c);
+    let total: f64 = mass.iter().sum();
+    for (a, b) in out_t.iter().zip(&out_c) {
+        assert!((a - b).abs() <= total * 2f64.powi(-24), "{a} vs {b}");
+    }
+    // Mass is conserved up to the rounding of each row.
+    let pushed: f64 = out_c.iter().sum();
+    assert!((pushed - total).abs() <= total * c.max_row_error() + 1e-12);
+}

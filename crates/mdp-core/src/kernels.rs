@@ -1,0 +1,121 @@
+//! The CSR kernels behind [`Dynamics`](crate::Dynamics), generic over the
+//! storage of row pointers and probabilities so that [`Transition`]
+//! (`usize`/`f64`) and [`CompactTransition`] (`u32`/`f32`) share one
+//! implementation.
+//!
+//! [`Transition`]: crate::Transition
+//! [`CompactTransition`]: crate::CompactTransition
+
+/// A stored row pointer.
+pub(crate) trait RowPtr: Copy + Send + Sync {
+    fn get(self) -> usize;
+}
+
+impl RowPtr for usize {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self
+    }
+}
+
+impl RowPtr for u32 {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self as usize
+    }
+}
+
+/// A stored probability, widened to `f64` before any arithmetic.
+pub(crate) trait Prob: Copy + Send + Sync + Into<f64> {}
+
+impl Prob for f64 {}
+impl Prob for f32 {}
+
+/// `out[k] = sum_q values[q] * v[indices[q]]` over the entries of row `k` of
+/// the rows that `ptr` (their `len + 1` pointers) delimits.
+#[inline]
+pub(crate) fn gather<P: RowPtr, V: Prob>(
+    ptr: &[P],
+    indices: &[u32],
+    values: &[V],
+    v: &[f64],
+    out: &mut [f64],
+) {
+    // Carrying the start from the previous row and indexing (rather than
+    // zipping two sub-slices per row) was measured 1.3-2x faster on the
+    // paper-scale model.
+    let mut lo = ptr[0].get();
+    for (o, &hi) in out.iter_mut().zip(&ptr[1..]) {
+        let hi = hi.get();
+        let mut acc = 0.0;
+        for q in lo..hi {
+            acc += values[q].into() * v[indices[q] as usize];
+        }
+        *o = acc;
+        lo = hi;
+    }
+}
+
+/// For the rows `ptr` delimits, adds `mass[k * n_dists + m] * values[q]` to
+/// `out[indices[q] * n_dists + m]`; rows without mass are skipped.
+#[inline]
+pub(crate) fn push<P: RowPtr, V: Prob>(
+    ptr: &[P],
+    indices: &[u32],
+    values: &[V],
+    mass: &[f64],
+    n_dists: usize,
+    out: &mut [f64],
+) {
+    match n_dists {
+        1 => push_fixed::<1, P, V>(ptr, indices, values, mass, out),
+        2 => push_fixed::<2, P, V>(ptr, indices, values, mass, out),
+        3 => push_fixed::<3, P, V>(ptr, indices, values, mass, out),
+        4 => push_fixed::<4, P, V>(ptr, indices, values, mass, out),
+        _ => {
+            let mut lo = ptr[0].get();
+            for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
+                let hi = hi.get();
+                if m.iter().any(|&x| x != 0.0) {
+                    for q in lo..hi {
+                        let j = indices[q] as usize * n_dists;
+                        let p: f64 = values[q].into();
+                        for (o, &x) in out[j..j + n_dists].iter_mut().zip(m) {
+                            *o += x * p;
+                        }
+                    }
+                }
+                lo = hi;
+            }
+        }
+    }
+}
+
+/// The push for `M` distributions known at compile time, so the inner loop
+/// over distributions unrolls (the common cases: D alone, D and F, D, F and
+/// a test set).
+#[inline]
+fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
+    ptr: &[P],
+    indices: &[u32],
+    values: &[V],
+    mass: &[f64],
+    out: &mut [f64],
+) {
+    let mut lo = ptr[0].get();
+    for (m, &hi) in mass.chunks_exact(M).zip(&ptr[1..]) {
+        let hi = hi.get();
+        let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
+        if m.iter().any(|&x| x != 0.0) {
+            for q in lo..hi {
+                let j = indices[q] as usize * M;
+                let p: f64 = values[q].into();
+                let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M entries");
+                for k in 0..M {
+                    o[k] += m[k] * p;
+                }
+            }
+        }
+        lo = hi;
+    }
+}
