@@ -300,11 +300,15 @@ impl ForwardPass {
                 let (o, or) = occ_rest.split_at_mut(r.len() * occ_row);
                 let (b, br) = buf_rest.split_at_mut(s_n * m_n);
                 let (ms, mr) = mass_rest.split_at_mut(BLOCK * a_n * m_n);
+                // Zeroed in full once per pass; afterwards only the span the
+                // previous step wrote.
+                b.fill(0.0);
                 parts.push(ChunkPart {
                     states: r.clone(),
                     occ: o,
                     buf: b,
                     mass: ms,
+                    written: 0..0,
                 });
                 occ_rest = or;
                 buf_rest = br;
@@ -323,9 +327,11 @@ impl ForwardPass {
                     occ,
                     buf,
                     mass,
+                    written,
                 } = part;
                 if push {
-                    buf.fill(0.0);
+                    buf[written.start * m_n..written.end * m_n].fill(0.0);
+                    *written = 0..0;
                 }
                 let mut s0 = range.start;
                 while s0 < range.end {
@@ -345,7 +351,8 @@ impl ForwardPass {
                         axpy(g, mass, o);
                     }
                     if push {
-                        dynamics.push(s0..s1, mass, m_n, buf);
+                        let w = dynamics.push(s0..s1, mass, m_n, buf);
+                        *written = union(written, &w);
                     }
                     s0 = s1;
                 }
@@ -355,16 +362,23 @@ impl ForwardPass {
                 Par::Rayon => parts.par_iter_mut().for_each(step),
             }
             if push {
-                // cur = sum of the chunk buffers, in chunk order.
+                // cur = sum of the chunk buffers, in chunk order, each over
+                // the span it wrote: outside it a buffer holds +0.0, and
+                // adding +0.0 to a sum of non-negative masses changes no bit,
+                // so this equals the sum over every buffer everywhere.
                 let parts_ref = &parts;
                 let reduce = |(j, c): (usize, &mut [f64])| {
                     let lo = j * REDUCE_BLOCK;
-                    for (k, x) in c.iter_mut().enumerate() {
-                        let mut acc = 0.0;
-                        for part in parts_ref {
-                            acc += part.buf[lo + k];
+                    let hi = lo + c.len();
+                    c.fill(0.0);
+                    for part in parts_ref {
+                        let a = (part.written.start * m_n).max(lo);
+                        let b = (part.written.end * m_n).min(hi);
+                        if a < b {
+                            for (x, &y) in c[a - lo..b - lo].iter_mut().zip(&part.buf[a..b]) {
+                                *x += y;
+                            }
                         }
-                        *x = acc;
                     }
                 };
                 match self.par {
@@ -382,6 +396,15 @@ impl ForwardPass {
 }
 
 const REDUCE_BLOCK: usize = 8192;
+
+/// The smallest range holding both (an empty range holds nothing).
+fn union(a: &Range<usize>, b: &Range<usize>) -> Range<usize> {
+    match (a.is_empty(), b.is_empty()) {
+        (true, _) => b.clone(),
+        (_, true) => a.clone(),
+        _ => a.start.min(b.start)..a.end.max(b.end),
+    }
+}
 
 /// `y += g * x`, element by element.
 #[inline]
@@ -449,12 +472,14 @@ fn spread_fixed<const M: usize>(d: &[f64], pi: &[f64], a_n: usize, mass: &mut [f
 }
 
 /// One chunk's share of the work: its states, its slice of the occupancy,
-/// its scatter buffer and its mass scratch.
+/// its scatter buffer, its mass scratch, and the successor states its last
+/// push may have written (the rest of `buf` is zero).
 struct ChunkPart<'a> {
     states: Range<usize>,
     occ: &'a mut [f64],
     buf: &'a mut [f64],
     mass: &'a mut [f64],
+    written: Range<usize>,
 }
 
 /// Splits `0..S` into `chunks` contiguous ranges of about equal work.

@@ -143,12 +143,18 @@ impl Dynamics for CompactTransition {
     }
 
     #[inline]
-    fn push(&self, states: Range<usize>, mass: &[f64], n_dists: usize, out: &mut [f64]) {
+    fn push(
+        &self,
+        states: Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> Range<usize> {
         let a_n = self.n_actions;
         debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
         debug_assert_eq!(out.len(), self.n_states * n_dists);
         let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out);
+        kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
     }
 
     fn work_before(&self, s: usize) -> usize {

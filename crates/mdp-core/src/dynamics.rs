@@ -41,7 +41,17 @@ pub trait Dynamics: Sync {
     /// `mass` has length `states.len() * A * n_dists`; `out` has length
     /// `S * n_dists`. Rows whose mass is zero for every distribution may be
     /// skipped.
-    fn push(&self, states: Range<usize>, mass: &[f64], n_dists: usize, out: &mut [f64]);
+    ///
+    /// Returns a range of successor states outside which nothing was written
+    /// (empty if nothing was; `0..S` is always a correct answer). The forward
+    /// pass zeroes and sums its scatter buffers over these ranges only.
+    fn push(
+        &self,
+        states: Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> Range<usize>;
 
     /// Work (for example stored non-zeros) of the states `0..s`, a
     /// non-decreasing function of `s`, used to split states into chunks of

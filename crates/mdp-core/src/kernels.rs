@@ -6,6 +6,8 @@
 //! [`Transition`]: crate::Transition
 //! [`CompactTransition`]: crate::CompactTransition
 
+use std::ops::Range;
+
 /// A stored row pointer.
 pub(crate) trait RowPtr: Copy + Send + Sync {
     fn get(self) -> usize;
@@ -57,7 +59,9 @@ pub(crate) fn gather<P: RowPtr, V: Prob>(
 }
 
 /// For the rows `ptr` delimits, adds `mass[k * n_dists + m] * values[q]` to
-/// `out[indices[q] * n_dists + m]`; rows without mass are skipped.
+/// `out[indices[q] * n_dists + m]`; rows without mass are skipped. Returns
+/// the range of successors written (rows are sorted, so a row's first and
+/// last entries bound it).
 #[inline]
 pub(crate) fn push<P: RowPtr, V: Prob>(
     ptr: &[P],
@@ -66,17 +70,19 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
     mass: &[f64],
     n_dists: usize,
     out: &mut [f64],
-) {
+) -> Range<usize> {
     match n_dists {
         1 => push_fixed::<1, P, V>(ptr, indices, values, mass, out),
         2 => push_fixed::<2, P, V>(ptr, indices, values, mass, out),
         3 => push_fixed::<3, P, V>(ptr, indices, values, mass, out),
         4 => push_fixed::<4, P, V>(ptr, indices, values, mass, out),
         _ => {
+            let mut span = Span::new();
             let mut lo = ptr[0].get();
             for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
                 let hi = hi.get();
-                if m.iter().any(|&x| x != 0.0) {
+                if lo < hi && m.iter().any(|&x| x != 0.0) {
+                    span.add(indices[lo], indices[hi - 1]);
                     for q in lo..hi {
                         let j = indices[q] as usize * n_dists;
                         let p: f64 = values[q].into();
@@ -87,6 +93,7 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
                 }
                 lo = hi;
             }
+            span.range()
         }
     }
 }
@@ -101,12 +108,14 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
     values: &[V],
     mass: &[f64],
     out: &mut [f64],
-) {
+) -> Range<usize> {
+    let mut span = Span::new();
     let mut lo = ptr[0].get();
     for (m, &hi) in mass.chunks_exact(M).zip(&ptr[1..]) {
         let hi = hi.get();
         let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
-        if m.iter().any(|&x| x != 0.0) {
+        if lo < hi && m.iter().any(|&x| x != 0.0) {
+            span.add(indices[lo], indices[hi - 1]);
             for q in lo..hi {
                 let j = indices[q] as usize * M;
                 let p: f64 = values[q].into();
@@ -117,5 +126,36 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
             }
         }
         lo = hi;
+    }
+    span.range()
+}
+
+/// The smallest and largest successor written so far.
+struct Span {
+    min: u32,
+    max: u32,
+}
+
+impl Span {
+    #[inline(always)]
+    fn new() -> Self {
+        Span {
+            min: u32::MAX,
+            max: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, first: u32, last: u32) {
+        self.min = self.min.min(first);
+        self.max = self.max.max(last);
+    }
+
+    fn range(&self) -> Range<usize> {
+        if self.min > self.max {
+            0..0
+        } else {
+            self.min as usize..self.max as usize + 1
+        }
     }
 }

@@ -578,3 +578,40 @@ fn compact_operators_agree_with_the_exact_ones() {
     let pushed: f64 = out_c.iter().sum();
     assert!((pushed - total).abs() <= total * c.max_row_error() + 1e-12);
 }
+
+#[test]
+fn push_reports_exactly_the_span_it_wrote() {
+    use mdp_core::{CompactTransition, Dynamics};
+    let mdp = SyntheticMdp {
+        successor_window: Some(20),
+        ..SyntheticMdp::small(500, 3, 2, 5)
+    }
+    .build()
+    .unwrap();
+    let t = mdp.transition();
+    let c = CompactTransition::from_transition(t).unwrap();
+    for (states, n_dists) in [(100..140, 1), (0..500, 2), (230..260, 3), (480..500, 5)] {
+        let rows = states.len() * 3;
+        // Mass on every third row only, so some rows are skipped.
+        let mass: Vec<f64> = (0..rows * n_dists)
+            .map(|k| if (k / n_dists) % 3 == 0 { 0.25 } else { 0.0 })
+            .collect();
+        for d in [t as &dyn Dynamics, &c as &dyn Dynamics] {
+            let mut out = vec![0.0; 500 * n_dists];
+            let span = d.push(states.clone(), &mass, n_dists, &mut out);
+            let written: Vec<usize> = (0..500)
+                .filter(|&s| {
+                    out[s * n_dists..(s + 1) * n_dists]
+                        .iter()
+                        .any(|&x| x != 0.0)
+                })
+                .collect();
+            assert_eq!(span.start, written[0], "{states:?}");
+            assert_eq!(span.end, written[written.len() - 1] + 1, "{states:?}");
+        }
+    }
+    // No mass: nothing written, an empty span.
+    let mut out = vec![0.0; 500];
+    assert!(t.push(0..10, &[0.0; 30], 1, &mut out).is_empty());
+    assert!(out.iter().all(|&x| x == 0.0));
+}
