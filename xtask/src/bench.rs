@@ -139,7 +139,9 @@ fn print_table(name: &str, r: &Value, m: &Value) {
         ("forward_state_action_s", "forward, state-action occ. [s]"),
         ("features_s", "feature expectations [s]"),
         ("maxent_iteration_s", "MCE IRL iteration [s]"),
+        ("maxent_iteration_median_s", "  median over iterations [s]"),
         ("irlf_iteration_s", "IRLF iteration [s]"),
+        ("irlf_iteration_median_s", "  median over iterations [s]"),
         ("backward_gbps", "backward [GB/s]"),
         ("forward_gbps", "forward [GB/s]"),
         ("backward_fraction_of_stream", "backward / stream read"),
@@ -237,7 +239,7 @@ fn measure(
             "plan": "time-indexed, undiscounted",
             "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
             "repeats": repeats,
-            "statistic": "minimum over repeats after one warm-up (iterations: minimum over steady-state iterations)",
+            "statistic": "minimum over repeats after one warm-up (iterations: minimum, and median, over 8 steady-state iterations)",
             "forward_chunks": feature_expect::DEFAULT_CHUNKS,
             "backup_isa": format!("{:?}", Isa::detect()),
         },
@@ -326,18 +328,20 @@ fn measure_kernels<D: Dynamics>(
             let demos =
                 Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
             let config = LearnConfig {
-                max_iterations: repeats + 1,
+                // Eight timed gaps: a whole iteration needs a quiet second
+                // of the machine, which a shared VM does not always give.
+                max_iterations: 9,
                 tolerance: 0.0,
                 learning_rate: 0.05,
                 initial_weights: InitialWeights::Random { seed, scale: 0.5 },
                 ..LearnConfig::new(HORIZON)
             };
-            let maxent_iteration_s = iteration_time(|obs| {
+            let (maxent_iteration_s, maxent_iteration_median_s) = iteration_time(|obs| {
                 irl_maxent::MaxEntIrl::new(config.clone())
                     .fit_with(dynamics, mdp.features(), &demos, &[], obs)
                     .map(|_| ())
             })?;
-            eprintln!("[{threads} thread(s)] MCE IRL iteration {maxent_iteration_s:.3} s");
+            eprintln!("[{threads} thread(s)] MCE IRL iteration {maxent_iteration_s:.3} s (median {maxent_iteration_median_s:.3} s)");
 
             let failures = Demonstrations::from_expectations(
                 demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
@@ -357,7 +361,7 @@ fn measure_kernels<D: Dynamics>(
                     min: 1.0 / 0.7,
                 },
             };
-            let irlf_iteration_s = iteration_time(|obs| {
+            let (irlf_iteration_s, irlf_iteration_median_s) = iteration_time(|obs| {
                 Irlf::new(irlf_config.clone())
                     .fit_with(
                         dynamics,
@@ -369,7 +373,7 @@ fn measure_kernels<D: Dynamics>(
                     )
                     .map(|_| ())
             })?;
-            eprintln!("[{threads} thread(s)] IRLF iteration {irlf_iteration_s:.3} s");
+            eprintln!("[{threads} thread(s)] IRLF iteration {irlf_iteration_s:.3} s (median {irlf_iteration_median_s:.3} s)");
 
             let bw = |b: usize, s: f64| b as f64 / s / 1e9;
             Ok(json!({
@@ -379,7 +383,9 @@ fn measure_kernels<D: Dynamics>(
                 "forward_state_action_s": forward_sa_s,
                 "features_s": features_s,
                 "maxent_iteration_s": maxent_iteration_s,
+                "maxent_iteration_median_s": maxent_iteration_median_s,
                 "irlf_iteration_s": irlf_iteration_s,
+                "irlf_iteration_median_s": irlf_iteration_median_s,
                 "backward_gbps": bw(bytes.backward, backward_s),
                 "forward_gbps": bw(bytes.forward, forward_s),
                 "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa_s),
@@ -460,17 +466,22 @@ fn time(repeats: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Time per learner iteration: the fastest gap between consecutive observer
-/// calls after the first (which includes allocating the workspaces).
+/// Time per learner iteration: the fastest and the median gap between
+/// consecutive observer calls after the first (which includes allocating the
+/// workspaces).
 fn iteration_time(
     mut fit: impl FnMut(&mut dyn FnMut(&IterationView<'_>)) -> irl_maxent::Result<()>,
-) -> Result<f64> {
+) -> Result<(f64, f64)> {
     let mut stamps = Vec::new();
     fit(&mut |_v: &IterationView<'_>| stamps.push(Instant::now()))?;
-    Ok(stamps
+    let mut gaps: Vec<f64> = stamps
         .windows(2)
         .map(|w| (w[1] - w[0]).as_secs_f64())
-        .fold(f64::INFINITY, f64::min))
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    let min = gaps.first().copied().unwrap_or(f64::NAN);
+    let median = gaps.get(gaps.len() / 2).copied().unwrap_or(f64::NAN);
+    Ok((min, median))
 }
 
 /// A STREAM-like read: the sum of a 1 GiB array of f64, in fixed chunks,

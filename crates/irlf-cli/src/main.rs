@@ -13,7 +13,7 @@ use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
 use irlf_cli::npz::{npz_bytes, write_atomic, Npz, Out};
 use irlf_cli::{CliError, Result};
-use mdp_core::{Mdp, Par, StartDistribution};
+use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, Transition};
 use serde_json::json;
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
@@ -62,6 +62,11 @@ enum Command {
         /// A stationary policy from `horizon` discounted sweeps.
         #[arg(long)]
         stationary: bool,
+        /// Run on the transition with f32 probabilities and u32 row pointers
+        /// (36 % fewer bytes per sweep; each probability rounded by at most
+        /// 6e-8 relative).
+        #[arg(long)]
+        compact: bool,
         /// Start distribution (.npy (S,) or JSON list of states); uniform if absent.
         #[arg(long)]
         start: Option<PathBuf>,
@@ -96,6 +101,11 @@ enum Command {
         /// Random initial weights (uniform on [-0.1, 0.1]) from this seed; zeros if absent.
         #[arg(long)]
         seed: Option<u64>,
+        /// Run on the transition with f32 probabilities and u32 row pointers
+        /// (36 % fewer bytes per sweep; each probability rounded by at most
+        /// 6e-8 relative).
+        #[arg(long)]
+        compact: bool,
         #[arg(long)]
         out: PathBuf,
     },
@@ -108,6 +118,11 @@ enum Command {
         policy: PathBuf,
         #[arg(long)]
         start: PathBuf,
+        /// Run on the transition with f32 probabilities and u32 row pointers
+        /// (36 % fewer bytes per sweep; each probability rounded by at most
+        /// 6e-8 relative).
+        #[arg(long)]
+        compact: bool,
     },
     /// Write a built-in domain as a bundle, with its ground-truth weights.
     Export {
@@ -165,6 +180,62 @@ fn policy_arrays(p: &Policy) -> [Out; 2] {
     [policy, Out::i64s("horizon", &[], &[p.horizon() as i64])]
 }
 
+/// The transition the algorithms run on: the exact model, or its compact
+/// form (`--compact`).
+enum Model<'a> {
+    Exact(&'a Transition),
+    Compact(CompactTransition),
+}
+
+impl<'a> Model<'a> {
+    fn new(t: &'a Transition, compact: bool) -> Result<Self> {
+        Ok(if compact {
+            Model::Compact(CompactTransition::from_transition(t)?)
+        } else {
+            Model::Exact(t)
+        })
+    }
+
+    fn get(&self) -> &dyn Dynamics {
+        match self {
+            Model::Exact(t) => *t,
+            Model::Compact(c) => c,
+        }
+    }
+}
+
+impl Dynamics for Model<'_> {
+    fn n_states(&self) -> usize {
+        self.get().n_states()
+    }
+
+    fn n_actions(&self) -> usize {
+        self.get().n_actions()
+    }
+
+    fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
+        self.get().expected_next(v, states, out)
+    }
+
+    fn push(
+        &self,
+        states: std::ops::Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> std::ops::Range<usize> {
+        self.get().push(states, mass, n_dists, out)
+    }
+
+    fn work_before(&self, s: usize) -> usize {
+        self.get().work_before(s)
+    }
+
+    fn sweep_bytes(&self) -> usize {
+        self.get().sweep_bytes()
+    }
+}
+
 fn run(cli: Cli) -> Result<()> {
     let json = cli.json;
     match cli.command {
@@ -189,24 +260,24 @@ fn run(cli: Cli) -> Result<()> {
             horizon,
             discount,
             stationary,
+            compact,
             start,
             out,
         } => {
             let m = read_bundle(&mdp)?;
+            let model = Model::new(m.transition(), compact)?;
             let w = read_weights(&weights, m.features())?;
             let spec = if stationary {
                 PlanSpec::stationary(horizon, discount, horizon)
             } else {
                 PlanSpec::time_indexed(horizon).with_discount(discount)
             };
-            let pi = SoftPlanner::new(spec, Par::Rayon)
-                .plan(m.transition(), &m.features().reward(&w))?;
+            let pi = SoftPlanner::new(spec, Par::Rayon).plan(&model, &m.features().reward(&w))?;
             let start = match start {
                 Some(p) => read_start(&p, m.n_states())?,
                 None => StartDistribution::uniform(m.n_states()),
             };
-            let occ =
-                ForwardPass::new(Par::Rayon).occupancy(m.transition(), &pi, &[&start], discount)?;
+            let occ = ForwardPass::new(Par::Rayon).occupancy(&model, &pi, &[&start], discount)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = policy_arrays(&pi).into_iter().collect();
@@ -235,9 +306,11 @@ fn run(cli: Cli) -> Result<()> {
             lambda_min,
             tolerance,
             seed,
+            compact,
             out,
         } => {
             let m = read_bundle(&mdp)?;
+            let model = Model::new(m.transition(), compact)?;
             let (s_n, a_n) = (m.n_states(), m.n_actions());
             let phi = m.features();
             let d =
@@ -290,7 +363,7 @@ fn run(cli: Cli) -> Result<()> {
                         lambda: schedule,
                     })
                     .fit_with(
-                        m.transition(),
+                        &model,
                         phi,
                         &d,
                         Some(Failures::new(phi, f)),
@@ -298,15 +371,11 @@ fn run(cli: Cli) -> Result<()> {
                         &mut observer,
                     )?
                 }
-                _ => MaxEntIrl::new(learn).fit_with(m.transition(), phi, &d, &[], &mut observer)?,
+                _ => MaxEntIrl::new(learn).fit_with(&model, phi, &d, &[], &mut observer)?,
             };
             bar.finish_and_clear();
-            let occ = ForwardPass::new(Par::Rayon).occupancy(
-                m.transition(),
-                &fit.policy,
-                &[d.start()],
-                1.0,
-            )?;
+            let occ =
+                ForwardPass::new(Par::Rayon).occupancy(&model, &fit.policy, &[d.start()], 1.0)?;
             let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = policy_arrays(&fit.policy).into_iter().collect();
@@ -355,13 +424,14 @@ fn run(cli: Cli) -> Result<()> {
             weights,
             policy,
             start,
+            compact,
         } => {
             let m = read_bundle(&mdp)?;
             let w = read_weights(&weights, m.features())?;
             let pi = read_policy(&policy, &m)?;
             let start = read_start(&start, m.n_states())?;
-            let occ =
-                ForwardPass::new(Par::Rayon).occupancy(m.transition(), &pi, &[&start], 1.0)?;
+            let model = Model::new(m.transition(), compact)?;
+            let occ = ForwardPass::new(Par::Rayon).occupancy(&model, &pi, &[&start], 1.0)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let v = value(&w, &mu);
             emit(

@@ -319,6 +319,52 @@ fn commands_end_to_end() {
     assert_eq!(code, 0, "{e}");
     assert!((out.trim().parse::<f64>().unwrap() - v["value"].as_f64().unwrap()).abs() < 1e-12);
 
+    // --compact plans on f32 probabilities: the same policy and value up to
+    // the rounding of P (6e-8 relative per entry).
+    let plan_c = d.join("plan-compact.npz");
+    let (code, out_c, e) = irlf(&[
+        "plan",
+        mdp_path.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--horizon",
+        "15",
+        "--compact",
+        "--out",
+        plan_c.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let vc: serde_json::Value = serde_json::from_str(out_c.trim()).unwrap();
+    let (value, value_c) = (v["value"].as_f64().unwrap(), vc["value"].as_f64().unwrap());
+    assert!((value - value_c).abs() < 1e-5, "{value} vs {value_c}");
+    let exact = npz.f64s("policy").unwrap().unwrap().data;
+    let rounded = Npz::open(&plan_c)
+        .unwrap()
+        .f64s("policy")
+        .unwrap()
+        .unwrap()
+        .data;
+    let worst = exact
+        .iter()
+        .zip(&rounded)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst > 0.0 && worst < 1e-5, "{worst:e}");
+    let (code, out_c, e) = irlf(&[
+        "evaluate",
+        mdp_path.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--policy",
+        plan.to_str().unwrap(),
+        "--start",
+        start.to_str().unwrap(),
+        "--compact",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    assert!((out_c.trim().parse::<f64>().unwrap() - value).abs() < 1e-5);
+
     // learn from JSONL demonstrations.
     let demos = d.join("d.jsonl");
     let lines: Vec<String> = (0..20)

@@ -18,13 +18,16 @@
 //!   one policy used at every step.
 //!
 //! The planner reaches the model only through
-//! [`mdp_core::Dynamics::expected_next`] over blocks of 64 states; each
-//! block computes its `Q` rows in the output policy buffer itself and turns
-//! them into probabilities in place (a max-subtracted log-sum-exp per state),
-//! so the per-step loop allocates nothing. Each state's result depends on no
-//! other state's, so results are bit-identical for any thread count.
+//! [`mdp_core::Dynamics::expected_next`] over blocks of 64 states (worked
+//! through in sub-blocks of 8); each computes its `Q` rows in the output
+//! policy buffer itself and turns them into probabilities in place (a
+//! max-subtracted log-sum-exp per state), so the per-step loop allocates
+//! nothing. The block kernel is compiled for several instruction sets and
+//! picked at run time ([`Isa`]). Each state's result depends on no other
+//! state's and no operation is contracted into a fused multiply-add, so
+//! results are bit-identical for any thread count and any [`Isa`].
 //!
-//! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`].
+//! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`], [`Isa`].
 //!
 //! ## Example
 //! ```
