@@ -2,9 +2,6 @@
 //! (`u32` successor, `f32` probability) and `u32` row pointers, for the
 //! memory-bound passes at the paper's scale.
 
-use std::ops::Range;
-
-use crate::dynamics::Dynamics;
 use crate::error::{MdpError, Result};
 use crate::kernels;
 use crate::transition::Transition;
@@ -124,47 +121,7 @@ fn narrow_indptr(indptr: &[usize]) -> Result<Vec<u32>> {
     Ok(indptr.iter().map(|&p| p as u32).collect())
 }
 
-impl Dynamics for CompactTransition {
-    fn n_states(&self) -> usize {
-        self.n_states
-    }
-
-    fn n_actions(&self) -> usize {
-        self.n_actions
-    }
-
-    #[inline]
-    fn expected_next(&self, v: &[f64], states: Range<usize>, out: &mut [f64]) {
-        let a_n = self.n_actions;
-        debug_assert_eq!(v.len(), self.n_states);
-        debug_assert_eq!(out.len(), states.len() * a_n);
-        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        kernels::gather(ptr, &self.indices, &self.values, v, out);
-    }
-
-    #[inline]
-    fn push(
-        &self,
-        states: Range<usize>,
-        mass: &[f64],
-        n_dists: usize,
-        out: &mut [f64],
-    ) -> Range<usize> {
-        let a_n = self.n_actions;
-        debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
-        debug_assert_eq!(out.len(), self.n_states * n_dists);
-        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
-    }
-
-    fn work_before(&self, s: usize) -> usize {
-        self.indptr[s * self.n_actions] as usize + s * self.n_actions
-    }
-
-    fn sweep_bytes(&self) -> usize {
-        self.memory_bytes()
-    }
-}
+kernels::csr_dynamics!(CompactTransition);
 
 #[cfg(test)]
 mod tests {

@@ -159,3 +159,54 @@ impl Span {
         }
     }
 }
+
+/// `impl Dynamics` for a CSR type with fields `n_states`, `n_actions`,
+/// `indptr: Vec<impl RowPtr>`, `indices: Vec<u32>`, `values: Vec<impl Prob>`
+/// and a `memory_bytes()` method: one implementation for every storage.
+macro_rules! csr_dynamics {
+    ($ty:ty) => {
+        impl $crate::dynamics::Dynamics for $ty {
+            fn n_states(&self) -> usize {
+                self.n_states
+            }
+
+            fn n_actions(&self) -> usize {
+                self.n_actions
+            }
+
+            #[inline]
+            fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
+                let a_n = self.n_actions;
+                debug_assert_eq!(v.len(), self.n_states);
+                debug_assert_eq!(out.len(), states.len() * a_n);
+                let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
+                $crate::kernels::gather(ptr, &self.indices, &self.values, v, out);
+            }
+
+            #[inline]
+            fn push(
+                &self,
+                states: std::ops::Range<usize>,
+                mass: &[f64],
+                n_dists: usize,
+                out: &mut [f64],
+            ) -> std::ops::Range<usize> {
+                let a_n = self.n_actions;
+                debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
+                debug_assert_eq!(out.len(), self.n_states * n_dists);
+                let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
+                $crate::kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
+            }
+
+            fn work_before(&self, s: usize) -> usize {
+                // Each stored entry costs about as much as a row start.
+                $crate::kernels::RowPtr::get(self.indptr[s * self.n_actions]) + s * self.n_actions
+            }
+
+            fn sweep_bytes(&self) -> usize {
+                self.memory_bytes()
+            }
+        }
+    };
+}
+pub(crate) use csr_dynamics;

@@ -18,11 +18,8 @@
 //! strictly increasing. There is no implicit terminal state: an absorbing
 //! state is a row with a single self-loop of probability one.
 
-use std::ops::Range;
-
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::Dynamics;
 use crate::error::{MdpError, Result};
 use crate::kernels;
 
@@ -298,48 +295,7 @@ impl Transition {
     }
 }
 
-impl Dynamics for Transition {
-    fn n_states(&self) -> usize {
-        self.n_states
-    }
-
-    fn n_actions(&self) -> usize {
-        self.n_actions
-    }
-
-    #[inline]
-    fn expected_next(&self, v: &[f64], states: Range<usize>, out: &mut [f64]) {
-        let a_n = self.n_actions;
-        debug_assert_eq!(v.len(), self.n_states);
-        debug_assert_eq!(out.len(), states.len() * a_n);
-        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        kernels::gather(ptr, &self.indices, &self.values, v, out);
-    }
-
-    #[inline]
-    fn push(
-        &self,
-        states: Range<usize>,
-        mass: &[f64],
-        n_dists: usize,
-        out: &mut [f64],
-    ) -> Range<usize> {
-        let a_n = self.n_actions;
-        debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
-        debug_assert_eq!(out.len(), self.n_states * n_dists);
-        let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-        kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
-    }
-
-    fn work_before(&self, s: usize) -> usize {
-        // Each stored entry costs about as much as a row start.
-        self.indptr[s * self.n_actions] + s * self.n_actions
-    }
-
-    fn sweep_bytes(&self) -> usize {
-        self.memory_bytes()
-    }
-}
+kernels::csr_dynamics!(Transition);
 
 /// Builds a [`Transition`] from `(s, a, s', p)` entries in any order; repeated
 /// entries for the same `(s, a, s')` are added.
@@ -428,6 +384,7 @@ impl TransitionBuilder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Dynamics;
 
     fn two_state() -> Transition {
         Transition::from_csr(
