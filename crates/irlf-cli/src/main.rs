@@ -196,43 +196,12 @@ impl<'a> Model<'a> {
         })
     }
 
+    /// The model as the algorithms see it.
     fn get(&self) -> &dyn Dynamics {
         match self {
             Model::Exact(t) => *t,
             Model::Compact(c) => c,
         }
-    }
-}
-
-impl Dynamics for Model<'_> {
-    fn n_states(&self) -> usize {
-        self.get().n_states()
-    }
-
-    fn n_actions(&self) -> usize {
-        self.get().n_actions()
-    }
-
-    fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
-        self.get().expected_next(v, states, out)
-    }
-
-    fn push(
-        &self,
-        states: std::ops::Range<usize>,
-        mass: &[f64],
-        n_dists: usize,
-        out: &mut [f64],
-    ) -> std::ops::Range<usize> {
-        self.get().push(states, mass, n_dists, out)
-    }
-
-    fn work_before(&self, s: usize) -> usize {
-        self.get().work_before(s)
-    }
-
-    fn sweep_bytes(&self) -> usize {
-        self.get().sweep_bytes()
     }
 }
 
@@ -272,12 +241,14 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 PlanSpec::time_indexed(horizon).with_discount(discount)
             };
-            let pi = SoftPlanner::new(spec, Par::Rayon).plan(&model, &m.features().reward(&w))?;
+            let pi =
+                SoftPlanner::new(spec, Par::Rayon).plan(model.get(), &m.features().reward(&w))?;
             let start = match start {
                 Some(p) => read_start(&p, m.n_states())?,
                 None => StartDistribution::uniform(m.n_states()),
             };
-            let occ = ForwardPass::new(Par::Rayon).occupancy(&model, &pi, &[&start], discount)?;
+            let occ =
+                ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], discount)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = policy_arrays(&pi).into_iter().collect();
@@ -363,7 +334,7 @@ fn run(cli: Cli) -> Result<()> {
                         lambda: schedule,
                     })
                     .fit_with(
-                        &model,
+                        model.get(),
                         phi,
                         &d,
                         Some(Failures::new(phi, f)),
@@ -371,11 +342,15 @@ fn run(cli: Cli) -> Result<()> {
                         &mut observer,
                     )?
                 }
-                _ => MaxEntIrl::new(learn).fit_with(&model, phi, &d, &[], &mut observer)?,
+                _ => MaxEntIrl::new(learn).fit_with(model.get(), phi, &d, &[], &mut observer)?,
             };
             bar.finish_and_clear();
-            let occ =
-                ForwardPass::new(Par::Rayon).occupancy(&model, &fit.policy, &[d.start()], 1.0)?;
+            let occ = ForwardPass::new(Par::Rayon).occupancy(
+                model.get(),
+                &fit.policy,
+                &[d.start()],
+                1.0,
+            )?;
             let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = policy_arrays(&fit.policy).into_iter().collect();
@@ -431,7 +406,7 @@ fn run(cli: Cli) -> Result<()> {
             let pi = read_policy(&policy, &m)?;
             let start = read_start(&start, m.n_states())?;
             let model = Model::new(m.transition(), compact)?;
-            let occ = ForwardPass::new(Par::Rayon).occupancy(&model, &pi, &[&start], 1.0)?;
+            let occ = ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], 1.0)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let v = value(&w, &mu);
             emit(

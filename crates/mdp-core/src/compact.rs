@@ -9,7 +9,7 @@ use crate::transition::Transition;
 /// A [`Transition`] with its probabilities rounded to `f32` and its row
 /// pointers narrowed to `u32`: 8 instead of 12 bytes per stored entry and
 /// 4 instead of 8 per row, so a sweep over the model moves about 36 % fewer
-/// bytes (423 -> 272 MB at the paper's scale). The backup and the push widen
+/// bytes (422 -> 271 MB at the paper's scale, measured). The backup and the push widen
 /// every probability to `f64` before any arithmetic, so values, policies and
 /// visitations stay `f64`; only `P` itself is perturbed.
 ///

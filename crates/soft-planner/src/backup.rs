@@ -138,7 +138,7 @@ pub enum Isa {
 impl Isa {
     /// The widest variant this CPU supports.
     pub fn detect() -> Isa {
-        Isa::best_supported()
+        Isa::Avx512.or_supported()
     }
 
     /// Whether this CPU can run the variant.
@@ -161,19 +161,6 @@ impl Isa {
             Isa::Avx2 if !self.is_supported() => Isa::Baseline,
             isa => isa,
         }
-    }
-
-    fn best_supported() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Baseline
     }
 
     #[inline]
