@@ -8,6 +8,14 @@
 //! STREAM-like read of a 1 GiB array to put each pass's effective bandwidth
 //! in proportion, and the peak resident set. Results go to
 //! `target/bench/core.json` and to stdout as a table.
+//!
+//! The 1- and 2-thread timings are interleaved: each round times a kernel on
+//! one pool and then on the other, seconds apart. On a shared host, whose
+//! memory bandwidth comes and goes over minutes, a ratio of two timings
+//! taken minutes apart measures the host as much as the code; the paired
+//! speed-up (`speedup_2_threads_paired`) compares timings taken under the
+//! same conditions. The stream read is taken at the start and again at the
+//! end (`stream_read_gbps_end`), to show how far the host drifted.
 
 use std::time::Instant;
 
@@ -32,6 +40,9 @@ pub fn run(args: &[String]) -> Result<()> {
     let repeats: usize = flags
         .value("--repeats")?
         .unwrap_or(if quick { 2 } else { 3 });
+    let learner_runs: usize = flags
+        .value("--learner-runs")?
+        .unwrap_or(if quick { 1 } else { 2 });
     let seed: u64 = flags.value("--seed")?.unwrap_or(2016);
     let out: Option<String> = flags.value("--out")?;
     let models: String = flags
@@ -55,26 +66,32 @@ pub fn run(args: &[String]) -> Result<()> {
         ..SyntheticMdp::paper_scale(seed)
     };
 
-    let mut stream = serde_json::Map::new();
-    for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?;
-        let gbps = pool.install(|| stream_read_gbps(repeats.max(3)));
-        eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
-        stream.insert(threads.to_string(), json!(gbps));
-    }
-    let local_report = measure(&local, repeats, seed, &stream, true)?;
+    let rounds = Rounds::new()?;
+    let stream = rounds.stream(repeats.max(3));
+    let local_report = measure(&local, &rounds, repeats, learner_runs, seed, &stream, true)?;
     let uniform_report = if with_uniform {
-        measure(&uniform, repeats, seed, &stream, false)?
+        measure(
+            &uniform,
+            &rounds,
+            repeats,
+            learner_runs,
+            seed,
+            &stream,
+            false,
+        )?
     } else {
         Value::Null
     };
+    let stream_end = rounds.stream(repeats.max(3));
     let peak = peak_rss_bytes();
 
     let mut report = local_report.clone();
     let obj = report.as_object_mut().expect("an object");
     obj.insert("stream_read_gbps".into(), Value::Object(stream.clone()));
+    obj.insert(
+        "stream_read_gbps_end".into(),
+        Value::Object(stream_end.clone()),
+    );
     if with_uniform {
         obj.insert("uniform_successors".into(), uniform_report.clone());
     }
@@ -116,10 +133,13 @@ pub fn run(args: &[String]) -> Result<()> {
     for (name, r, parent) in tables {
         print_table(&name, r, &parent["model"]);
     }
+    let g = |m: &serde_json::Map<String, Value>, t: &str| m[t].as_f64().unwrap_or(f64::NAN);
     println!(
-        "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads)",
-        stream["1"].as_f64().unwrap_or(f64::NAN),
-        stream["2"].as_f64().unwrap_or(f64::NAN)
+        "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads); at the end {:.2} / {:.2}",
+        g(&stream, "1"),
+        g(&stream, "2"),
+        g(&stream_end, "1"),
+        g(&stream_end, "2")
     );
     println!("peak RSS: {:.2} GB", peak as f64 / 1e9);
     println!("wrote {}", path.display());
@@ -134,8 +154,10 @@ fn print_table(name: &str, r: &Value, m: &Value) {
     println!("{:<34} {:>10} {:>10}", "", "1 thread", "2 threads");
     let keys = [
         ("backward_s", "backward pass [s]"),
+        ("backward_median_s", "  median over rounds [s]"),
         ("backward_baseline_isa_s", "backward, baseline kernel [s]"),
         ("forward_s", "forward pass [s]"),
+        ("forward_median_s", "  median over rounds [s]"),
         ("forward_state_action_s", "forward, state-action occ. [s]"),
         ("features_s", "feature expectations [s]"),
         ("maxent_iteration_s", "MCE IRL iteration [s]"),
@@ -162,12 +184,22 @@ fn print_table(name: &str, r: &Value, m: &Value) {
         s["maxent_iteration"].as_f64().unwrap_or(f64::NAN),
         s["irlf_iteration"].as_f64().unwrap_or(f64::NAN)
     );
+    let s = &r["speedup_2_threads_paired"];
+    println!(
+        "  paired (median over rounds of the ratio within a round): backward {:.2}x, forward {:.2}x, MCE IRL iteration {:.2}x, IRLF iteration {:.2}x",
+        s["backward"].as_f64().unwrap_or(f64::NAN),
+        s["forward"].as_f64().unwrap_or(f64::NAN),
+        s["maxent_iteration"].as_f64().unwrap_or(f64::NAN),
+        s["irlf_iteration"].as_f64().unwrap_or(f64::NAN)
+    );
 }
 
 /// Builds `spec` and times every kernel with 1 and 2 threads.
 fn measure(
     spec: &SyntheticMdp,
+    rounds: &Rounds,
     repeats: usize,
+    learner_runs: usize,
     seed: u64,
     stream: &serde_json::Map<String, Value>,
     with_compact: bool,
@@ -195,7 +227,15 @@ fn measure(
     );
 
     let k = mdp.features().n_features();
-    let exact = measure_kernels(mdp.transition(), &mdp, repeats, seed, stream)?;
+    let exact = measure_kernels(
+        mdp.transition(),
+        &mdp,
+        rounds,
+        repeats,
+        learner_runs,
+        seed,
+        stream,
+    )?;
     let compact = if with_compact {
         let t0 = Instant::now();
         let c = CompactTransition::from_transition(mdp.transition())?;
@@ -205,7 +245,7 @@ fn measure(
             c.memory_bytes() as f64 / 1e6,
             c.max_row_error()
         );
-        let mut r = measure_kernels(&c, &mdp, repeats, seed, stream)?;
+        let mut r = measure_kernels(&c, &mdp, rounds, repeats, learner_runs, seed, stream)?;
         let obj = r.as_object_mut().expect("an object");
         obj.insert("transition_bytes".into(), json!(c.memory_bytes()));
         obj.insert("max_row_error".into(), json!(c.max_row_error()));
@@ -239,7 +279,8 @@ fn measure(
             "plan": "time-indexed, undiscounted",
             "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
             "repeats": repeats,
-            "statistic": "minimum over repeats after one warm-up (iterations: minimum, and median, over 8 steady-state iterations)",
+            "learner_runs": learner_runs,
+            "statistic": "kernels: one warm-up per thread count, then `repeats` rounds, each timing the kernel with 1 and 2 threads seconds apart (order alternating between rounds); `*_s` is the fastest, `*_median_s` the median. Learners: `learner_runs` rounds of one fit per thread count, 8 timed iterations each; fastest and median iteration. `speedup_2_threads` divides the fastest times; `speedup_2_threads_paired` is the median over rounds of the ratio within a round. `*_fraction_of_stream` divides the fastest pass's bandwidth by the fastest stream read (`stream_read_gbps`, taken at the start; `stream_read_gbps_end` at the end)",
             "forward_chunks": feature_expect::DEFAULT_CHUNKS,
             "backup_isa": format!("{:?}", Isa::detect()),
         },
@@ -254,12 +295,151 @@ fn measure(
     Ok(report)
 }
 
+/// Thread counts the benchmark compares.
+const THREADS: [usize; 2] = [1, 2];
+
+/// One kernel's timings on every pool, taken in interleaved rounds (see
+/// [`Rounds::run`]): `secs[i][r]` on pool `i` in round `r`.
+struct Timings {
+    secs: [Vec<f64>; 2],
+}
+
+impl Timings {
+    fn min(&self, i: usize) -> f64 {
+        self.secs[i].iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    fn median(&self, i: usize) -> f64 {
+        median(&self.secs[i])
+    }
+
+    /// The median over rounds of the 1-thread / 2-thread time ratio: both
+    /// timings of a round are seconds apart, so a slow spell of the host
+    /// slows both and leaves the ratio.
+    fn paired_speedup(&self) -> f64 {
+        let r: Vec<f64> = self.secs[0]
+            .iter()
+            .zip(&self.secs[1])
+            .map(|(a, b)| a / b)
+            .collect();
+        median(&r)
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// Learner iteration gaps: `[pool][round][iteration]`.
+type Gaps = [Vec<Vec<f64>>; 2];
+
+/// A 1-thread and a 2-thread pool and a 1 GiB array for the stream read.
+struct Rounds {
+    pools: [rayon::ThreadPool; 2],
+    array: Vec<f64>,
+}
+
+impl Rounds {
+    fn new() -> Result<Self> {
+        let build = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build();
+        Ok(Rounds {
+            pools: [build(THREADS[0])?, build(THREADS[1])?],
+            array: stream_array(),
+        })
+    }
+
+    /// The fastest of `repeats` stream reads on each pool, in GB/s, keyed
+    /// by thread count.
+    fn stream(&self, repeats: usize) -> serde_json::Map<String, Value> {
+        let mut out = serde_json::Map::new();
+        for (i, threads) in THREADS.iter().enumerate() {
+            let gbps = self.pools[i].install(|| {
+                (0..repeats)
+                    .map(|_| stream_once(&self.array))
+                    .fold(0.0, f64::max)
+            });
+            eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
+            out.insert(threads.to_string(), json!(gbps));
+        }
+        out
+    }
+
+    /// Runs `f` once on each pool to warm up, then `rounds` times on each,
+    /// alternating pools within a round and the order between rounds
+    /// (1, 2 / 2, 1 / ...).
+    fn run(&self, rounds: usize, mut f: impl FnMut() + Send) -> Timings {
+        for p in &self.pools {
+            p.install(&mut f);
+        }
+        let mut t = Timings {
+            secs: [Vec::new(), Vec::new()],
+        };
+        for r in 0..rounds {
+            for k in 0..2 {
+                let i = if r % 2 == 0 { k } else { 1 - k };
+                let s = self.pools[i].install(|| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64()
+                });
+                t.secs[i].push(s);
+            }
+        }
+        t
+    }
+
+    /// The gaps between consecutive observer calls of `runs` learner fits
+    /// on each pool, the pools alternating as in [`Rounds::run`]:
+    /// `gaps[i][r]` are the gaps of the fit on pool `i` in round `r`.
+    fn learner(
+        &self,
+        runs: usize,
+        mut fit: impl FnMut(&mut dyn FnMut(&IterationView<'_>)) -> irl_maxent::Result<()> + Send,
+    ) -> Result<Gaps> {
+        let mut gaps = [Vec::new(), Vec::new()];
+        for r in 0..runs {
+            for k in 0..2 {
+                let i = if r % 2 == 0 { k } else { 1 - k };
+                let g = self.pools[i].install(|| iteration_gaps(&mut fit))?;
+                gaps[i].push(g);
+            }
+        }
+        Ok(gaps)
+    }
+}
+
+/// Fastest and median learner iteration per pool, and the median over rounds
+/// of the ratio of the two pools' median iterations.
+fn learner_stats(gaps: &Gaps) -> ([f64; 2], [f64; 2], f64) {
+    let all = |i: usize| -> Vec<f64> { gaps[i].iter().flatten().copied().collect() };
+    let min = |i: usize| all(i).into_iter().fold(f64::INFINITY, f64::min);
+    let ratios: Vec<f64> = gaps[0]
+        .iter()
+        .zip(&gaps[1])
+        .map(|(a, b)| median(a) / median(b))
+        .collect();
+    (
+        [min(0), min(1)],
+        [median(&all(0)), median(&all(1))],
+        median(&ratios),
+    )
+}
+
 /// Times every kernel on `dynamics` (with the features of `mdp`) with 1 and
-/// 2 threads: `threads`, `speedup_2_threads` and `bytes_per_pass`.
+/// 2 threads, interleaved: `threads`, `speedup_2_threads`,
+/// `speedup_2_threads_paired` and `bytes_per_pass`.
 fn measure_kernels<D: Dynamics>(
     dynamics: &D,
     mdp: &Mdp,
+    rounds: &Rounds,
     repeats: usize,
+    learner_runs: usize,
     seed: u64,
     stream: &serde_json::Map<String, Value>,
 ) -> Result<Value> {
@@ -272,130 +452,127 @@ fn measure_kernels<D: Dynamics>(
     let bytes = pass_bytes(dynamics, mdp, 1);
     let bytes_two = pass_bytes(dynamics, mdp, 2);
 
-    let mut per_threads = serde_json::Map::new();
-    for threads in [1usize, 2] {
-        let gbps = stream[&threads.to_string()].as_f64().unwrap_or(f64::NAN);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?;
-        let row = pool.install(|| -> Result<Value> {
-            let planner = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon);
-            let baseline = planner.with_isa(Isa::Baseline);
-            let reward = mdp.features().reward(&w_true);
-            let mut policy = Policy::empty();
-            let backward_s = time(repeats, || {
-                planner
-                    .plan_into(dynamics, &reward, &mut policy)
-                    .expect("valid request")
-            });
-            eprintln!(
-                "[{threads} thread(s)] backward {backward_s:.3} s ({:?} kernel)",
-                planner.isa()
-            );
-            let backward_baseline_s = time(repeats, || {
-                baseline
-                    .plan_into(dynamics, &reward, &mut policy)
-                    .expect("valid request")
-            });
-            eprintln!(
-                "[{threads} thread(s)] backward {backward_baseline_s:.3} s (baseline kernel)"
-            );
+    let planner = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon);
+    let baseline = planner.with_isa(Isa::Baseline);
+    let reward = mdp.features().reward(&w_true);
+    let mut policy = Policy::empty();
+    let backward = rounds.run(repeats, || {
+        planner
+            .plan_into(dynamics, &reward, &mut policy)
+            .expect("valid request")
+    });
+    log_pair(&format!("backward ({:?} kernel)", planner.isa()), &backward);
+    let backward_baseline = rounds.run(repeats, || {
+        baseline
+            .plan_into(dynamics, &reward, &mut policy)
+            .expect("valid request")
+    });
+    log_pair("backward (baseline kernel)", &backward_baseline);
 
-            let mut fp = ForwardPass::new(Par::Rayon);
-            let mut occ = Occupancy::new();
-            let forward_sa_s = time(repeats, || {
-                fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
-                    .expect("valid request")
-            });
-            eprintln!("[{threads} thread(s)] forward (state-action occupancy) {forward_sa_s:.3} s");
-            // The learners accumulate state visitation only, since these
-            // features are per state: that is the pass timed as `forward_s`.
-            fp.set_granularity(Granularity::State);
-            let forward_s = time(repeats, || {
-                fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
-                    .expect("valid request")
-            });
-            eprintln!("[{threads} thread(s)] forward (state occupancy) {forward_s:.3} s");
+    let mut fp = ForwardPass::new(Par::Rayon);
+    let mut occ = Occupancy::new();
+    let forward_sa = rounds.run(repeats, || {
+        fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
+            .expect("valid request")
+    });
+    log_pair("forward (state-action occupancy)", &forward_sa);
+    // The learners accumulate state visitation only, since these features
+    // are per state: that is the pass timed as `forward_s`.
+    fp.set_granularity(Granularity::State);
+    let forward = rounds.run(repeats, || {
+        fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
+            .expect("valid request")
+    });
+    log_pair("forward (state occupancy)", &forward);
+    let features = rounds.run(repeats, || {
+        std::hint::black_box(feature_expectations(&occ, mdp.features(), Par::Rayon).expect("fits"));
+    });
+    log_pair("features", &features);
 
-            let features_s = time(repeats, || {
-                std::hint::black_box(
-                    feature_expectations(&occ, mdp.features(), Par::Rayon).expect("fits"),
-                );
-            });
-            eprintln!("[{threads} thread(s)] features {features_s:.3} s");
+    let mu = feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0);
+    let demos = Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
+    let config = LearnConfig {
+        // Eight timed gaps per fit.
+        max_iterations: 9,
+        tolerance: 0.0,
+        learning_rate: 0.05,
+        initial_weights: InitialWeights::Random { seed, scale: 0.5 },
+        ..LearnConfig::new(HORIZON)
+    };
+    let maxent = rounds.learner(learner_runs, |obs| {
+        irl_maxent::MaxEntIrl::new(config.clone())
+            .fit_with(dynamics, mdp.features(), &demos, &[], obs)
+            .map(|_| ())
+    })?;
+    let (maxent_min, maxent_median, maxent_speedup) = learner_stats(&maxent);
+    eprintln!(
+        "MCE IRL iteration: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {maxent_speedup:.2}x",
+        maxent_min[0], maxent_min[1], maxent_median[0], maxent_median[1]
+    );
 
-            let mu = feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0);
-            let demos =
-                Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
-            let config = LearnConfig {
-                // Eight timed gaps: a whole iteration needs a quiet second
-                // of the machine, which a shared VM does not always give.
-                max_iterations: 9,
-                tolerance: 0.0,
-                learning_rate: 0.05,
-                initial_weights: InitialWeights::Random { seed, scale: 0.5 },
-                ..LearnConfig::new(HORIZON)
-            };
-            let (maxent_iteration_s, maxent_iteration_median_s) = iteration_time(|obs| {
-                irl_maxent::MaxEntIrl::new(config.clone())
-                    .fit_with(dynamics, mdp.features(), &demos, &[], obs)
-                    .map(|_| ())
-            })?;
-            eprintln!("[{threads} thread(s)] MCE IRL iteration {maxent_iteration_s:.3} s (median {maxent_iteration_median_s:.3} s)");
-
-            let failures = Demonstrations::from_expectations(
-                demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
-                StartDistribution::from_states(
-                    &(0..59u32)
-                        .map(|i| i * 14_000 % s_n as u32)
-                        .collect::<Vec<_>>(),
-                    s_n,
-                )?,
+    let failures = Demonstrations::from_expectations(
+        demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
+        StartDistribution::from_states(
+            &(0..59u32)
+                .map(|i| i * 14_000 % s_n as u32)
+                .collect::<Vec<_>>(),
+            s_n,
+        )?,
+        mdp.features(),
+    )?;
+    let irlf_config = IrlfConfig {
+        learn: config.clone(),
+        lambda: Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.96,
+            min: 1.0 / 0.7,
+        },
+    };
+    let irlf = rounds.learner(learner_runs, |obs| {
+        Irlf::new(irlf_config.clone())
+            .fit_with(
+                dynamics,
                 mdp.features(),
-            )?;
-            let irlf_config = IrlfConfig {
-                learn: config.clone(),
-                lambda: Lambda::Annealed {
-                    initial: 5.0,
-                    decay: 0.96,
-                    min: 1.0 / 0.7,
-                },
-            };
-            let (irlf_iteration_s, irlf_iteration_median_s) = iteration_time(|obs| {
-                Irlf::new(irlf_config.clone())
-                    .fit_with(
-                        dynamics,
-                        mdp.features(),
-                        &demos,
-                        Some(Failures::new(mdp.features(), &failures)),
-                        &[],
-                        obs,
-                    )
-                    .map(|_| ())
-            })?;
-            eprintln!("[{threads} thread(s)] IRLF iteration {irlf_iteration_s:.3} s (median {irlf_iteration_median_s:.3} s)");
+                &demos,
+                Some(Failures::new(mdp.features(), &failures)),
+                &[],
+                obs,
+            )
+            .map(|_| ())
+    })?;
+    let (irlf_min, irlf_median, irlf_speedup) = learner_stats(&irlf);
+    eprintln!(
+        "IRLF iteration: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {irlf_speedup:.2}x",
+        irlf_min[0], irlf_min[1], irlf_median[0], irlf_median[1]
+    );
 
-            let bw = |b: usize, s: f64| b as f64 / s / 1e9;
-            Ok(json!({
-                "backward_s": backward_s,
-                "backward_baseline_isa_s": backward_baseline_s,
-                "forward_s": forward_s,
-                "forward_state_action_s": forward_sa_s,
-                "features_s": features_s,
-                "maxent_iteration_s": maxent_iteration_s,
-                "maxent_iteration_median_s": maxent_iteration_median_s,
-                "irlf_iteration_s": irlf_iteration_s,
-                "irlf_iteration_median_s": irlf_iteration_median_s,
-                "backward_gbps": bw(bytes.backward, backward_s),
-                "forward_gbps": bw(bytes.forward, forward_s),
-                "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa_s),
-                "features_gbps": bw(bytes.features, features_s),
-                "backward_fraction_of_stream": bw(bytes.backward, backward_s) / gbps,
-                "forward_fraction_of_stream": bw(bytes.forward, forward_s) / gbps,
-                "features_fraction_of_stream": bw(bytes.features, features_s) / gbps,
-            }))
-        })?;
-        per_threads.insert(threads.to_string(), row);
+    let bw = |b: usize, s: f64| b as f64 / s / 1e9;
+    let mut per_threads = serde_json::Map::new();
+    for (i, threads) in THREADS.iter().enumerate() {
+        let gbps = stream[&threads.to_string()].as_f64().unwrap_or(f64::NAN);
+        per_threads.insert(
+            threads.to_string(),
+            json!({
+                "backward_s": backward.min(i),
+                "backward_median_s": backward.median(i),
+                "backward_baseline_isa_s": backward_baseline.min(i),
+                "forward_s": forward.min(i),
+                "forward_median_s": forward.median(i),
+                "forward_state_action_s": forward_sa.min(i),
+                "features_s": features.min(i),
+                "maxent_iteration_s": maxent_min[i],
+                "maxent_iteration_median_s": maxent_median[i],
+                "irlf_iteration_s": irlf_min[i],
+                "irlf_iteration_median_s": irlf_median[i],
+                "backward_gbps": bw(bytes.backward, backward.min(i)),
+                "forward_gbps": bw(bytes.forward, forward.min(i)),
+                "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa.min(i)),
+                "features_gbps": bw(bytes.features, features.min(i)),
+                "backward_fraction_of_stream": bw(bytes.backward, backward.min(i)) / gbps,
+                "forward_fraction_of_stream": bw(bytes.forward, forward.min(i)) / gbps,
+                "features_fraction_of_stream": bw(bytes.features, features.min(i)) / gbps,
+            }),
+        );
     }
     let t1 = &per_threads["1"];
     let t2 = &per_threads["2"];
@@ -409,6 +586,12 @@ fn measure_kernels<D: Dynamics>(
             "maxent_iteration": speedup("maxent_iteration_s"),
             "irlf_iteration": speedup("irlf_iteration_s"),
         },
+        "speedup_2_threads_paired": {
+            "backward": backward.paired_speedup(),
+            "forward": forward.paired_speedup(),
+            "maxent_iteration": maxent_speedup,
+            "irlf_iteration": irlf_speedup,
+        },
         "bytes_per_pass": {
             "backward": bytes.backward,
             "forward": bytes.forward,
@@ -418,6 +601,17 @@ fn measure_kernels<D: Dynamics>(
             "counting": "every byte a pass must read or write once: the transition's arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers",
         },
     }))
+}
+
+fn log_pair(what: &str, t: &Timings) {
+    eprintln!(
+        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {:.2}x",
+        t.min(0),
+        t.min(1),
+        t.median(0),
+        t.median(1),
+        t.paired_speedup()
+    );
 }
 
 /// Bytes each pass must move at least once.
@@ -454,53 +648,41 @@ fn pass_bytes<D: Dynamics>(t: &D, mdp: &Mdp, n_dists: usize) -> PassBytes {
     }
 }
 
-/// Runs `f` once to warm up, then `repeats` times; returns the fastest.
-fn time(repeats: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    (0..repeats)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// Time per learner iteration: the fastest and the median gap between
-/// consecutive observer calls after the first (which includes allocating the
-/// workspaces).
-fn iteration_time(
-    mut fit: impl FnMut(&mut dyn FnMut(&IterationView<'_>)) -> irl_maxent::Result<()>,
-) -> Result<(f64, f64)> {
+/// The gaps between consecutive observer calls of one fit, after the first
+/// call (the first iteration also allocates the workspaces).
+fn iteration_gaps(
+    fit: &mut impl FnMut(&mut dyn FnMut(&IterationView<'_>)) -> irl_maxent::Result<()>,
+) -> Result<Vec<f64>> {
     let mut stamps = Vec::new();
     fit(&mut |_v: &IterationView<'_>| stamps.push(Instant::now()))?;
-    let mut gaps: Vec<f64> = stamps
+    Ok(stamps
         .windows(2)
         .map(|w| (w[1] - w[0]).as_secs_f64())
-        .collect();
-    gaps.sort_by(f64::total_cmp);
-    let min = gaps.first().copied().unwrap_or(f64::NAN);
-    let median = gaps.get(gaps.len() / 2).copied().unwrap_or(f64::NAN);
-    Ok((min, median))
+        .collect())
 }
 
-/// A STREAM-like read: the sum of a 1 GiB array of f64, in fixed chunks,
-/// on the current pool; GB/s of the fastest of `repeats` runs. Each chunk is
-/// summed into 8 independent accumulators: a single running sum is a chain
-/// of dependent additions (4 cycles each) that caps the read below what the
-/// memory delivers (measured: 5.7 against 8.7 GB/s on one thread).
-fn stream_read_gbps(repeats: usize) -> f64 {
+/// A 1 GiB array of f64 for the STREAM-like read, first touched in parallel.
+fn stream_array() -> Vec<f64> {
     use rayon::prelude::*;
     let n = (1usize << 30) / 8;
     let mut a = vec![0.0f64; n];
     a.par_chunks_mut(1 << 16)
         .enumerate()
         .for_each(|(i, c)| c.fill(i as f64 * 1e-9));
-    let secs = time(repeats, || {
-        let s: f64 = a.par_chunks(1 << 16).map(sum8).sum();
-        std::hint::black_box(s);
-    });
-    (n * 8) as f64 / secs / 1e9
+    a
+}
+
+/// A STREAM-like read of `a` on the current pool, in fixed chunks: GB/s.
+/// Each chunk is summed into 8 independent accumulators: a single running
+/// sum is a chain of dependent additions (4 cycles each) that caps the read
+/// below what the memory delivers (measured: 5.7 against 8.7 GB/s on one
+/// thread).
+fn stream_once(a: &[f64]) -> f64 {
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    let s: f64 = a.par_chunks(1 << 16).map(sum8).sum();
+    std::hint::black_box(s);
+    (a.len() * 8) as f64 / t0.elapsed().as_secs_f64() / 1e9
 }
 
 /// The sum of `c` in 8 interleaved partial sums, so the additions do not
