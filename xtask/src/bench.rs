@@ -339,10 +339,9 @@ fn median(v: &[f64]) -> f64 {
 /// Learner iteration gaps: `[pool][round][iteration]`.
 type Gaps = [Vec<Vec<f64>>; 2];
 
-/// A 1-thread and a 2-thread pool and a 1 GiB array for the stream read.
+/// A 1-thread and a 2-thread pool.
 struct Rounds {
     pools: [rayon::ThreadPool; 2],
-    array: Vec<f64>,
 }
 
 impl Rounds {
@@ -350,18 +349,19 @@ impl Rounds {
         let build = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build();
         Ok(Rounds {
             pools: [build(THREADS[0])?, build(THREADS[1])?],
-            array: stream_array(),
         })
     }
 
     /// The fastest of `repeats` stream reads on each pool, in GB/s, keyed
-    /// by thread count.
+    /// by thread count. The 1 GiB array lives only for this call, so it does
+    /// not add to the peak resident set measured with the models.
     fn stream(&self, repeats: usize) -> serde_json::Map<String, Value> {
+        let array = self.pools[1].install(stream_array);
         let mut out = serde_json::Map::new();
         for (i, threads) in THREADS.iter().enumerate() {
             let gbps = self.pools[i].install(|| {
                 (0..repeats)
-                    .map(|_| stream_once(&self.array))
+                    .map(|_| stream_once(&array))
                     .fold(0.0, f64::max)
             });
             eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
@@ -719,4 +719,46 @@ fn rustc_version() -> String {
         .and_then(|o| String::from_utf8(o.stdout).ok())
         .map(|s| s.trim().to_string())
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_empty_samples() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn paired_speedup_is_the_median_ratio_within_rounds() {
+        // Round 2 is slow for both pools (a slow spell of the host): the
+        // ratio of the fastest times (1.0 / 1.0) hides the 2x within every
+        // round, which the paired statistic keeps.
+        let t = Timings {
+            secs: [vec![2.0, 2.2, 6.0], vec![1.0, 1.1, 3.0]],
+        };
+        assert_eq!(t.min(0), 2.0);
+        assert_eq!(t.median(1), 1.1);
+        assert!((t.paired_speedup() - 2.0).abs() < 1e-12);
+        let skew = Timings {
+            secs: [vec![2.0, 6.0], vec![3.0, 1.0]],
+        };
+        // Ratios 2/3 and 6: the median of two is their mean.
+        assert!((skew.paired_speedup() - (2.0 / 3.0 + 6.0) / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn learner_stats_take_every_gap_and_pair_rounds() {
+        let gaps: Gaps = [
+            vec![vec![2.0, 2.0, 2.0], vec![4.0, 4.0, 4.0]],
+            vec![vec![1.0, 1.0, 1.0], vec![2.0, 2.0, 2.0]],
+        ];
+        let (min, med, speedup) = learner_stats(&gaps);
+        assert_eq!(min, [2.0, 1.0]);
+        assert_eq!(med, [3.0, 1.5]);
+        assert!((speedup - 2.0).abs() < 1e-12);
+    }
 }
