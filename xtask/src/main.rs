@@ -1,7 +1,7 @@
 //! Project automation for irlf-rs, run as `cargo xtask <command>`.
 //!
 //! - `cargo xtask reproduce [DOMAIN] [--quick|--full] ...`: the reproduction suite.
-//! - `cargo xtask bench [--quick] [--models main|both] [--repeats N] [--out FILE]`:
+//! - `cargo xtask bench [--quick] [--models main|both] [--repeats N] [--learner-runs N] [--out FILE]`:
 //!   the paper-scale core benchmark,
 //!   written to `target/bench/core.json` and printed as a table.
 //! - `cargo xtask tidy`: repository checks (the crate stack is strict, every
@@ -43,7 +43,7 @@ commands:
   reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
             [--preset default|authors|both] [--variant canonical|prototype2015] [--sampled N]
                      run the reproduction suite (default: quick, every domain: grid, factory)
-  bench [--quick] [--models main|both] [--repeats N] [--out FILE]
+  bench [--quick] [--models main|both] [--repeats N] [--learner-runs N] [--out FILE]
                      paper-scale core benchmark (837,808 states x 9 actions)
   tidy               repository checks: crate stack, file docs";
 
