@@ -176,22 +176,22 @@ fn print_table(name: &str, r: &Value, m: &Value) {
             .collect();
         println!("{label:<34} {:>10.3} {:>10.3}", v[0], v[1]);
     }
-    let s = &r["speedup_2_threads"];
-    println!(
-        "2-thread speed-up: backward {:.2}x, forward {:.2}x, MCE IRL iteration {:.2}x, IRLF iteration {:.2}x",
-        s["backward"].as_f64().unwrap_or(f64::NAN),
-        s["forward"].as_f64().unwrap_or(f64::NAN),
-        s["maxent_iteration"].as_f64().unwrap_or(f64::NAN),
-        s["irlf_iteration"].as_f64().unwrap_or(f64::NAN)
-    );
-    let s = &r["speedup_2_threads_paired"];
-    println!(
-        "  paired (median over rounds of the ratio within a round): backward {:.2}x, forward {:.2}x, MCE IRL iteration {:.2}x, IRLF iteration {:.2}x",
-        s["backward"].as_f64().unwrap_or(f64::NAN),
-        s["forward"].as_f64().unwrap_or(f64::NAN),
-        s["maxent_iteration"].as_f64().unwrap_or(f64::NAN),
-        s["irlf_iteration"].as_f64().unwrap_or(f64::NAN)
-    );
+    for (key, label) in [
+        ("speedup_2_threads", "2-thread speed-up (fastest / fastest)"),
+        (
+            "speedup_2_threads_paired",
+            "  paired (median over rounds of the ratio within a round)",
+        ),
+    ] {
+        let s = |k: &str| r[key][k].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "{label}: backward {:.2}x, forward {:.2}x, MCE IRL iteration {:.2}x, IRLF iteration {:.2}x",
+            s("backward"),
+            s("forward"),
+            s("maxent_iteration"),
+            s("irlf_iteration")
+        );
+    }
 }
 
 /// Builds `spec` and times every kernel with 1 and 2 threads.
@@ -415,8 +415,8 @@ impl Rounds {
 }
 
 /// Fastest and median learner iteration per pool, and the median over rounds
-/// of the ratio of the two pools' median iterations.
-fn learner_stats(gaps: &Gaps) -> ([f64; 2], [f64; 2], f64) {
+/// of the ratio of the two pools' median iterations; logged as `what`.
+fn learner_stats(what: &str, gaps: &Gaps) -> ([f64; 2], [f64; 2], f64) {
     let all = |i: usize| -> Vec<f64> { gaps[i].iter().flatten().copied().collect() };
     let min = |i: usize| all(i).into_iter().fold(f64::INFINITY, f64::min);
     let ratios: Vec<f64> = gaps[0]
@@ -424,11 +424,16 @@ fn learner_stats(gaps: &Gaps) -> ([f64; 2], [f64; 2], f64) {
         .zip(&gaps[1])
         .map(|(a, b)| median(a) / median(b))
         .collect();
-    (
+    let (min, med, speedup) = (
         [min(0), min(1)],
         [median(&all(0)), median(&all(1))],
         median(&ratios),
-    )
+    );
+    eprintln!(
+        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {speedup:.2}x",
+        min[0], min[1], med[0], med[1]
+    );
+    (min, med, speedup)
 }
 
 /// Times every kernel on `dynamics` (with the features of `mdp`) with 1 and
@@ -504,11 +509,7 @@ fn measure_kernels<D: Dynamics>(
             .fit_with(dynamics, mdp.features(), &demos, &[], obs)
             .map(|_| ())
     })?;
-    let (maxent_min, maxent_median, maxent_speedup) = learner_stats(&maxent);
-    eprintln!(
-        "MCE IRL iteration: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {maxent_speedup:.2}x",
-        maxent_min[0], maxent_min[1], maxent_median[0], maxent_median[1]
-    );
+    let (maxent_min, maxent_median, maxent_speedup) = learner_stats("MCE IRL iteration", &maxent);
 
     let failures = Demonstrations::from_expectations(
         demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
@@ -540,11 +541,7 @@ fn measure_kernels<D: Dynamics>(
             )
             .map(|_| ())
     })?;
-    let (irlf_min, irlf_median, irlf_speedup) = learner_stats(&irlf);
-    eprintln!(
-        "IRLF iteration: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {irlf_speedup:.2}x",
-        irlf_min[0], irlf_min[1], irlf_median[0], irlf_median[1]
-    );
+    let (irlf_min, irlf_median, irlf_speedup) = learner_stats("IRLF iteration", &irlf);
 
     let bw = |b: usize, s: f64| b as f64 / s / 1e9;
     let mut per_threads = serde_json::Map::new();
@@ -756,7 +753,7 @@ mod tests {
             vec![vec![2.0, 2.0, 2.0], vec![4.0, 4.0, 4.0]],
             vec![vec![1.0, 1.0, 1.0], vec![2.0, 2.0, 2.0]],
         ];
-        let (min, med, speedup) = learner_stats(&gaps);
+        let (min, med, speedup) = learner_stats("test", &gaps);
         assert_eq!(min, [2.0, 1.0]);
         assert_eq!(med, [3.0, 1.5]);
         assert!((speedup - 2.0).abs() < 1e-12);
