@@ -6,7 +6,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
@@ -62,11 +62,8 @@ enum Command {
         /// A stationary policy from `horizon` discounted sweeps.
         #[arg(long)]
         stationary: bool,
-        /// Run on the transition with f32 probabilities and u32 row pointers
-        /// (36 % fewer bytes per sweep; each probability rounded by at most
-        /// 6e-8 relative).
-        #[arg(long)]
-        compact: bool,
+        #[command(flatten)]
+        storage: Storage,
         /// Start distribution (.npy (S,) or JSON list of states); uniform if absent.
         #[arg(long)]
         start: Option<PathBuf>,
@@ -101,11 +98,8 @@ enum Command {
         /// Random initial weights (uniform on [-0.1, 0.1]) from this seed; zeros if absent.
         #[arg(long)]
         seed: Option<u64>,
-        /// Run on the transition with f32 probabilities and u32 row pointers
-        /// (36 % fewer bytes per sweep; each probability rounded by at most
-        /// 6e-8 relative).
-        #[arg(long)]
-        compact: bool,
+        #[command(flatten)]
+        storage: Storage,
         #[arg(long)]
         out: PathBuf,
     },
@@ -118,11 +112,8 @@ enum Command {
         policy: PathBuf,
         #[arg(long)]
         start: PathBuf,
-        /// Run on the transition with f32 probabilities and u32 row pointers
-        /// (36 % fewer bytes per sweep; each probability rounded by at most
-        /// 6e-8 relative).
-        #[arg(long)]
-        compact: bool,
+        #[command(flatten)]
+        storage: Storage,
     },
     /// Write a built-in domain as a bundle, with its ground-truth weights.
     Export {
@@ -180,6 +171,17 @@ fn policy_arrays(p: &Policy) -> [Out; 2] {
     [policy, Out::i64s("horizon", &[], &[p.horizon() as i64])]
 }
 
+/// How the transition is stored for the run (shared by `plan`, `learn` and
+/// `evaluate`).
+#[derive(Args)]
+struct Storage {
+    /// Run on the transition with f32 probabilities and u32 row pointers
+    /// (36 % fewer bytes per sweep; each probability rounded by at most
+    /// 6e-8 relative).
+    #[arg(long)]
+    compact: bool,
+}
+
 /// The transition the algorithms run on: the exact model, or its compact
 /// form (`--compact`).
 enum Model<'a> {
@@ -188,8 +190,8 @@ enum Model<'a> {
 }
 
 impl<'a> Model<'a> {
-    fn new(t: &'a Transition, compact: bool) -> Result<Self> {
-        Ok(if compact {
+    fn new(t: &'a Transition, storage: &Storage) -> Result<Self> {
+        Ok(if storage.compact {
             Model::Compact(CompactTransition::from_transition(t)?)
         } else {
             Model::Exact(t)
@@ -229,12 +231,12 @@ fn run(cli: Cli) -> Result<()> {
             horizon,
             discount,
             stationary,
-            compact,
+            storage,
             start,
             out,
         } => {
             let m = read_bundle(&mdp)?;
-            let model = Model::new(m.transition(), compact)?;
+            let model = Model::new(m.transition(), &storage)?;
             let w = read_weights(&weights, m.features())?;
             let spec = if stationary {
                 PlanSpec::stationary(horizon, discount, horizon)
@@ -277,11 +279,11 @@ fn run(cli: Cli) -> Result<()> {
             lambda_min,
             tolerance,
             seed,
-            compact,
+            storage,
             out,
         } => {
             let m = read_bundle(&mdp)?;
-            let model = Model::new(m.transition(), compact)?;
+            let model = Model::new(m.transition(), &storage)?;
             let (s_n, a_n) = (m.n_states(), m.n_actions());
             let phi = m.features();
             let d =
@@ -399,13 +401,13 @@ fn run(cli: Cli) -> Result<()> {
             weights,
             policy,
             start,
-            compact,
+            storage,
         } => {
             let m = read_bundle(&mdp)?;
             let w = read_weights(&weights, m.features())?;
             let pi = read_policy(&policy, &m)?;
             let start = read_start(&start, m.n_states())?;
-            let model = Model::new(m.transition(), compact)?;
+            let model = Model::new(m.transition(), &storage)?;
             let occ = ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], 1.0)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let v = value(&w, &mu);

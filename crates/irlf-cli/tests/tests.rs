@@ -274,18 +274,24 @@ fn commands_end_to_end() {
     // plan with w_D*, uniform start: the specification's sanity value 9.194.
     let w = d.join("w.json");
     std::fs::write(&w, serde_json::to_string(&domains_factory::W_D).unwrap()).unwrap();
+    // `irlf plan` of the bundle with w, h = 15, writing `out`, plus `extra`.
+    let run_plan = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "plan",
+            mdp_path.to_str().unwrap(),
+            "--weights",
+            w.to_str().unwrap(),
+            "--horizon",
+            "15",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        irlf(&args)
+    };
     let plan = d.join("plan.npz");
-    let (code, out, e) = irlf(&[
-        "plan",
-        mdp_path.to_str().unwrap(),
-        "--weights",
-        w.to_str().unwrap(),
-        "--horizon",
-        "15",
-        "--out",
-        plan.to_str().unwrap(),
-        "--json",
-    ]);
+    let (code, out, e) = run_plan(&plan, &[]);
     assert_eq!(code, 0, "{e}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert!((v["value"].as_f64().unwrap() - 9.194).abs() < 5e-4);
@@ -322,18 +328,7 @@ fn commands_end_to_end() {
     // --compact plans on f32 probabilities: the same policy and value up to
     // the rounding of P (6e-8 relative per entry).
     let plan_c = d.join("plan-compact.npz");
-    let (code, out_c, e) = irlf(&[
-        "plan",
-        mdp_path.to_str().unwrap(),
-        "--weights",
-        w.to_str().unwrap(),
-        "--horizon",
-        "15",
-        "--compact",
-        "--out",
-        plan_c.to_str().unwrap(),
-        "--json",
-    ]);
+    let (code, out_c, e) = run_plan(&plan_c, &["--compact"]);
     assert_eq!(code, 0, "{e}");
     let vc: serde_json::Value = serde_json::from_str(out_c.trim()).unwrap();
     let (value, value_c) = (v["value"].as_f64().unwrap(), vc["value"].as_f64().unwrap());
