@@ -16,6 +16,13 @@
 //! speed-up (`speedup_2_threads_paired`) compares timings taken under the
 //! same conditions. The stream read is taken at the start and again at the
 //! end (`stream_read_gbps_end`), to show how far the host drifted.
+//!
+//! What a second thread can gain on this host at all is measured beside the
+//! kernels (`host.start`, `host.end`): the paired speed-up of the stream read
+//! (the ceiling for a memory-bound pass) and of a compute probe that touches
+//! only L1 (the ceiling for any pass). On two idle cores both are near 2; on
+//! a shared host a neighbour on the same physical core, or a clock that
+//! drops when both cores run, pulls them down, and no kernel can beat them.
 
 use std::time::Instant;
 
@@ -25,7 +32,7 @@ use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
 use serde_json::{json, Value};
-use soft_planner::{Isa, PlanSpec, Policy, SoftPlanner};
+use soft_planner::{exp_nonpositive, Isa, PlanSpec, Policy, SoftPlanner};
 
 use crate::{project_root, Flags};
 
@@ -67,8 +74,9 @@ pub fn run(args: &[String]) -> Result<()> {
     };
 
     let rounds = Rounds::new()?;
-    let stream = rounds.stream(repeats.max(3));
-    let local_report = measure(&local, &rounds, repeats, learner_runs, seed, &stream, true)?;
+    let host_start = rounds.host(repeats.max(HOST_ROUNDS));
+    let stream = &host_start.stream_gbps;
+    let local_report = measure(&local, &rounds, repeats, learner_runs, seed, stream, true)?;
     let uniform_report = if with_uniform {
         measure(
             &uniform,
@@ -76,13 +84,14 @@ pub fn run(args: &[String]) -> Result<()> {
             repeats,
             learner_runs,
             seed,
-            &stream,
+            stream,
             false,
         )?
     } else {
         Value::Null
     };
-    let stream_end = rounds.stream(repeats.max(3));
+    let host_end = rounds.host(repeats.max(HOST_ROUNDS));
+    let stream_end = &host_end.stream_gbps;
     let peak = peak_rss_bytes();
 
     let mut report = local_report.clone();
@@ -91,6 +100,10 @@ pub fn run(args: &[String]) -> Result<()> {
     obj.insert(
         "stream_read_gbps_end".into(),
         Value::Object(stream_end.clone()),
+    );
+    obj.insert(
+        "host".into(),
+        json!({ "start": host_start.report, "end": host_end.report }),
     );
     if with_uniform {
         obj.insert("uniform_successors".into(), uniform_report.clone());
@@ -136,10 +149,18 @@ pub fn run(args: &[String]) -> Result<()> {
     let g = |m: &serde_json::Map<String, Value>, t: &str| m[t].as_f64().unwrap_or(f64::NAN);
     println!(
         "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads); at the end {:.2} / {:.2}",
-        g(&stream, "1"),
-        g(&stream, "2"),
-        g(&stream_end, "1"),
-        g(&stream_end, "2")
+        g(stream, "1"),
+        g(stream, "2"),
+        g(stream_end, "1"),
+        g(stream_end, "2")
+    );
+    let h = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "what the host gives a second thread (paired, start / end): compute probe {:.2}x / {:.2}x, stream read {:.2}x / {:.2}x",
+        h(&host_start.report, "compute_speedup_paired"),
+        h(&host_end.report, "compute_speedup_paired"),
+        h(&host_start.report, "stream_speedup_paired"),
+        h(&host_end.report, "stream_speedup_paired")
     );
     println!("peak RSS: {:.2} GB", peak as f64 / 1e9);
     println!("wrote {}", path.display());
@@ -295,6 +316,9 @@ fn measure(
     Ok(report)
 }
 
+/// Rounds of the host measurements ([`Rounds::host`]), at least.
+const HOST_ROUNDS: usize = 5;
+
 /// Thread counts the benchmark compares.
 const THREADS: [usize; 2] = [1, 2];
 
@@ -339,6 +363,13 @@ fn median(v: &[f64]) -> f64 {
 /// Learner iteration gaps: `[pool][round][iteration]`.
 type Gaps = [Vec<Vec<f64>>; 2];
 
+/// What [`Rounds::host`] measured: the fastest stream read per thread count
+/// (GB/s, keyed `"1"`, `"2"`) and the whole measurement for the report.
+struct Host {
+    stream_gbps: serde_json::Map<String, Value>,
+    report: Value,
+}
+
 /// A 1-thread and a 2-thread pool.
 struct Rounds {
     pools: [rayon::ThreadPool; 2],
@@ -352,22 +383,51 @@ impl Rounds {
         })
     }
 
-    /// The fastest of `repeats` stream reads on each pool, in GB/s, keyed
-    /// by thread count. The 1 GiB array lives only for this call, so it does
-    /// not add to the peak resident set measured with the models.
-    fn stream(&self, repeats: usize) -> serde_json::Map<String, Value> {
+    /// What the host gives a second thread, measured like the kernels: the
+    /// STREAM-like read of a 1 GiB array and a compute probe that needs no
+    /// memory at all ([`compute_probe`]), each in `repeats` interleaved
+    /// rounds. The probe's paired speed-up is the most any kernel could gain
+    /// from a second thread on this host at this time (2.0 on two idle
+    /// cores; less when a neighbour shares a core or the clock drops as both
+    /// cores run), the stream read's the most a memory-bound kernel could.
+    /// The 1 GiB array lives only for this call, so it does not add to the
+    /// peak resident set measured with the models.
+    fn host(&self, repeats: usize) -> Host {
         let array = self.pools[1].install(stream_array);
-        let mut out = serde_json::Map::new();
+        let bytes = (array.len() * 8) as f64;
+        let stream = self.run(repeats, || {
+            std::hint::black_box(stream_read(&array));
+        });
+        drop(array);
+        let compute = self.run(repeats, || {
+            std::hint::black_box(compute_probe(PROBE_SWEEPS));
+        });
+        let mut stream_gbps = serde_json::Map::new();
+        let mut compute_s = serde_json::Map::new();
         for (i, threads) in THREADS.iter().enumerate() {
-            let gbps = self.pools[i].install(|| {
-                (0..repeats)
-                    .map(|_| stream_once(&array))
-                    .fold(0.0, f64::max)
-            });
-            eprintln!("[{threads} thread(s)] stream read {gbps:.2} GB/s");
-            out.insert(threads.to_string(), json!(gbps));
+            stream_gbps.insert(threads.to_string(), json!(bytes / stream.min(i) / 1e9));
+            compute_s.insert(threads.to_string(), json!(compute.min(i)));
         }
-        out
+        let host = Host {
+            stream_gbps,
+            report: json!({
+                "stream_speedup_paired": stream.paired_speedup(),
+                "compute_probe_s": compute_s,
+                "compute_speedup": compute.min(0) / compute.min(1),
+                "compute_speedup_paired": compute.paired_speedup(),
+                "rounds": repeats,
+            }),
+        };
+        eprintln!(
+            "stream read {:.2} / {:.2} GB/s (1 / 2 threads, paired speed-up {:.2}x); compute probe {:.3} / {:.3} s (paired speed-up {:.2}x)",
+            bytes / stream.min(0) / 1e9,
+            bytes / stream.min(1) / 1e9,
+            stream.paired_speedup(),
+            compute.min(0),
+            compute.min(1),
+            compute.paired_speedup()
+        );
+        host
     }
 
     /// Runs `f` once on each pool to warm up, then `rounds` times on each,
@@ -669,17 +729,46 @@ fn stream_array() -> Vec<f64> {
     a
 }
 
-/// A STREAM-like read of `a` on the current pool, in fixed chunks: GB/s.
-/// Each chunk is summed into 8 independent accumulators: a single running
-/// sum is a chain of dependent additions (4 cycles each) that caps the read
-/// below what the memory delivers (measured: 5.7 against 8.7 GB/s on one
-/// thread).
-fn stream_once(a: &[f64]) -> f64 {
+/// A STREAM-like read of `a` on the current pool, in fixed chunks; returns
+/// the sum. Each chunk is summed into 8 independent accumulators: a single
+/// running sum is a chain of dependent additions (4 cycles each) that caps
+/// the read below what the memory delivers (measured: 5.7 against 8.7 GB/s
+/// on one thread).
+fn stream_read(a: &[f64]) -> f64 {
     use rayon::prelude::*;
-    let t0 = Instant::now();
-    let s: f64 = a.par_chunks(1 << 16).map(sum8).sum();
-    std::hint::black_box(s);
-    (a.len() * 8) as f64 / t0.elapsed().as_secs_f64() / 1e9
+    a.par_chunks(1 << 16).map(sum8).sum()
+}
+
+/// Tasks of the compute probe; a multiple of every thread count compared.
+const PROBE_TASKS: usize = 16;
+/// Values per probe task: 16 KiB, well inside a core's L1 data cache.
+const PROBE_LEN: usize = 2048;
+/// Sweeps of [`exp_nonpositive`] over a task's values.
+const PROBE_SWEEPS: usize = 4000;
+
+/// Work that reads no memory beyond L1: [`PROBE_TASKS`] independent tasks on
+/// the current pool, each iterating `x <- exp(-x)` over its own
+/// [`PROBE_LEN`] values `sweeps` times ([`PROBE_SWEEPS`] in the bench),
+/// with the backward pass's [`exp_nonpositive`]. The total work does not
+/// depend on the thread count, so its 1- / 2-thread time ratio is what the
+/// host's second core delivers. Returns the sum of the values, each of
+/// which tends to the fixed point of `x = exp(-x)` (the omega constant).
+fn compute_probe(sweeps: usize) -> f64 {
+    use rayon::prelude::*;
+    (0..PROBE_TASKS)
+        .into_par_iter()
+        .map(|t| {
+            let mut x: Vec<f64> = (0..PROBE_LEN)
+                .map(|i| (t * PROBE_LEN + i) as f64 / (PROBE_TASKS * PROBE_LEN) as f64)
+                .collect();
+            for _ in 0..sweeps {
+                for v in &mut x {
+                    *v = exp_nonpositive(-*v);
+                }
+            }
+            x.iter().sum::<f64>()
+        })
+        .sum()
 }
 
 /// The sum of `c` in 8 interleaved partial sums, so the additions do not
@@ -757,5 +846,19 @@ mod tests {
         assert_eq!(min, [2.0, 1.0]);
         assert_eq!(med, [3.0, 1.5]);
         assert!((speedup - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn compute_probe_does_the_same_work_on_any_pool() {
+        // x <- exp(-x) contracts by |exp(-x)| ~ 0.57 per sweep towards the
+        // omega constant W(1); after 80 sweeps every value is there to
+        // rounding, on one thread or two.
+        const OMEGA: f64 = 0.567_143_290_409_783_8;
+        let want = (PROBE_TASKS * PROBE_LEN) as f64 * OMEGA;
+        let rounds = Rounds::new().expect("pools");
+        for pool in &rounds.pools {
+            let got = pool.install(|| compute_probe(80));
+            assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        }
     }
 }
