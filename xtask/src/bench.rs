@@ -23,6 +23,9 @@
 //! only L1 (the ceiling for any pass). On two idle cores both are near 2; on
 //! a shared host a neighbour on the same physical core, or a clock that
 //! drops when both cores run, pulls them down, and no kernel can beat them.
+//! The compute probe also runs right after every kernel timing, on the same
+//! pool, so each paired speed-up has beside it what the host gave in the same
+//! rounds (`host_compute_speedup_paired`).
 
 use std::time::Instant;
 
@@ -203,6 +206,10 @@ fn print_table(name: &str, r: &Value, m: &Value) {
             "speedup_2_threads_paired",
             "  paired (median over rounds of the ratio within a round)",
         ),
+        (
+            "host_compute_speedup_paired",
+            "  compute probe in the same rounds (the host's ceiling)",
+        ),
     ] {
         let s = |k: &str| r[key][k].as_f64().unwrap_or(f64::NAN);
         println!(
@@ -301,7 +308,7 @@ fn measure(
             "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
             "repeats": repeats,
             "learner_runs": learner_runs,
-            "statistic": "kernels: one warm-up per thread count, then `repeats` rounds, each timing the kernel with 1 and 2 threads seconds apart (order alternating between rounds); `*_s` is the fastest, `*_median_s` the median. Learners: `learner_runs` rounds of one fit per thread count, 8 timed iterations each; fastest and median iteration. `speedup_2_threads` divides the fastest times; `speedup_2_threads_paired` is the median over rounds of the ratio within a round. `*_fraction_of_stream` divides the fastest pass's bandwidth by the fastest stream read (`stream_read_gbps`, taken at the start; `stream_read_gbps_end` at the end)",
+            "statistic": "kernels: one warm-up per thread count, then `repeats` rounds, each timing the kernel with 1 and 2 threads seconds apart (order alternating between rounds); `*_s` is the fastest, `*_median_s` the median. Learners: `learner_runs` rounds of one fit per thread count, 8 timed iterations each; fastest and median iteration. `speedup_2_threads` divides the fastest times; `speedup_2_threads_paired` is the median over rounds of the ratio within a round. `host_compute_speedup_paired` is the same statistic for the compute probe (L1-only work of fixed size) timed right after each kernel timing on the same pool: what the host gave a second thread in those rounds. `*_fraction_of_stream` divides the fastest pass's bandwidth by the fastest stream read (`stream_read_gbps`, taken at the start; `stream_read_gbps_end` at the end)",
             "forward_chunks": feature_expect::DEFAULT_CHUNKS,
             "backup_isa": format!("{:?}", Isa::detect()),
         },
@@ -323,9 +330,12 @@ const HOST_ROUNDS: usize = 5;
 const THREADS: [usize; 2] = [1, 2];
 
 /// One kernel's timings on every pool, taken in interleaved rounds (see
-/// [`Rounds::run`]): `secs[i][r]` on pool `i` in round `r`.
+/// [`Rounds::run`]): `secs[i][r]` on pool `i` in round `r`; `probe[i][r]`
+/// is the compute probe's time right after it on the same pool (empty when
+/// the probe itself is what was timed).
 struct Timings {
     secs: [Vec<f64>; 2],
+    probe: [Vec<f64>; 2],
 }
 
 impl Timings {
@@ -348,6 +358,16 @@ impl Timings {
             .collect();
         median(&r)
     }
+
+    /// The compute probe's paired speed-up over the same rounds: what the
+    /// host gave a second thread while the kernel was measured.
+    fn probe_speedup(&self) -> f64 {
+        Timings {
+            secs: self.probe.clone(),
+            probe: [Vec::new(), Vec::new()],
+        }
+        .paired_speedup()
+    }
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -360,8 +380,13 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// Learner iteration gaps: `[pool][round][iteration]`.
-type Gaps = [Vec<Vec<f64>>; 2];
+/// Learner fits in interleaved rounds (see [`Rounds::learner`]).
+struct Gaps {
+    /// Iteration gaps: `[pool][round][iteration]`.
+    gaps: [Vec<Vec<f64>>; 2],
+    /// The compute probe right after each fit: `[pool][round]`.
+    probe: [Vec<f64>; 2],
+}
 
 /// What [`Rounds::host`] measured: the fastest stream read per thread count
 /// (GB/s, keyed `"1"`, `"2"`) and the whole measurement for the report.
@@ -395,11 +420,11 @@ impl Rounds {
     fn host(&self, repeats: usize) -> Host {
         let array = self.pools[1].install(stream_array);
         let bytes = (array.len() * 8) as f64;
-        let stream = self.run(repeats, || {
+        let stream = self.rounds(repeats, false, || {
             std::hint::black_box(stream_read(&array));
         });
         drop(array);
-        let compute = self.run(repeats, || {
+        let compute = self.rounds(repeats, false, || {
             std::hint::black_box(compute_probe(PROBE_SWEEPS));
         });
         let mut stream_gbps = serde_json::Map::new();
@@ -432,68 +457,109 @@ impl Rounds {
 
     /// Runs `f` once on each pool to warm up, then `rounds` times on each,
     /// alternating pools within a round and the order between rounds
-    /// (1, 2 / 2, 1 / ...).
-    fn run(&self, rounds: usize, mut f: impl FnMut() + Send) -> Timings {
+    /// (1, 2 / 2, 1 / ...); after each timing, the compute probe on the same
+    /// pool.
+    fn run(&self, rounds: usize, f: impl FnMut() + Send) -> Timings {
+        self.rounds(rounds, true, f)
+    }
+
+    /// [`Rounds::run`], with or without the probe after each timing.
+    fn rounds(&self, rounds: usize, with_probe: bool, mut f: impl FnMut() + Send) -> Timings {
         for p in &self.pools {
             p.install(&mut f);
         }
         let mut t = Timings {
             secs: [Vec::new(), Vec::new()],
+            probe: [Vec::new(), Vec::new()],
         };
         for r in 0..rounds {
             for k in 0..2 {
                 let i = if r % 2 == 0 { k } else { 1 - k };
-                let s = self.pools[i].install(|| {
-                    let t0 = Instant::now();
-                    f();
-                    t0.elapsed().as_secs_f64()
-                });
-                t.secs[i].push(s);
+                t.secs[i].push(self.time(i, &mut f));
+                if with_probe {
+                    t.probe[i].push(self.probe(i));
+                }
             }
         }
         t
     }
 
+    /// Seconds `f` takes on pool `i`.
+    fn time(&self, i: usize, f: &mut (impl FnMut() + Send)) -> f64 {
+        self.pools[i].install(|| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+    }
+
+    /// Seconds the compute probe takes on pool `i`.
+    fn probe(&self, i: usize) -> f64 {
+        self.time(i, &mut || {
+            std::hint::black_box(compute_probe(PROBE_SWEEPS));
+        })
+    }
+
     /// The gaps between consecutive observer calls of `runs` learner fits
     /// on each pool, the pools alternating as in [`Rounds::run`]:
-    /// `gaps[i][r]` are the gaps of the fit on pool `i` in round `r`.
+    /// `gaps[i][r]` are the gaps of the fit on pool `i` in round `r`, each
+    /// fit followed by the compute probe on its pool.
     fn learner(
         &self,
         runs: usize,
         mut fit: impl FnMut(&mut dyn FnMut(&IterationView<'_>)) -> irl_maxent::Result<()> + Send,
     ) -> Result<Gaps> {
-        let mut gaps = [Vec::new(), Vec::new()];
+        let mut g = Gaps {
+            gaps: [Vec::new(), Vec::new()],
+            probe: [Vec::new(), Vec::new()],
+        };
         for r in 0..runs {
             for k in 0..2 {
                 let i = if r % 2 == 0 { k } else { 1 - k };
-                let g = self.pools[i].install(|| iteration_gaps(&mut fit))?;
-                gaps[i].push(g);
+                g.gaps[i].push(self.pools[i].install(|| iteration_gaps(&mut fit))?);
+                g.probe[i].push(self.probe(i));
             }
         }
-        Ok(gaps)
+        Ok(g)
     }
 }
 
-/// Fastest and median learner iteration per pool, and the median over rounds
-/// of the ratio of the two pools' median iterations; logged as `what`.
-fn learner_stats(what: &str, gaps: &Gaps) -> ([f64; 2], [f64; 2], f64) {
-    let all = |i: usize| -> Vec<f64> { gaps[i].iter().flatten().copied().collect() };
+/// Learner iteration statistics (see [`learner_stats`]).
+struct LearnerStats {
+    /// Fastest iteration per pool.
+    min: [f64; 2],
+    /// Median iteration per pool.
+    median: [f64; 2],
+    /// Median over rounds of the ratio of the two pools' median iterations.
+    speedup: f64,
+    /// The compute probe's paired speed-up over the same rounds.
+    probe_speedup: f64,
+}
+
+/// The statistics of learner fits, logged as `what`.
+fn learner_stats(what: &str, g: &Gaps) -> LearnerStats {
+    let all = |i: usize| -> Vec<f64> { g.gaps[i].iter().flatten().copied().collect() };
     let min = |i: usize| all(i).into_iter().fold(f64::INFINITY, f64::min);
-    let ratios: Vec<f64> = gaps[0]
+    let ratios: Vec<f64> = g.gaps[0]
         .iter()
-        .zip(&gaps[1])
+        .zip(&g.gaps[1])
         .map(|(a, b)| median(a) / median(b))
         .collect();
-    let (min, med, speedup) = (
-        [min(0), min(1)],
-        [median(&all(0)), median(&all(1))],
-        median(&ratios),
-    );
+    let probe = Timings {
+        secs: g.probe.clone(),
+        probe: [Vec::new(), Vec::new()],
+    };
+    let st = LearnerStats {
+        min: [min(0), min(1)],
+        median: [median(&all(0)), median(&all(1))],
+        speedup: median(&ratios),
+        probe_speedup: probe.paired_speedup(),
+    };
     eprintln!(
-        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {speedup:.2}x",
-        min[0], min[1], med[0], med[1]
+        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {:.2}x (compute probe {:.2}x)",
+        st.min[0], st.min[1], st.median[0], st.median[1], st.speedup, st.probe_speedup
     );
-    (min, med, speedup)
+    st
 }
 
 /// Times every kernel on `dynamics` (with the features of `mdp`) with 1 and
@@ -569,7 +635,7 @@ fn measure_kernels<D: Dynamics>(
             .fit_with(dynamics, mdp.features(), &demos, &[], obs)
             .map(|_| ())
     })?;
-    let (maxent_min, maxent_median, maxent_speedup) = learner_stats("MCE IRL iteration", &maxent);
+    let maxent = learner_stats("MCE IRL iteration", &maxent);
 
     let failures = Demonstrations::from_expectations(
         demos.mu_tilde().iter().map(|x| x * 0.5).collect(),
@@ -601,7 +667,7 @@ fn measure_kernels<D: Dynamics>(
             )
             .map(|_| ())
     })?;
-    let (irlf_min, irlf_median, irlf_speedup) = learner_stats("IRLF iteration", &irlf);
+    let irlf = learner_stats("IRLF iteration", &irlf);
 
     let bw = |b: usize, s: f64| b as f64 / s / 1e9;
     let mut per_threads = serde_json::Map::new();
@@ -617,10 +683,10 @@ fn measure_kernels<D: Dynamics>(
                 "forward_median_s": forward.median(i),
                 "forward_state_action_s": forward_sa.min(i),
                 "features_s": features.min(i),
-                "maxent_iteration_s": maxent_min[i],
-                "maxent_iteration_median_s": maxent_median[i],
-                "irlf_iteration_s": irlf_min[i],
-                "irlf_iteration_median_s": irlf_median[i],
+                "maxent_iteration_s": maxent.min[i],
+                "maxent_iteration_median_s": maxent.median[i],
+                "irlf_iteration_s": irlf.min[i],
+                "irlf_iteration_median_s": irlf.median[i],
                 "backward_gbps": bw(bytes.backward, backward.min(i)),
                 "forward_gbps": bw(bytes.forward, forward.min(i)),
                 "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa.min(i)),
@@ -646,8 +712,14 @@ fn measure_kernels<D: Dynamics>(
         "speedup_2_threads_paired": {
             "backward": backward.paired_speedup(),
             "forward": forward.paired_speedup(),
-            "maxent_iteration": maxent_speedup,
-            "irlf_iteration": irlf_speedup,
+            "maxent_iteration": maxent.speedup,
+            "irlf_iteration": irlf.speedup,
+        },
+        "host_compute_speedup_paired": {
+            "backward": backward.probe_speedup(),
+            "forward": forward.probe_speedup(),
+            "maxent_iteration": maxent.probe_speedup,
+            "irlf_iteration": irlf.probe_speedup,
         },
         "bytes_per_pass": {
             "backward": bytes.backward,
@@ -662,12 +734,13 @@ fn measure_kernels<D: Dynamics>(
 
 fn log_pair(what: &str, t: &Timings) {
     eprintln!(
-        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {:.2}x",
+        "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {:.2}x (compute probe {:.2}x)",
         t.min(0),
         t.min(1),
         t.median(0),
         t.median(1),
-        t.paired_speedup()
+        t.paired_speedup(),
+        t.probe_speedup()
     );
 }
 
@@ -825,12 +898,16 @@ mod tests {
         // round, which the paired statistic keeps.
         let t = Timings {
             secs: [vec![2.0, 2.2, 6.0], vec![1.0, 1.1, 3.0]],
+            probe: [vec![1.0, 1.5, 1.0], vec![1.0, 1.0, 0.5]],
         };
         assert_eq!(t.min(0), 2.0);
         assert_eq!(t.median(1), 1.1);
         assert!((t.paired_speedup() - 2.0).abs() < 1e-12);
+        // Probe ratios 1, 1.5, 2 in the same rounds.
+        assert!((t.probe_speedup() - 1.5).abs() < 1e-12);
         let skew = Timings {
             secs: [vec![2.0, 6.0], vec![3.0, 1.0]],
+            probe: [Vec::new(), Vec::new()],
         };
         // Ratios 2/3 and 6: the median of two is their mean.
         assert!((skew.paired_speedup() - (2.0 / 3.0 + 6.0) / 2.0).abs() < 1e-12);
@@ -838,14 +915,19 @@ mod tests {
 
     #[test]
     fn learner_stats_take_every_gap_and_pair_rounds() {
-        let gaps: Gaps = [
-            vec![vec![2.0, 2.0, 2.0], vec![4.0, 4.0, 4.0]],
-            vec![vec![1.0, 1.0, 1.0], vec![2.0, 2.0, 2.0]],
-        ];
-        let (min, med, speedup) = learner_stats("test", &gaps);
-        assert_eq!(min, [2.0, 1.0]);
-        assert_eq!(med, [3.0, 1.5]);
-        assert!((speedup - 2.0).abs() < 1e-12);
+        let gaps = Gaps {
+            gaps: [
+                vec![vec![2.0, 2.0, 2.0], vec![4.0, 4.0, 4.0]],
+                vec![vec![1.0, 1.0, 1.0], vec![2.0, 2.0, 2.0]],
+            ],
+            probe: [vec![0.4, 0.4], vec![0.2, 0.4]],
+        };
+        let st = learner_stats("test", &gaps);
+        assert_eq!(st.min, [2.0, 1.0]);
+        assert_eq!(st.median, [3.0, 1.5]);
+        assert!((st.speedup - 2.0).abs() < 1e-12);
+        // Probe ratios 2 and 1: the median of two is their mean.
+        assert!((st.probe_speedup - 1.5).abs() < 1e-12);
     }
 
     #[test]
