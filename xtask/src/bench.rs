@@ -351,23 +351,26 @@ impl Timings {
     /// timings of a round are seconds apart, so a slow spell of the host
     /// slows both and leaves the ratio.
     fn paired_speedup(&self) -> f64 {
-        let r: Vec<f64> = self.secs[0]
-            .iter()
-            .zip(&self.secs[1])
-            .map(|(a, b)| a / b)
-            .collect();
-        median(&r)
+        paired_speedup(&self.secs)
     }
 
     /// The compute probe's paired speed-up over the same rounds: what the
     /// host gave a second thread while the kernel was measured.
     fn probe_speedup(&self) -> f64 {
-        Timings {
-            secs: self.probe.clone(),
-            probe: [Vec::new(), Vec::new()],
-        }
-        .paired_speedup()
+        paired_speedup(&self.probe)
     }
+}
+
+/// The median over rounds `r` of `secs[0][r] / secs[1][r]`.
+fn paired_speedup(secs: &[Vec<f64>; 2]) -> f64 {
+    let r: Vec<f64> = secs[0].iter().zip(&secs[1]).map(|(a, b)| a / b).collect();
+    median(&r)
+}
+
+/// The pool of each timing in `rounds` interleaved rounds: both pools in
+/// every round, the order alternating between rounds (0, 1 / 1, 0 / ...).
+fn interleaved(rounds: usize) -> impl Iterator<Item = usize> {
+    (0..rounds).flat_map(|r| if r % 2 == 0 { [0, 1] } else { [1, 0] })
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -472,13 +475,10 @@ impl Rounds {
             secs: [Vec::new(), Vec::new()],
             probe: [Vec::new(), Vec::new()],
         };
-        for r in 0..rounds {
-            for k in 0..2 {
-                let i = if r % 2 == 0 { k } else { 1 - k };
-                t.secs[i].push(self.time(i, &mut f));
-                if with_probe {
-                    t.probe[i].push(self.probe(i));
-                }
+        for i in interleaved(rounds) {
+            t.secs[i].push(self.time(i, &mut f));
+            if with_probe {
+                t.probe[i].push(self.probe(i));
             }
         }
         t
@@ -513,12 +513,9 @@ impl Rounds {
             gaps: [Vec::new(), Vec::new()],
             probe: [Vec::new(), Vec::new()],
         };
-        for r in 0..runs {
-            for k in 0..2 {
-                let i = if r % 2 == 0 { k } else { 1 - k };
-                g.gaps[i].push(self.pools[i].install(|| iteration_gaps(&mut fit))?);
-                g.probe[i].push(self.probe(i));
-            }
+        for i in interleaved(runs) {
+            g.gaps[i].push(self.pools[i].install(|| iteration_gaps(&mut fit))?);
+            g.probe[i].push(self.probe(i));
         }
         Ok(g)
     }
@@ -545,15 +542,11 @@ fn learner_stats(what: &str, g: &Gaps) -> LearnerStats {
         .zip(&g.gaps[1])
         .map(|(a, b)| median(a) / median(b))
         .collect();
-    let probe = Timings {
-        secs: g.probe.clone(),
-        probe: [Vec::new(), Vec::new()],
-    };
     let st = LearnerStats {
         min: [min(0), min(1)],
         median: [median(&all(0)), median(&all(1))],
         speedup: median(&ratios),
-        probe_speedup: probe.paired_speedup(),
+        probe_speedup: paired_speedup(&g.probe),
     };
     eprintln!(
         "{what}: {:.3} / {:.3} s fastest, {:.3} / {:.3} s median (1 / 2 threads), paired speed-up {:.2}x (compute probe {:.2}x)",
@@ -889,6 +882,11 @@ mod tests {
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
         assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn interleaved_rounds_time_both_pools_alternating_the_order() {
+        assert_eq!(interleaved(3).collect::<Vec<_>>(), [0, 1, 1, 0, 0, 1]);
     }
 
     #[test]
