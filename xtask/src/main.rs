@@ -24,6 +24,13 @@ fn main() -> Result<()> {
         Some((c, r)) => (c.as_str(), r),
         None => ("help", &[][..]),
     };
+    // `cargo xtask <command> --help` prints the usage rather than failing on
+    // an unknown flag.
+    let cmd = if rest.iter().any(|a| a == "--help" || a == "-h") {
+        "help"
+    } else {
+        cmd
+    };
     match cmd {
         "bench" => bench::run(rest),
         "reproduce" => reproduce::run(rest),
