@@ -10,7 +10,6 @@ use experiment::{
     Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
-use irlf::Lambda;
 use mdp_core::Mdp;
 use serde_json::json;
 use soft_planner::PlanSpec;
@@ -51,14 +50,10 @@ fn protocol(opts: &Options, preset: Preset) -> Protocol {
         n_test: 100,
         seed: opts.seed,
         // The authors' step; both presets use it (not tuned).
-        learning_rate: 0.08,
+        learning_rate: Protocol::AUTHORS_LEARNING_RATE,
         initial_weights: InitialWeights::Zeros,
-        lambda_fixed: 1.0 / 0.9,
-        lambda_annealed: Lambda::Annealed {
-            initial: 5.0,
-            decay: 0.96,
-            min: 1.0 / 0.7,
-        },
+        lambda_fixed: Protocol::AUTHORS_LAMBDA_FIXED,
+        lambda_annealed: Protocol::AUTHORS_LAMBDA_ANNEALED,
         plan,
         expert_plan,
         sampled_trajectories: opts.sampled,

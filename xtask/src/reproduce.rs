@@ -12,7 +12,6 @@ use experiment::{
     LEARNERS,
 };
 use irl_maxent::InitialWeights;
-use irlf::Lambda;
 use mdp_core::Mdp;
 use soft_planner::PlanSpec;
 
@@ -120,16 +119,12 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         seed: opts.seed,
         // The authors' step for the simulated domains; with it MCE IRL's
         // training mismatch falls steadily on this domain.
-        learning_rate: 0.08,
+        learning_rate: Protocol::AUTHORS_LEARNING_RATE,
         initial_weights: InitialWeights::Zeros,
         // The authors' settings: fixed lambda = 1/0.9; annealed from 5 by
         // 0.96 per iteration down to 1/0.7 (never below).
-        lambda_fixed: 1.0 / 0.9,
-        lambda_annealed: Lambda::Annealed {
-            initial: 5.0,
-            decay: 0.96,
-            min: 1.0 / 0.7,
-        },
+        lambda_fixed: Protocol::AUTHORS_LAMBDA_FIXED,
+        lambda_annealed: Protocol::AUTHORS_LAMBDA_ANNEALED,
         plan: PlanSpec::time_indexed(Defaults::HORIZON),
         expert_plan: PlanSpec::time_indexed(Defaults::HORIZON),
         sampled_trajectories: opts.sampled,

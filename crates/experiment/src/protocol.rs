@@ -57,6 +57,20 @@ pub struct Protocol {
     pub sampled_trajectories: Option<usize>,
 }
 
+impl Protocol {
+    /// The authors' step size on `w^D` for the simulated domains.
+    pub const AUTHORS_LEARNING_RATE: f64 = 0.08;
+    /// The authors' fixed `lambda` (`1 / 0.9`).
+    pub const AUTHORS_LAMBDA_FIXED: f64 = 1.0 / 0.9;
+    /// The authors' schedule: `lambda` from 5, times 0.96 per iteration,
+    /// never below `1 / 0.7`.
+    pub const AUTHORS_LAMBDA_ANNEALED: Lambda = Lambda::Annealed {
+        initial: 5.0,
+        decay: 0.96,
+        min: 1.0 / 0.7,
+    };
+}
+
 /// Mean and standard error of the mean over runs.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct Stat {

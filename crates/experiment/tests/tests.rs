@@ -3,7 +3,6 @@
 
 use experiment::{run_scenario, write_outputs, Protocol, Scenario, Stat, Summary, LEARNERS};
 use irl_maxent::InitialWeights;
-use irlf::Lambda;
 use soft_planner::PlanSpec;
 
 fn protocol(runs: usize, iterations: usize) -> Protocol {
@@ -14,14 +13,10 @@ fn protocol(runs: usize, iterations: usize) -> Protocol {
         n_train_f: 5,
         n_test: 20,
         seed: 7,
-        learning_rate: 0.08,
+        learning_rate: Protocol::AUTHORS_LEARNING_RATE,
         initial_weights: InitialWeights::Zeros,
-        lambda_fixed: 1.0 / 0.9,
-        lambda_annealed: Lambda::Annealed {
-            initial: 5.0,
-            decay: 0.96,
-            min: 1.0 / 0.7,
-        },
+        lambda_fixed: Protocol::AUTHORS_LAMBDA_FIXED,
+        lambda_annealed: Protocol::AUTHORS_LAMBDA_ANNEALED,
         plan: PlanSpec::time_indexed(15),
         expert_plan: PlanSpec::time_indexed(15),
         sampled_trajectories: None,

@@ -91,15 +91,7 @@ impl MaxEntIrl {
         features: &Features,
         demos: &Demonstrations,
     ) -> Result<Fit> {
-        run(
-            dynamics,
-            features,
-            &self.config,
-            demos,
-            None,
-            &[],
-            &mut NoObserver,
-        )
+        self.fit_with(dynamics, features, demos, &[], &mut NoObserver)
     }
 
     /// Learns `w`, also pushing `extra_starts` (for example a test set's
