@@ -30,9 +30,10 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use experiment::Protocol;
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
-use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use irlf::{Failures, Irlf, IrlfConfig};
 use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
 use serde_json::{json, Value};
 use soft_planner::{exp_nonpositive, Isa, PlanSpec, Policy, SoftPlanner};
@@ -642,11 +643,8 @@ fn measure_kernels<D: Dynamics>(
     )?;
     let irlf_config = IrlfConfig {
         learn: config.clone(),
-        lambda: Lambda::Annealed {
-            initial: 5.0,
-            decay: 0.96,
-            min: 1.0 / 0.7,
-        },
+        // The authors' annealing schedule, as in the reproductions.
+        lambda: Protocol::AUTHORS_LAMBDA_ANNEALED,
     };
     let irlf = rounds.learner(learner_runs, |obs| {
         Irlf::new(irlf_config.clone())
