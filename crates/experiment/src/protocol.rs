@@ -3,7 +3,7 @@
 use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Result};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use mdp_core::{Dataset, Mdp, Par, StartDistribution, Trajectory};
+use mdp_core::{Dataset, Dynamics, Mdp, Par, StartDistribution, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -220,35 +220,36 @@ pub fn sample_dataset(
 ) -> Result<Dataset> {
     let t = mdp.transition();
     let a_n = t.n_actions();
-    let mut draw = |probs: &mut dyn Iterator<Item = f64>| -> usize {
-        let u: f64 = rng.random();
-        let mut acc = 0.0;
-        let mut last = 0;
-        for (i, p) in probs.enumerate() {
-            acc += p;
-            last = i;
-            if u < acc {
-                return i;
-            }
-        }
-        last
-    };
     let mut trajs = Vec::with_capacity(starts.len() * per_start);
     for &s0 in starts {
         for _ in 0..per_start {
             let mut s = s0 as usize;
             let (mut ss, mut aa) = (Vec::new(), Vec::new());
             for step in 0..policy.horizon() {
-                let a = draw(&mut policy.at(step)[s * a_n..(s + 1) * a_n].iter().copied());
+                let a = draw(&policy.at(step)[s * a_n..(s + 1) * a_n], rng);
                 ss.push(s as u32);
                 aa.push(a as u32);
-                let (idx, val) = t.row(s, a);
-                s = idx[draw(&mut val.iter().copied())] as usize;
+                s = t.sample_next(s, a, rng);
             }
             trajs.push(Trajectory::new(ss, aa));
         }
     }
     Ok(Dataset::new(trajs, t.n_states(), a_n)?)
+}
+
+/// Index of the entry a uniform draw falls on in a row of probabilities
+/// (the last if rounding leaves the sum at or below the draw), as
+/// [`Dynamics::sample_next`] draws successors.
+fn draw(probs: &[f64], rng: &mut ChaCha8Rng) -> usize {
+    let u: f64 = rng.random();
+    let mut acc = 0.0;
+    for (i, &p) in probs.iter().enumerate() {
+        acc += p;
+        if u < acc {
+            return i;
+        }
+    }
+    probs.len().saturating_sub(1)
 }
 
 /// Runs the protocol on one scenario. `on_run` is called after each run

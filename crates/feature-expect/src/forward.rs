@@ -165,6 +165,7 @@ pub struct ForwardPass {
     bufs: Vec<f64>,
     cur: Vec<f64>,
     mass: Vec<f64>,
+    stage_work: Vec<f64>,
 }
 
 impl ForwardPass {
@@ -177,6 +178,7 @@ impl ForwardPass {
             bufs: Vec::new(),
             cur: Vec::new(),
             mass: Vec::new(),
+            stage_work: Vec::new(),
         }
     }
 
@@ -205,7 +207,11 @@ impl ForwardPass {
 
     /// Bytes of workspace held.
     pub fn memory_bytes(&self) -> usize {
-        (self.bufs.capacity() + self.cur.capacity() + self.mass.capacity()) * 8
+        (self.bufs.capacity()
+            + self.cur.capacity()
+            + self.mass.capacity()
+            + self.stage_work.capacity())
+            * 8
     }
 
     /// Pushes every start distribution through `policy` for its `h` steps.
@@ -351,7 +357,7 @@ impl ForwardPass {
                         axpy(g, mass, o);
                     }
                     if push {
-                        let w = dynamics.push(s0..s1, mass, m_n, buf);
+                        let w = dynamics.push_partial(s0..s1, mass, m_n, buf);
                         *written = union(written, &w);
                     }
                     s0 = s1;
@@ -388,6 +394,9 @@ impl ForwardPass {
                         .enumerate()
                         .for_each(reduce),
                 }
+                // The once-per-step stage of a two-stage push (nothing for
+                // a CSR model).
+                dynamics.finish_push(cur, m_n, &mut self.stage_work, self.par);
             }
             g *= discount;
         }

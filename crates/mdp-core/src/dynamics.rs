@@ -1,15 +1,75 @@
-//! The narrow operator interface through which the planner and the forward
-//! pass reach the transition model.
+//! The narrow operator interface through which the planner, the forward
+//! pass and the samplers reach the transition model.
 //!
 //! Algorithms never see CSR arrays: they ask a [`Dynamics`] for a backup of a
-//! value vector over a block of states ([`Dynamics::expected_next`]) and for a
-//! push of state-action mass to successor states ([`Dynamics::push`]). The CSR
-//! [`Transition`](crate::Transition) implements it; a factored (Kronecker)
-//! model can implement it without materialising `P`.
+//! value vector over a block of states ([`Dynamics::expected_next`]), for a
+//! push of state-action mass to successor states ([`Dynamics::push`]), and
+//! for a sampled successor ([`Dynamics::sample_next`]). The CSR
+//! [`Transition`](crate::Transition) and
+//! [`CompactTransition`](crate::CompactTransition) implement it, and so does
+//! the factored [`FactoredTransition`](crate::FactoredTransition), without
+//! materialising `P`.
+//!
+//! ## Whole-sweep stages
+//!
+//! A factored model is cheap only if part of each operator is done once per
+//! sweep rather than once per block. Two optional stages say so; their
+//! defaults do nothing extra, so a CSR model runs exactly the block methods:
+//!
+//! - **Backup.** The planner calls [`Dynamics::prepare_backup`] once per
+//!   sweep with `V_{t+1}`, then [`Dynamics::expected_next_prepared`] for
+//!   every block with what it returned ([`BackupInput`]). The default
+//!   prepares nothing and calls [`Dynamics::expected_next`].
+//! - **Push.** The forward pass calls [`Dynamics::push_partial`] for every
+//!   block (into per-chunk buffers laid out like a state vector), sums the
+//!   buffers in a fixed order, then calls [`Dynamics::finish_push`] once on
+//!   the sum. The default partial push is [`Dynamics::push`] and the default
+//!   finish does nothing.
+//!
+//! For every implementation, the sum over blocks of `push_partial` followed
+//! by `finish_push` equals (up to rounding) the sum over blocks of `push`,
+//! and `expected_next_prepared` after `prepare_backup` equals (up to
+//! rounding) `expected_next`.
 
 use std::ops::Range;
 
-/// A transition model `P(s' | s, a)` seen as two linear operators.
+use rand::RngCore;
+
+use crate::par::Par;
+
+/// The value vector of one backup sweep and what
+/// [`Dynamics::prepare_backup`] derived from it once for the whole sweep
+/// (empty for a model that prepares nothing).
+#[derive(Clone, Copy, Debug)]
+pub struct BackupInput<'a> {
+    v: &'a [f64],
+    prepared: &'a [f64],
+}
+
+impl<'a> BackupInput<'a> {
+    /// `v` with nothing prepared.
+    pub fn plain(v: &'a [f64]) -> Self {
+        BackupInput { v, prepared: &[] }
+    }
+
+    /// `v` with the data a model derived from it for this sweep.
+    pub fn new(v: &'a [f64], prepared: &'a [f64]) -> Self {
+        BackupInput { v, prepared }
+    }
+
+    /// The value vector `V_{t+1}`, indexed by state.
+    pub fn v(&self) -> &'a [f64] {
+        self.v
+    }
+
+    /// What the model prepared from it (empty if nothing).
+    pub fn prepared(&self) -> &'a [f64] {
+        self.prepared
+    }
+}
+
+/// A transition model `P(s' | s, a)` seen as two linear operators and a
+/// sampler.
 ///
 /// Layout conventions shared by every implementation:
 /// - state-action rows are numbered `s * A + a`;
@@ -19,7 +79,8 @@ use std::ops::Range;
 /// - state vectors with `n` distributions are laid out `s * n + m`.
 ///
 /// Implementations must be deterministic: the same inputs give the same bits
-/// whatever thread calls them.
+/// whatever thread calls them and whatever [`Par`] the whole-sweep stages are
+/// given.
 pub trait Dynamics: Sync {
     /// Number of states `S`.
     fn n_states(&self) -> usize;
@@ -53,6 +114,60 @@ pub trait Dynamics: Sync {
         out: &mut [f64],
     ) -> Range<usize>;
 
+    /// Draws a successor of `(s, a)` from `P(. | s, a)` with `rng`.
+    ///
+    /// # Panics
+    /// If `s` or `a` is out of range (a caller bug).
+    fn sample_next(&self, s: usize, a: usize, rng: &mut dyn RngCore) -> usize;
+
+    /// The once-per-sweep stage of the backup (see the module docs): derives
+    /// from `v` whatever the block backups of this sweep share, into `work`
+    /// (the caller's buffer, reused across sweeps). The default prepares
+    /// nothing.
+    fn prepare_backup<'a>(
+        &self,
+        v: &'a [f64],
+        work: &'a mut Vec<f64>,
+        par: Par,
+    ) -> BackupInput<'a> {
+        let _ = (work, par);
+        BackupInput::plain(v)
+    }
+
+    /// [`Dynamics::expected_next`] for a [`BackupInput`] returned by
+    /// [`Dynamics::prepare_backup`]. The default ignores what was prepared.
+    fn expected_next_prepared(
+        &self,
+        input: &BackupInput<'_>,
+        states: Range<usize>,
+        out: &mut [f64],
+    ) {
+        self.expected_next(input.v(), states, out)
+    }
+
+    /// The per-block stage of a two-stage push (see the module docs): like
+    /// [`Dynamics::push`], into a buffer laid out like a state vector that
+    /// [`Dynamics::finish_push`] turns into successor mass once the blocks'
+    /// contributions are summed. Returns the range written, as `push` does.
+    /// The default is `push` itself.
+    fn push_partial(
+        &self,
+        states: Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> Range<usize> {
+        self.push(states, mass, n_dists, out)
+    }
+
+    /// The once-per-step stage of a two-stage push: turns the summed output
+    /// of [`Dynamics::push_partial`] (`S * n_dists` values) into successor
+    /// mass in place, with `work` as the caller's scratch buffer. The
+    /// default does nothing (the partial push was already the push).
+    fn finish_push(&self, staged: &mut [f64], n_dists: usize, work: &mut Vec<f64>, par: Par) {
+        let _ = (staged, n_dists, work, par);
+    }
+
     /// Work (for example stored non-zeros) of the states `0..s`, a
     /// non-decreasing function of `s`, used to split states into chunks of
     /// equal cost. The default counts state-action rows.
@@ -65,4 +180,20 @@ pub trait Dynamics: Sync {
     fn sweep_bytes(&self) -> usize {
         0
     }
+}
+
+/// Index of the entry a uniform draw `u` in `[0, 1)` falls on in a row of
+/// probabilities (their running sum first exceeding `u`); the last entry if
+/// rounding leaves the row's sum at or below `u`. Shared by every sampler
+/// so that the same draws give the same successors.
+#[inline]
+pub(crate) fn draw_index<V: Copy + Into<f64>>(values: &[V], u: f64) -> usize {
+    let mut acc = 0.0;
+    for (i, &p) in values.iter().enumerate() {
+        acc += p.into();
+        if u < acc {
+            return i;
+        }
+    }
+    values.len().saturating_sub(1)
 }

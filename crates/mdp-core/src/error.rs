@@ -3,6 +3,26 @@
 
 use std::path::PathBuf;
 
+/// Which factor of a [`FactoredTransition`](crate::FactoredTransition) an
+/// error is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Factor {
+    /// The action-dependent factor `P_C(c' | c, a)` (the robot).
+    Controlled,
+    /// The action-independent factor `P_P(p' | p)` (the person).
+    Passive,
+}
+
+impl std::fmt::Display for Factor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Factor::Controlled => "controlled factor P_C(c' | c, a)",
+            Factor::Passive => "passive factor P_P(p' | p)",
+        })
+    }
+}
+
 /// Result alias for this crate.
 pub type Result<T, E = MdpError> = std::result::Result<T, E>;
 
@@ -287,6 +307,21 @@ pub enum MdpError {
         expected: usize,
         /// Its length.
         found: usize,
+    },
+    /// A factor of a [`FactoredTransition`](crate::FactoredTransition) is
+    /// malformed; `source` names the row or array as for a [`Transition`](crate::Transition).
+    #[error("{factor}: {source}")]
+    InFactor {
+        /// Which factor.
+        factor: Factor,
+        /// What is wrong with it.
+        source: Box<MdpError>,
+    },
+    /// The action-independent factor of a factored model was given more than one action.
+    #[error("the passive factor P_P(p' | p) ignores the action and must have exactly 1 action column, found {n_actions} (build it with n_actions = 1)")]
+    PassiveFactorActions {
+        /// Actions the factor was given.
+        n_actions: usize,
     },
     /// A model file could not be read or written.
     #[error("i/o error on {path}: {source}")]

@@ -198,6 +198,19 @@ macro_rules! csr_dynamics {
                 $crate::kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
             }
 
+            fn sample_next(&self, s: usize, a: usize, rng: &mut dyn rand::RngCore) -> usize {
+                assert!(
+                    s < self.n_states && a < self.n_actions,
+                    "row ({s}, {a}) out of range"
+                );
+                let r = s * self.n_actions + a;
+                let lo = $crate::kernels::RowPtr::get(self.indptr[r]);
+                let hi = $crate::kernels::RowPtr::get(self.indptr[r + 1]);
+                let u: f64 = rand::Rng::random(rng);
+                let k = $crate::dynamics::draw_index(&self.values[lo..hi], u);
+                self.indices[lo + k] as usize
+            }
+
             fn work_before(&self, s: usize) -> usize {
                 // Each stored entry costs about as much as a row start.
                 $crate::kernels::RowPtr::get(self.indptr[s * self.n_actions]) + s * self.n_actions

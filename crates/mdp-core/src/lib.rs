@@ -13,6 +13,9 @@
 //!   `u32` row pointers (36 % fewer bytes per sweep), for the memory-bound
 //!   passes at the paper's scale; see its documentation for what the
 //!   rounding costs.
+//! - [`FactoredTransition`]: a product `P_C(c' | c, a) P_P(p' | p)` of an
+//!   action-dependent and an action-independent factor (a robot and a
+//!   person), applied factor by factor without materialising the product.
 //! - [`Features`]: reward features `phi_k` (eq. 2), per state or per
 //!   state-action, dense (viewable through `faer`) or sparse binary, and the
 //!   reward `R = w . phi` ([`Features::reward`], [`Reward`]).
@@ -22,8 +25,10 @@
 //!   expectation of eq. (5) and the start distribution `P_D(s_1) = N_1(s)/N`
 //!   of eq. (6) ([`StartDistribution`]).
 //! - [`Dynamics`]: the narrow operator interface (a backup `v -> P v` over a
-//!   block of states and a push of state-action mass) through which every
-//!   algorithm above reaches the transition. CSR details stay in this crate.
+//!   block of states, a push of state-action mass, a successor sampler, and
+//!   optional once-per-sweep stages for factored models) through which every
+//!   algorithm above reaches the transition. Storage details stay in this
+//!   crate.
 //! - [`SyntheticMdp`]: seeded random models, up to the paper's scale.
 //! - [`Par`]: parallelism as an argument; every kernel is bit-identical for
 //!   any thread count.
@@ -62,6 +67,7 @@ mod compact;
 mod data;
 mod dynamics;
 mod error;
+mod factored;
 mod features;
 mod kernels;
 mod model;
@@ -71,10 +77,11 @@ mod transition;
 
 pub use compact::CompactTransition;
 pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
-pub use dynamics::Dynamics;
-pub use error::{MdpError, Result};
+pub use dynamics::{BackupInput, Dynamics};
+pub use error::{Factor, MdpError, Result};
+pub use factored::{FactorCsr, FactoredTransition};
 pub use features::{Features, Reward, Support};
 pub use model::{Mdp, FORMAT_VERSION};
 pub use par::Par;
-pub use synthetic::SyntheticMdp;
+pub use synthetic::{SyntheticFactored, SyntheticMdp};
 pub use transition::{Transition, TransitionBuilder, ROW_SUM_TOLERANCE};

@@ -1,7 +1,7 @@
 //! The soft Bellman backup of eq. (18) over blocks of states, with a
 //! log-sum-exp whose `exp` runs over a whole block so that it vectorises.
 
-use mdp_core::{Dynamics, Par, Reward, Support};
+use mdp_core::{BackupInput, Dynamics, Par, Reward, Support};
 
 /// States per block: the unit of parallel work, sized so a block's `Q`
 /// values (`BLOCK * A` doubles) stay in L1.
@@ -108,12 +108,13 @@ pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
 /// Sub-block size in states (see [`soft_backup`]).
 pub(crate) const SUB_BLOCK: usize = 8;
 
-/// What a backup reads: the model, `R`, `gamma` and `V_{t+1}` (`None`: 0).
+/// What a backup reads: the model, `R`, `gamma` and `V_{t+1}` with what the
+/// model prepared from it for the sweep (`None`: `V_{t+1} = 0`).
 pub(crate) struct BlockArgs<'a, D: ?Sized> {
     pub(crate) dynamics: &'a D,
     pub(crate) reward: &'a Reward,
     pub(crate) gamma: f64,
-    pub(crate) v_next: Option<&'a [f64]>,
+    pub(crate) v_next: Option<BackupInput<'a>>,
 }
 
 /// The instruction set the block kernel runs with, chosen once per backup
@@ -237,7 +238,7 @@ fn sub_block<D: Dynamics + ?Sized>(
     let a_n = dynamics.n_actions();
     let s1 = s0 + v.len();
     match v_next {
-        Some(vn) => dynamics.expected_next(vn, s0..s1, pi),
+        Some(vn) => dynamics.expected_next_prepared(&vn, s0..s1, pi),
         None => pi.fill(0.0),
     }
     let mut all_finite = true;

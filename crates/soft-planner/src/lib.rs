@@ -17,9 +17,11 @@
 //!   for a fixed number of sweeps or to a sup-norm tolerance ([`Sweeps`]),
 //!   one policy used at every step.
 //!
-//! The planner reaches the model only through
-//! [`mdp_core::Dynamics::expected_next`] over blocks of 64 states (worked
-//! through in sub-blocks of 8); each computes its `Q` rows in the output
+//! The planner reaches the model only through [`mdp_core::Dynamics`]: once
+//! per sweep [`Dynamics::prepare_backup`](mdp_core::Dynamics::prepare_backup)
+//! (a no-op for CSR models; the passive-factor product for a factored one),
+//! then [`Dynamics::expected_next_prepared`](mdp_core::Dynamics::expected_next_prepared)
+//! over blocks of 64 states (worked through in sub-blocks of 8); each computes its `Q` rows in the output
 //! policy buffer itself and turns them into probabilities in place (a
 //! max-subtracted log-sum-exp per state), so the per-step loop allocates
 //! nothing. The block kernel is compiled for several instruction sets and
@@ -134,7 +136,9 @@ impl SoftPlanner {
                 // Backward from t = h (index h - 1), where V_{h+1} = 0.
                 for t in (0..h).rev() {
                     let (now, later) = out.values.split_at_mut((t + 1) * s_n);
-                    let v_next = (t + 1 < h).then(|| &later[..s_n]);
+                    let work = &mut out.sweep_work;
+                    let v_next =
+                        (t + 1 < h).then(|| dynamics.prepare_backup(&later[..s_n], work, self.par));
                     let v_out = &mut now[t * s_n..];
                     let pi = &mut out.probs[t * sa..(t + 1) * sa];
                     let args = backup::BlockArgs {
@@ -161,7 +165,9 @@ impl SoftPlanner {
                 let mut residual = f64::INFINITY;
                 let mut done = 0;
                 for k in 0..max {
-                    let v_next = (k > 0).then_some(&out.values[..]);
+                    let work = &mut out.sweep_work;
+                    let v_next =
+                        (k > 0).then(|| dynamics.prepare_backup(&out.values[..], work, self.par));
                     let args = backup::BlockArgs {
                         dynamics,
                         reward,

@@ -17,7 +17,7 @@ use crate::error::{PlannerError, Result};
 /// forward pass: earlier measurements on this kind of machine (reported in
 /// the project's core-engine issue, not repeated here) found recomputing it
 /// 3-4x slower.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Policy {
     pub(crate) n_states: usize,
     pub(crate) n_actions: usize,
@@ -27,8 +27,26 @@ pub struct Policy {
     pub(crate) values: Vec<f64>,
     #[serde(skip)]
     pub(crate) scratch: Vec<f64>,
+    /// What the model prepares once per sweep ([`mdp_core::Dynamics::prepare_backup`]).
+    #[serde(skip)]
+    pub(crate) sweep_work: Vec<f64>,
     pub(crate) sweeps: usize,
     pub(crate) residual: f64,
+}
+
+/// Equal when the policies and values are (the planner's scratch buffers
+/// are not compared).
+impl PartialEq for Policy {
+    fn eq(&self, other: &Self) -> bool {
+        self.n_states == other.n_states
+            && self.n_actions == other.n_actions
+            && self.horizon == other.horizon
+            && self.stationary == other.stationary
+            && self.probs == other.probs
+            && self.values == other.values
+            && self.sweeps == other.sweeps
+            && self.residual == other.residual
+    }
 }
 
 impl Policy {
@@ -42,6 +60,7 @@ impl Policy {
             probs: Vec::new(),
             values: Vec::new(),
             scratch: Vec::new(),
+            sweep_work: Vec::new(),
             sweeps: 0,
             residual: 0.0,
         }
@@ -94,6 +113,7 @@ impl Policy {
             probs,
             values: vec![0.0; steps * n_states],
             scratch: Vec::new(),
+            sweep_work: Vec::new(),
             sweeps: 0,
             residual: 0.0,
         })
@@ -189,7 +209,11 @@ impl Policy {
 
     /// Bytes held by probabilities and values.
     pub fn memory_bytes(&self) -> usize {
-        (self.probs.capacity() + self.values.capacity() + self.scratch.capacity()) * 8
+        (self.probs.capacity()
+            + self.values.capacity()
+            + self.scratch.capacity()
+            + self.sweep_work.capacity())
+            * 8
     }
 
     /// Mean log-likelihood of the demonstrations,
