@@ -350,3 +350,94 @@ fn failed_trajectories_of_another_length_are_an_error() {
         }
     ));
 }
+
+/// The whole pipeline on `dynamics`: a time-indexed plan for `w` and its
+/// state-action occupancy from two starts, then 20 iterations of MCE IRL and
+/// of annealed IRLF from demonstrations generated on the same model.
+fn pipeline<D: mdp_core::Dynamics>(
+    dynamics: &D,
+    phi: &Features,
+    par: Par,
+) -> (soft_planner::Policy, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let s_n = dynamics.n_states();
+    let h = 12;
+    let k = phi.n_features();
+    let w_d: Vec<f64> = (0..k).map(|i| ((i * 7 % 11) as f64 - 5.0) / 5.0).collect();
+    let w_f: Vec<f64> = (0..k).map(|i| ((i * 5 % 13) as f64 - 6.0) / 6.0).collect();
+    let sd = StartDistribution::from_states(&[0, 7, s_n as u32 / 3, s_n as u32 - 2], s_n).unwrap();
+    let sf = StartDistribution::from_states(&[3, s_n as u32 / 2, s_n as u32 - 9], s_n).unwrap();
+    let planner = SoftPlanner::new(PlanSpec::time_indexed(h), par);
+    let mut fp = ForwardPass::new(par);
+    let pi = planner.plan(dynamics, &phi.reward(&w_d)).unwrap();
+    let occ = fp.occupancy(dynamics, &pi, &[&sd, &sf], 1.0).unwrap();
+    let mu = feature_expectations(&occ, phi, par).unwrap();
+    let pi_f = planner.plan(dynamics, &phi.reward(&w_f)).unwrap();
+    let occ_f = fp.occupancy(dynamics, &pi_f, &[&sf], 1.0).unwrap();
+    let mu_f = feature_expectations(&occ_f, phi, par).unwrap().remove(0);
+    let d = Demonstrations::from_expectations(mu[0].clone(), sd, phi).unwrap();
+    let f = Demonstrations::from_expectations(mu_f, sf, phi).unwrap();
+    let learn = LearnConfig {
+        max_iterations: 20,
+        tolerance: 0.0,
+        learning_rate: 0.1,
+        par,
+        ..LearnConfig::new(h)
+    };
+    let maxent = MaxEntIrl::new(learn.clone())
+        .fit(dynamics, phi, &d)
+        .unwrap();
+    let irlf = Irlf::new(IrlfConfig {
+        learn,
+        lambda: Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.9,
+            min: 1.0 / 0.7,
+        },
+    })
+    .fit(dynamics, phi, &d, Some(Failures::new(phi, &f)))
+    .unwrap();
+    let mut wf = irlf.weights.clone();
+    wf.extend(irlf.weights_failure.unwrap());
+    (pi, occ.as_slice().to_vec(), maxent.weights, wf, mu.concat())
+}
+
+#[test]
+fn factored_model_learns_what_its_csr_learns() {
+    let (f, phi) = mdp_core::SyntheticFactored::small(21).build().unwrap();
+    let csr = f.to_csr().unwrap();
+    let (pi_f, occ_f, w_f, irlf_f, mu_f) = pipeline(&f, &phi, Par::Rayon);
+    let (pi_c, occ_c, w_c, irlf_c, mu_c) = pipeline(&csr, &phi, Par::Rayon);
+    let close = |a: &[f64], b: &[f64], what: &str| {
+        let worst = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(worst < 1e-10, "{what}: max difference {worst:e}");
+        assert!(a.iter().any(|&x| x != 0.0), "{what} is all zero");
+    };
+    close(pi_f.probs(), pi_c.probs(), "policy");
+    close(&occ_f, &occ_c, "occupancy");
+    close(&mu_f, &mu_c, "feature expectations");
+    close(&w_f, &w_c, "MCE IRL weights after 20 iterations");
+    close(&irlf_f, &irlf_c, "IRLF w^D and w^F after 20 iterations");
+    // Mass is conserved through the two-stage push: h per start.
+    let occ_total: f64 = occ_f.iter().sum();
+    assert!((occ_total - 2.0 * 12.0).abs() < 1e-9, "{occ_total}");
+}
+
+#[test]
+fn factored_pipeline_same_bits_for_any_thread_count() {
+    let (f, phi) = mdp_core::SyntheticFactored::small(22).build().unwrap();
+    let seq = pipeline(&f, &phi, Par::Seq);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let par = pool.install(|| pipeline(&f, &phi, Par::Rayon));
+        assert!(par.0 == seq.0, "policy differs on {threads} threads");
+        assert_eq!(par.1, seq.1, "occupancy differs on {threads} threads");
+        assert_eq!(par.2, seq.2);
+        assert_eq!(par.3, seq.3);
+    }
+}

@@ -615,3 +615,387 @@ fn push_reports_exactly_the_span_it_wrote() {
     assert!(t.push(0..10, &[0.0; 30], 1, &mut out).is_empty());
     assert!(out.iter().all(|&x| x == 0.0));
 }
+
+/// A seeded vector of `n` values in `[-scale, scale]` (a small LCG; the
+/// tests need variety, not quality).
+fn noise(n: usize, seed: u64, scale: f64) -> Vec<f64> {
+    let mut x = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+    (0..n)
+        .map(|_| {
+            x = x
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * scale
+        })
+        .collect()
+}
+
+/// The two factored models of the tests: a 5 x 5 robot grid times a
+/// 5 x 5 x 2 person space, and a 9 x 7 grid times 6 x 5 x 16.
+fn factored_models() -> Vec<(mdp_core::FactoredTransition, Features)> {
+    use mdp_core::SyntheticFactored;
+    let larger = SyntheticFactored {
+        grid: (9, 7),
+        passive: (6, 5, 16),
+        n_features: 30,
+        active: (3, 6),
+        seed: 11,
+    };
+    vec![
+        SyntheticFactored::small(3).build().unwrap(),
+        larger.build().unwrap(),
+    ]
+}
+
+fn assert_close(a: &[f64], b: &[f64], rel: f64, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-300);
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            (x - y).abs() <= rel * scale,
+            "{what}[{i}]: {x} vs {y} (scale {scale})"
+        );
+    }
+}
+
+#[test]
+fn factored_operators_equal_their_csr() {
+    use mdp_core::{Dynamics, Par};
+    for (f, _) in factored_models() {
+        let csr = f.to_csr().unwrap();
+        let (s_n, a_n) = (f.n_states(), f.n_actions());
+        assert_eq!((csr.n_states(), csr.n_actions()), (s_n, a_n));
+        assert_eq!(csr.nnz(), f.nnz_equivalent());
+        assert_eq!(csr.memory_bytes(), f.csr_equivalent_bytes());
+        assert_eq!(
+            f.nnz_equivalent(),
+            f.factor_nnz()[0] * f.factor_nnz()[1],
+            "every (c, p, a) row has nnz_C(c, a) * nnz_P(p) entries"
+        );
+        assert!(f.memory_bytes() < csr.memory_bytes() / 10);
+        let [n_c, n_p] = f.factor_states();
+        assert_eq!(n_c * n_p, s_n);
+        // Entries of the product are products of the factors' entries.
+        for &(s, a) in &[(0, 0), (s_n / 2, 3), (s_n - 1, 8)] {
+            let (idx, val) = csr.row(s, a);
+            for (&j, &p) in idx.iter().zip(val) {
+                assert_eq!(f.prob(s, a, j as usize), p);
+            }
+        }
+
+        // Backup over the whole model and over ragged sub-ranges that
+        // cross controlled-state boundaries.
+        let v = noise(s_n, 1, 10.0);
+        for states in [0..s_n, 3..n_p + 5, s_n - 7..s_n] {
+            let rows = states.len() * a_n;
+            let (mut want, mut plain, mut prepared) =
+                (vec![0.0; rows], vec![0.0; rows], vec![0.0; rows]);
+            csr.expected_next(&v, states.clone(), &mut want);
+            f.expected_next(&v, states.clone(), &mut plain);
+            let mut work = Vec::new();
+            let input = f.prepare_backup(&v, &mut work, Par::Rayon);
+            assert_eq!(input.prepared().len(), s_n);
+            f.expected_next_prepared(&input, states.clone(), &mut prepared);
+            assert_close(&plain, &want, 1e-13, "backup");
+            // Both factored paths sum in the same order.
+            assert_eq!(plain, prepared, "prepared and plain backups differ");
+        }
+
+        // Push of 1-3 distributions: directly, and in two stages over
+        // blocks summed in order (as the forward pass does).
+        for n in 1..=3 {
+            let mass: Vec<f64> = noise(s_n * a_n * n, 7 + n as u64, 1.0)
+                .into_iter()
+                .enumerate()
+                .map(|(k, x)| if k % 5 == 0 { 0.0 } else { x.abs() })
+                .collect();
+            let mut want = vec![0.0; s_n * n];
+            csr.push(0..s_n, &mass, n, &mut want);
+            let mut direct = vec![0.0; s_n * n];
+            f.push(0..s_n, &mass, n, &mut direct);
+            assert_close(&direct, &want, 1e-13, "push");
+            let mut staged = vec![0.0; s_n * n];
+            for lo in (0..s_n).step_by(97) {
+                let hi = (lo + 97).min(s_n);
+                let mut part = vec![0.0; s_n * n];
+                let span = f.push_partial(lo..hi, &mass[lo * a_n * n..hi * a_n * n], n, &mut part);
+                for (j, x) in part.iter().enumerate() {
+                    if *x != 0.0 {
+                        assert!(span.contains(&(j / n)), "partial push outside its span");
+                    }
+                }
+                for (y, x) in staged.iter_mut().zip(&part) {
+                    *y += x;
+                }
+            }
+            let mut work = Vec::new();
+            f.finish_push(&mut staged, n, &mut work, Par::Rayon);
+            assert_close(&staged, &want, 1e-13, "two-stage push");
+        }
+
+        // The adjoint identity <P v, m> = <v, P^T m>.
+        let m = noise(s_n * a_n, 5, 1.0);
+        let mut pv = vec![0.0; s_n * a_n];
+        f.expected_next(&v, 0..s_n, &mut pv);
+        let mut ptm = vec![0.0; s_n];
+        f.push(0..s_n, &m, 1, &mut ptm);
+        let lhs: f64 = pv.iter().zip(&m).map(|(a, b)| a * b).sum();
+        let rhs: f64 = ptm.iter().zip(&v).map(|(a, b)| a * b).sum();
+        assert!(
+            (lhs - rhs).abs() <= 1e-12 * lhs.abs().max(1.0),
+            "{lhs} vs {rhs}"
+        );
+    }
+}
+
+#[test]
+fn factored_push_reports_exactly_the_span_it_wrote() {
+    use mdp_core::Dynamics;
+    let (f, _) = mdp_core::SyntheticFactored::small(9).build().unwrap();
+    let (s_n, a_n) = (f.n_states(), f.n_actions());
+    for states in [0..40, 300..420, s_n - 30..s_n] {
+        let mass = vec![0.5; states.len() * a_n];
+        let mut out = vec![0.0; s_n];
+        let span = f.push(states.clone(), &mass, 1, &mut out);
+        let written: Vec<usize> = (0..s_n).filter(|&s| out[s] != 0.0).collect();
+        assert_eq!(span, written[0]..written[written.len() - 1] + 1);
+        let mut part = vec![0.0; s_n];
+        let span = f.push_partial(states.clone(), &mass, 1, &mut part);
+        let written: Vec<usize> = (0..s_n).filter(|&s| part[s] != 0.0).collect();
+        assert_eq!(span, written[0]..written[written.len() - 1] + 1);
+    }
+    let mut out = vec![0.0; s_n];
+    assert!(f.push(0..10, &vec![0.0; 10 * a_n], 1, &mut out).is_empty());
+}
+
+#[test]
+fn factored_stages_same_bits_for_any_thread_count() {
+    use mdp_core::{Dynamics, Par};
+    let (f, _) = factored_models().pop().unwrap();
+    let s_n = f.n_states();
+    let v = noise(s_n, 3, 5.0);
+    let w: Vec<f64> = noise(s_n * 2, 4, 1.0).iter().map(|x| x.abs()).collect();
+    let run = |par: Par| {
+        let mut work = Vec::new();
+        let u = f.prepare_backup(&v, &mut work, par).prepared().to_vec();
+        let mut staged = w.clone();
+        f.finish_push(&mut staged, 2, &mut Vec::new(), par);
+        (u, staged)
+    };
+    let seq = run(Par::Seq);
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        assert_eq!(pool.install(|| run(Par::Rayon)), seq, "{threads} threads");
+    }
+}
+
+#[test]
+fn factored_sampler_draws_each_factor() {
+    use mdp_core::Dynamics;
+    use rand::SeedableRng;
+    let (f, _) = mdp_core::SyntheticFactored::small(5).build().unwrap();
+    let csr = f.to_csr().unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    // A state in the middle of the robot grid with a walking person, and a
+    // move: 3-4 robot outcomes times 1-6 person outcomes.
+    let s = f.state(12, 2 * (2 * 5 + 2));
+    let a = 1;
+    let n = 200_000;
+    let mut counts = std::collections::BTreeMap::new();
+    for _ in 0..n {
+        *counts
+            .entry(f.sample_next(s, a, &mut rng))
+            .or_insert(0usize) += 1;
+    }
+    let (idx, val) = csr.row(s, a);
+    assert!(idx.len() >= 3, "{} successors", idx.len());
+    assert_eq!(
+        counts.keys().copied().collect::<Vec<_>>(),
+        idx.iter().map(|&j| j as usize).collect::<Vec<_>>(),
+        "only successors are drawn, and every one is"
+    );
+    for (&j, &p) in idx.iter().zip(val) {
+        let freq = counts[&(j as usize)] as f64 / n as f64;
+        let sd = (p * (1.0 - p) / n as f64).sqrt();
+        assert!((freq - p).abs() < 5.0 * sd, "successor {j}: {freq} vs {p}");
+    }
+    // A CSR model draws from the same row with one uniform per draw.
+    let mut r1 = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let mut r2 = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let u: f64 = rand::Rng::random(&mut r2);
+    let mut acc = 0.0;
+    let want = idx[val
+        .iter()
+        .position(|&p| {
+            acc += p;
+            u < acc
+        })
+        .unwrap_or(idx.len() - 1)];
+    assert_eq!(csr.sample_next(s, a, &mut r1), want as usize);
+}
+
+#[test]
+fn malformed_factors_are_refused_with_typed_errors() {
+    use mdp_core::{Factor, FactorCsr, FactoredTransition};
+    // Controlled: 2 cells x 2 actions; passive: 2 states x 1 action.
+    let controlled = || FactorCsr {
+        n_states: 2,
+        n_actions: 2,
+        indptr: vec![0, 1, 2, 3, 4],
+        indices: vec![0, 1, 1, 0],
+        values: vec![1.0; 4],
+    };
+    let passive = || FactorCsr {
+        n_states: 2,
+        n_actions: 1,
+        indptr: vec![0, 2, 3],
+        indices: vec![0, 1, 1],
+        values: vec![0.25, 0.75, 1.0],
+    };
+    assert!(FactoredTransition::from_csr(controlled(), passive()).is_ok());
+
+    let mut c = controlled();
+    c.values[3] = 0.5;
+    let e = FactoredTransition::from_csr(c, passive()).unwrap_err();
+    let msg = e.to_string();
+    match e {
+        MdpError::InFactor { factor, source } => {
+            assert_eq!(factor, Factor::Controlled);
+            assert!(matches!(
+                *source,
+                MdpError::RowNotStochastic {
+                    state: 1,
+                    action: 1,
+                    sum,
+                    ..
+                } if sum == 0.5
+            ));
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+    assert!(
+        msg.starts_with("controlled factor P_C(c' | c, a): "),
+        "{msg}"
+    );
+    assert!(msg.contains("(state 1, action 1) sums to 0.5"), "{msg}");
+
+    let mut p = passive();
+    p.values[0] = f64::NAN;
+    let e = FactoredTransition::from_csr(controlled(), p).unwrap_err();
+    assert!(
+        matches!(&e, MdpError::InFactor { factor: Factor::Passive, source }
+            if matches!(**source, MdpError::BadProbability { state: 0, successor: 0, .. })),
+        "{e:?}"
+    );
+    assert!(e.to_string().starts_with("passive factor P_P(p' | p): "));
+
+    let mut p = passive();
+    p.indices[2] = 2;
+    let e = FactoredTransition::from_csr(controlled(), p).unwrap_err();
+    assert!(
+        matches!(&e, MdpError::InFactor { factor: Factor::Passive, source }
+            if matches!(**source, MdpError::SuccessorOutOfRange { state: 1, successor: 2, .. })),
+        "{e:?}"
+    );
+
+    let mut c = controlled();
+    c.indices[0] = 1;
+    c.indices[1] = 0;
+    c.indptr = vec![0, 2, 2, 3, 4];
+    c.values = vec![0.5, 0.5, 1.0, 1.0];
+    let e = FactoredTransition::from_csr(c, passive()).unwrap_err();
+    assert!(
+        matches!(&e, MdpError::InFactor { factor: Factor::Controlled, source }
+            if matches!(**source, MdpError::SuccessorsNotSorted { .. })),
+        "{e:?}"
+    );
+
+    let mut c = controlled();
+    c.indptr.pop();
+    let e = FactoredTransition::from_csr(c, passive()).unwrap_err();
+    assert!(
+        matches!(&e, MdpError::InFactor { factor: Factor::Controlled, source }
+            if matches!(**source, MdpError::IndptrLength { expected: 5, found: 4 })),
+        "{e:?}"
+    );
+
+    let e = FactoredTransition::from_csr(
+        controlled(),
+        FactorCsr {
+            n_states: 0,
+            n_actions: 1,
+            indptr: vec![0],
+            indices: vec![],
+            values: vec![],
+        },
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, MdpError::InFactor { factor: Factor::Passive, source }
+            if matches!(**source, MdpError::EmptyModel { .. })),
+        "{e:?}"
+    );
+
+    let mut p = passive();
+    p.n_actions = 2;
+    let e = FactoredTransition::from_csr(controlled(), p).unwrap_err();
+    assert!(matches!(e, MdpError::PassiveFactorActions { n_actions: 2 }));
+    assert!(e.to_string().contains("exactly 1 action"));
+
+    // A product beyond the u32 state space: 2^17 x 2^16 states.
+    let big = |n: usize, a: usize| {
+        Transition::from_csr(
+            n,
+            a,
+            (0..=n * a).collect(),
+            (0..n * a).map(|r| (r / a) as u32).collect(),
+            vec![1.0; n * a],
+        )
+        .unwrap()
+    };
+    let e = FactoredTransition::new(big(1 << 17, 1), big(1 << 16, 1)).unwrap_err();
+    assert!(matches!(e, MdpError::TooManyStates { .. }), "{e:?}");
+    let e = FactoredTransition::new(big(2, 1), big(2, 2)).unwrap_err();
+    assert!(matches!(e, MdpError::PassiveFactorActions { n_actions: 2 }));
+}
+
+#[test]
+fn synthetic_factored_has_the_navigation_shape() {
+    use mdp_core::SyntheticFactored;
+    let (f, phi) = SyntheticFactored::small(4).build().unwrap();
+    assert_eq!((f.n_states(), f.n_actions()), (1250, 9));
+    assert_eq!(f.factor_states(), [25, 50]);
+    assert_eq!(phi.support(), Support::StateAction);
+    assert_eq!(phi.rows(), 1250 * 9);
+    let c = f.controlled();
+    for cell in 0..25 {
+        // Stop stays; a move has 1-4 outcomes (fewer where a wall merges them).
+        assert_eq!(c.row(cell, 8).0, &[cell as u32]);
+        for a in 0..8 {
+            assert!((1..=4).contains(&c.row(cell, a).0.len()));
+        }
+        // Away from the walls every move has 3 or 4.
+        let (x, y) = (cell / 5, cell % 5);
+        if (2..3).contains(&x) && (2..3).contains(&y) {
+            for a in 0..8 {
+                assert!((3..=4).contains(&c.row(cell, a).0.len()));
+            }
+        }
+    }
+    let p = f.passive();
+    for q in 0..50 {
+        let n = p.row(q, 0).0.len();
+        if q % 2 == 1 {
+            assert_eq!(n, 1, "a stander stays");
+        } else {
+            assert!((1..=6).contains(&n));
+        }
+    }
+    let (indptr, _) = phi.sparse_parts().unwrap();
+    assert!(indptr.windows(2).all(|w| (2..=4).contains(&(w[1] - w[0]))));
+    let (g, phi2) = SyntheticFactored::small(4).build().unwrap();
+    assert_eq!((&f, &phi), (&g, &phi2));
+}
