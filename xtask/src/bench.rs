@@ -34,7 +34,7 @@ use experiment::Protocol;
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig};
-use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, SyntheticMdp};
+use mdp_core::{CompactTransition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use serde_json::{json, Value};
 use soft_planner::{exp_nonpositive, Isa, PlanSpec, Policy, SoftPlanner};
 
@@ -58,12 +58,29 @@ pub fn run(args: &[String]) -> Result<()> {
     let out: Option<String> = flags.value("--out")?;
     let models: String = flags
         .value("--models")?
-        .unwrap_or_else(|| "both".to_string());
+        .unwrap_or_else(|| "all".to_string());
+    // Internal: one factored phase in a process of its own (see `factored`).
+    let phase: Option<String> = flags.value("--phase")?;
+    let stream_arg: Option<String> = flags.value("--stream-gbps")?;
     flags.finish()?;
-    let with_uniform = match models.as_str() {
-        "both" => true,
-        "main" => false,
-        other => anyhow::bail!("--models takes main or both, not {other:?}"),
+    let opts = Opts {
+        quick,
+        repeats,
+        learner_runs,
+        seed,
+    };
+    if let Some(phase) = phase {
+        let out = out.context("--phase needs --out")?;
+        let stream = parse_stream(stream_arg.as_deref())?;
+        let report = factored_phase(&phase, &opts, &stream)?;
+        return write_json(std::path::Path::new(&out), &report);
+    }
+    let (with_main, with_uniform, with_factored) = match models.as_str() {
+        "all" => (true, true, true),
+        "both" => (true, true, false),
+        "main" => (true, false, false),
+        "factored" => (false, false, true),
+        other => anyhow::bail!("--models takes all, both, main or factored, not {other:?}"),
     };
 
     let n_states = if quick { 50_000 } else { 837_808 };
@@ -80,25 +97,30 @@ pub fn run(args: &[String]) -> Result<()> {
     let rounds = Rounds::new()?;
     let host_start = rounds.host(repeats.max(HOST_ROUNDS));
     let stream = &host_start.stream_gbps;
-    let local_report = measure(&local, &rounds, repeats, learner_runs, seed, stream, true)?;
-    let uniform_report = if with_uniform {
-        measure(
-            &uniform,
-            &rounds,
-            repeats,
-            learner_runs,
-            seed,
-            stream,
-            false,
-        )?
+    let local_report = if with_main {
+        measure(&local, &rounds, &opts, stream, true)?
     } else {
         Value::Null
+    };
+    let uniform_report = if with_uniform {
+        measure(&uniform, &rounds, &opts, stream, false)?
+    } else {
+        Value::Null
+    };
+    let factored_report = if with_factored {
+        Some(factored(&opts, stream)?)
+    } else {
+        None
     };
     let host_end = rounds.host(repeats.max(HOST_ROUNDS));
     let stream_end = &host_end.stream_gbps;
     let peak = peak_rss_bytes();
 
-    let mut report = local_report.clone();
+    let mut report = if with_main {
+        local_report.clone()
+    } else {
+        json!({})
+    };
     let obj = report.as_object_mut().expect("an object");
     obj.insert("stream_read_gbps".into(), Value::Object(stream.clone()));
     obj.insert(
@@ -112,6 +134,10 @@ pub fn run(args: &[String]) -> Result<()> {
     if with_uniform {
         obj.insert("uniform_successors".into(), uniform_report.clone());
     }
+    if let Some((f, c)) = &factored_report {
+        obj.insert("factored".into(), f.clone());
+        obj.insert("factored_csr".into(), c.clone());
+    }
     obj.insert("peak_rss_bytes".into(), json!(peak));
     obj.insert(
         "versions".into(),
@@ -122,33 +148,55 @@ pub fn run(args: &[String]) -> Result<()> {
         Some(p) => std::path::PathBuf::from(p),
         None => project_root().join("target/bench/core.json"),
     };
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-        .with_context(|| format!("writing {}", path.display()))?;
+    write_json(&path, &report)?;
 
-    let mut tables = vec![(
-        format!("successors within +-{WINDOW} states (main), f64 Transition"),
-        &local_report,
-        &local_report,
-    )];
+    let mut tables = Vec::new();
+    if with_main {
+        tables.push((
+            format!("successors within +-{WINDOW} states (main), f64 Transition"),
+            &local_report,
+            &local_report["model"],
+            HORIZON,
+        ));
+    }
     if !local_report["compact"].is_null() {
         tables.push((
             format!("successors within +-{WINDOW} states (main), f32 CompactTransition"),
             &local_report["compact"],
-            &local_report,
+            &local_report["model"],
+            HORIZON,
         ));
     }
     if !uniform_report.is_null() {
         tables.push((
             "successors uniform over all states, f64 Transition".to_string(),
             &uniform_report,
-            &uniform_report,
+            &uniform_report["model"],
+            HORIZON,
         ));
     }
-    for (name, r, parent) in tables {
-        print_table(&name, r, &parent["model"]);
+    if let Some((f, c)) = &factored_report {
+        for h in FACTORED_HORIZONS {
+            let key = format!("h{h}");
+            tables.push((
+                "navigation-sized, FactoredTransition".to_string(),
+                &f[&key],
+                &f["model"],
+                h,
+            ));
+            tables.push((
+                "navigation-sized, the same model as CSR (to_csr)".to_string(),
+                &c[&key],
+                &c["model"],
+                h,
+            ));
+        }
+    }
+    for (name, r, model, h) in tables {
+        print_table(&name, r, model, h);
+    }
+    if let Some((f, c)) = &factored_report {
+        print_factored_summary(f, c);
     }
     let g = |m: &serde_json::Map<String, Value>, t: &str| m[t].as_f64().unwrap_or(f64::NAN);
     println!(
@@ -171,9 +219,235 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-fn print_table(name: &str, r: &Value, m: &Value) {
+/// Settings shared by every measurement.
+struct Opts {
+    quick: bool,
+    repeats: usize,
+    learner_runs: usize,
+    seed: u64,
+}
+
+fn write_json(path: &std::path::Path, report: &Value) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(path, serde_json::to_string_pretty(report)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Horizons of the factored comparison.
+const FACTORED_HORIZONS: [usize; 2] = [15, 30];
+
+/// The factored navigation-sized model against the same model as CSR. Each
+/// runs in a process of its own (`--phase factored`, `--phase
+/// factored-csr`), so that each one's peak resident set is its own; the
+/// stream read measured here is passed on for the bandwidth fractions.
+fn factored(opts: &Opts, stream: &serde_json::Map<String, Value>) -> Result<(Value, Value)> {
+    let exe = std::env::current_exe().context("locating the xtask binary")?;
+    let dir = project_root().join("target/bench");
+    std::fs::create_dir_all(&dir)?;
+    let stream_arg = format!(
+        "{},{}",
+        stream["1"].as_f64().unwrap_or(f64::NAN),
+        stream["2"].as_f64().unwrap_or(f64::NAN)
+    );
+    let mut reports = Vec::new();
+    for phase in ["factored", "factored-csr"] {
+        let out = dir.join(format!("{phase}.phase.json"));
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.args(["bench", "--phase", phase, "--out"])
+            .arg(&out)
+            .args(["--stream-gbps", &stream_arg])
+            .args(["--repeats", &opts.repeats.to_string()])
+            .args(["--learner-runs", &opts.learner_runs.to_string()])
+            .args(["--seed", &opts.seed.to_string()]);
+        if opts.quick {
+            cmd.arg("--quick");
+        }
+        let status = cmd
+            .status()
+            .with_context(|| format!("running phase {phase}"))?;
+        anyhow::ensure!(status.success(), "bench phase {phase} failed: {status}");
+        let text = std::fs::read_to_string(&out)?;
+        reports.push(serde_json::from_str::<Value>(&text)?);
+        std::fs::remove_file(&out).ok();
+    }
+    let csr = reports.pop().expect("two phases");
+    let mut fac = reports.pop().expect("two phases");
+    // How much faster the factored model runs each kernel, per horizon and
+    // thread count (fastest / fastest, same run).
+    let mut ratio = serde_json::Map::new();
+    for h in FACTORED_HORIZONS {
+        let key = format!("h{h}");
+        let mut per = serde_json::Map::new();
+        for t in ["1", "2"] {
+            let mut k = serde_json::Map::new();
+            for m in [
+                "backward_s",
+                "forward_s",
+                "features_s",
+                "maxent_iteration_s",
+                "irlf_iteration_s",
+            ] {
+                let f = fac[&key]["threads"][t][m].as_f64().unwrap_or(f64::NAN);
+                let c = csr[&key]["threads"][t][m].as_f64().unwrap_or(f64::NAN);
+                k.insert(m.trim_end_matches("_s").to_string(), json!(c / f));
+            }
+            per.insert(t.to_string(), Value::Object(k));
+        }
+        ratio.insert(key, Value::Object(per));
+    }
+    fac.as_object_mut()
+        .expect("an object")
+        .insert("speedup_over_csr".into(), Value::Object(ratio));
+    Ok((fac, csr))
+}
+
+fn parse_stream(arg: Option<&str>) -> Result<serde_json::Map<String, Value>> {
+    let mut m = serde_json::Map::new();
+    let parts: Vec<f64> = match arg {
+        Some(a) => a
+            .split(',')
+            .map(|x| x.parse::<f64>().map_err(anyhow::Error::from))
+            .collect::<Result<_>>()?,
+        None => vec![f64::NAN, f64::NAN],
+    };
+    anyhow::ensure!(parts.len() == 2, "--stream-gbps takes two numbers");
+    m.insert("1".into(), json!(parts[0]));
+    m.insert("2".into(), json!(parts[1]));
+    Ok(m)
+}
+
+/// One factored phase, in its own process: builds the navigation-sized
+/// factored model (or, `quick`, a 9 x 9 by 9 x 9 x 16 one) with its
+/// state-action features, and times every kernel at each horizon on the
+/// factored model (`factored`) or on its CSR (`factored-csr`).
+fn factored_phase(
+    phase: &str,
+    opts: &Opts,
+    stream: &serde_json::Map<String, Value>,
+) -> Result<Value> {
+    let spec = if opts.quick {
+        mdp_core::SyntheticFactored {
+            grid: (9, 9),
+            passive: (9, 9, 16),
+            ..mdp_core::SyntheticFactored::navigation_scale(opts.seed)
+        }
+    } else {
+        mdp_core::SyntheticFactored::navigation_scale(opts.seed)
+    };
+    eprintln!(
+        "[{phase}] building a factored model: {} x {} robot cells, {} x {} x {} person states, 9 actions, {} state-action features ({}-{} active) ...",
+        spec.grid.0, spec.grid.1, spec.passive.0, spec.passive.1, spec.passive.2,
+        spec.n_features, spec.active.0, spec.active.1
+    );
+    let t0 = Instant::now();
+    let (f, phi) = spec.build()?;
+    let build_s = t0.elapsed().as_secs_f64();
+    let rounds = Rounds::new()?;
+    let mut model = json!({
+        "n_states": f.n_states(),
+        "n_actions": f.n_actions(),
+        "n_features": phi.n_features(),
+        "factor_states": f.factor_states(),
+        "factor_nnz": f.factor_nnz(),
+        "nnz_equivalent": f.nnz_equivalent(),
+        "nnz": f.nnz_equivalent(),
+        "features_bytes": phi.memory_bytes(),
+        "seed": opts.seed,
+    });
+    let m = model.as_object_mut().expect("an object");
+    let mut report = serde_json::Map::new();
+    match phase {
+        "factored" => {
+            m.insert("bytes".into(), json!(f.memory_bytes()));
+            m.insert(
+                "csr_equivalent_bytes".into(),
+                json!(f.csr_equivalent_bytes()),
+            );
+            m.insert(
+                "storage".into(),
+                json!("FactoredTransition: a robot factor (rows c*A + a) and a person factor (rows p), f64 CSR each"),
+            );
+            m.insert("build_s".into(), json!(build_s));
+            report.extend(measure_horizons(&f, &phi, &rounds, opts, stream, phase)?);
+        }
+        "factored-csr" => {
+            let t0 = Instant::now();
+            let csr = f.to_csr()?;
+            let csr_s = t0.elapsed().as_secs_f64();
+            m.insert("bytes".into(), json!(csr.memory_bytes()));
+            m.insert("nnz".into(), json!(csr.nnz()));
+            m.insert(
+                "storage".into(),
+                json!("the factored model materialised by to_csr(): Transition, f64 probabilities, usize row pointers, u32 successors"),
+            );
+            m.insert("build_s".into(), json!(build_s + csr_s));
+            eprintln!(
+                "[{phase}] CSR: {} non-zeros, {:.0} MB (built in {csr_s:.1} s)",
+                csr.nnz(),
+                csr.memory_bytes() as f64 / 1e6
+            );
+            drop(f);
+            report.extend(measure_horizons(&csr, &phi, &rounds, opts, stream, phase)?);
+        }
+        other => anyhow::bail!("unknown bench phase {other:?}"),
+    }
+    report.insert("model".into(), model);
+    report.insert("peak_rss_bytes".into(), json!(peak_rss_bytes()));
+    Ok(Value::Object(report))
+}
+
+/// [`measure_kernels`] at every horizon of the factored comparison.
+fn measure_horizons<D: Dynamics>(
+    d: &D,
+    phi: &Features,
+    rounds: &Rounds,
+    opts: &Opts,
+    stream: &serde_json::Map<String, Value>,
+    phase: &str,
+) -> Result<serde_json::Map<String, Value>> {
+    let mut r = serde_json::Map::new();
+    for h in FACTORED_HORIZONS {
+        eprintln!("[{phase}] h = {h}");
+        let v = measure_kernels(d, phi, h, rounds, opts, stream, false)?;
+        r.insert(format!("h{h}"), v);
+    }
+    Ok(r)
+}
+
+fn print_factored_summary(f: &Value, c: &Value) {
+    let m = &f["model"];
+    let gb = |v: &Value| v.as_f64().unwrap_or(f64::NAN) / 1e9;
     println!(
-        "\nmodel ({name}): {} states x {} actions, {} non-zeros, {} features; h = {HORIZON}",
+        "
+factored model: {} + {} factor non-zeros ({} as CSR), {:.4} GB against {:.2} GB as CSR; peak RSS {:.2} GB factored, {:.2} GB CSR (separate processes)",
+        m["factor_nnz"][0],
+        m["factor_nnz"][1],
+        m["nnz_equivalent"],
+        gb(&m["bytes"]),
+        gb(&c["model"]["bytes"]),
+        gb(&f["peak_rss_bytes"]),
+        gb(&c["peak_rss_bytes"])
+    );
+    for h in FACTORED_HORIZONS {
+        let r = &f["speedup_over_csr"][format!("h{h}")];
+        let s = |t: &str, k: &str| r[t][k].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "factored over CSR, h = {h}: MCE IRL iteration {:.2}x (1 thread) / {:.2}x (2 threads); backward {:.2}x / {:.2}x, forward {:.2}x / {:.2}x",
+            s("1", "maxent_iteration"),
+            s("2", "maxent_iteration"),
+            s("1", "backward"),
+            s("2", "backward"),
+            s("1", "forward"),
+            s("2", "forward")
+        );
+    }
+}
+
+fn print_table(name: &str, r: &Value, m: &Value, horizon: usize) {
+    println!(
+        "\nmodel ({name}): {} states x {} actions, {} non-zeros, {} features; h = {horizon}",
         m["n_states"], m["n_actions"], m["nnz"], m["n_features"]
     );
     println!("{:<34} {:>10} {:>10}", "", "1 thread", "2 threads");
@@ -227,12 +501,11 @@ fn print_table(name: &str, r: &Value, m: &Value) {
 fn measure(
     spec: &SyntheticMdp,
     rounds: &Rounds,
-    repeats: usize,
-    learner_runs: usize,
-    seed: u64,
+    opts: &Opts,
     stream: &serde_json::Map<String, Value>,
     with_compact: bool,
 ) -> Result<Value> {
+    let (repeats, learner_runs, seed) = (opts.repeats, opts.learner_runs, opts.seed);
     eprintln!(
         "building a random MDP: {} states x {} actions, {} successors ({}), {} features ({} active) ...",
         spec.n_states,
@@ -258,12 +531,12 @@ fn measure(
     let k = mdp.features().n_features();
     let exact = measure_kernels(
         mdp.transition(),
-        &mdp,
+        mdp.features(),
+        HORIZON,
         rounds,
-        repeats,
-        learner_runs,
-        seed,
+        opts,
         stream,
+        true,
     )?;
     let compact = if with_compact {
         let t0 = Instant::now();
@@ -274,7 +547,7 @@ fn measure(
             c.memory_bytes() as f64 / 1e6,
             c.max_row_error()
         );
-        let mut r = measure_kernels(&c, &mdp, rounds, repeats, learner_runs, seed, stream)?;
+        let mut r = measure_kernels(&c, mdp.features(), HORIZON, rounds, opts, stream, true)?;
         let obj = r.as_object_mut().expect("an object");
         obj.insert("transition_bytes".into(), json!(c.memory_bytes()));
         obj.insert("max_row_error".into(), json!(c.max_row_error()));
@@ -334,6 +607,7 @@ const THREADS: [usize; 2] = [1, 2];
 /// [`Rounds::run`]): `secs[i][r]` on pool `i` in round `r`; `probe[i][r]`
 /// is the compute probe's time right after it on the same pool (empty when
 /// the probe itself is what was timed).
+#[derive(Clone)]
 struct Timings {
     secs: [Vec<f64>; 2],
     probe: [Vec<f64>; 2],
@@ -561,25 +835,26 @@ fn learner_stats(what: &str, g: &Gaps) -> LearnerStats {
 /// `speedup_2_threads_paired` and `bytes_per_pass`.
 fn measure_kernels<D: Dynamics>(
     dynamics: &D,
-    mdp: &Mdp,
+    phi: &Features,
+    horizon: usize,
     rounds: &Rounds,
-    repeats: usize,
-    learner_runs: usize,
-    seed: u64,
+    opts: &Opts,
     stream: &serde_json::Map<String, Value>,
+    with_baseline: bool,
 ) -> Result<Value> {
+    let (repeats, learner_runs, seed) = (opts.repeats, opts.learner_runs, opts.seed);
     let s_n = dynamics.n_states();
-    let k = mdp.features().n_features();
+    let k = phi.n_features();
     let w_true: Vec<f64> = (0..k)
         .map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 2.0)
         .collect();
     let start_uniform = StartDistribution::uniform(s_n);
-    let bytes = pass_bytes(dynamics, mdp, 1);
-    let bytes_two = pass_bytes(dynamics, mdp, 2);
+    let bytes = pass_bytes(dynamics, phi, horizon, 1);
+    let bytes_two = pass_bytes(dynamics, phi, horizon, 2);
 
-    let planner = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon);
+    let planner = SoftPlanner::new(PlanSpec::time_indexed(horizon), Par::Rayon);
     let baseline = planner.with_isa(Isa::Baseline);
-    let reward = mdp.features().reward(&w_true);
+    let reward = phi.reward(&w_true);
     let mut policy = Policy::empty();
     let backward = rounds.run(repeats, || {
         planner
@@ -587,12 +862,15 @@ fn measure_kernels<D: Dynamics>(
             .expect("valid request")
     });
     log_pair(&format!("backward ({:?} kernel)", planner.isa()), &backward);
-    let backward_baseline = rounds.run(repeats, || {
-        baseline
-            .plan_into(dynamics, &reward, &mut policy)
-            .expect("valid request")
+    let backward_baseline = with_baseline.then(|| {
+        let t = rounds.run(repeats, || {
+            baseline
+                .plan_into(dynamics, &reward, &mut policy)
+                .expect("valid request")
+        });
+        log_pair("backward (baseline kernel)", &t);
+        t
     });
-    log_pair("backward (baseline kernel)", &backward_baseline);
 
     let mut fp = ForwardPass::new(Par::Rayon);
     let mut occ = Occupancy::new();
@@ -601,32 +879,39 @@ fn measure_kernels<D: Dynamics>(
             .expect("valid request")
     });
     log_pair("forward (state-action occupancy)", &forward_sa);
-    // The learners accumulate state visitation only, since these features
-    // are per state: that is the pass timed as `forward_s`.
-    fp.set_granularity(Granularity::State);
-    let forward = rounds.run(repeats, || {
-        fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
-            .expect("valid request")
-    });
-    log_pair("forward (state occupancy)", &forward);
+    // The learners accumulate state visitation only when the features are
+    // per state: that is the pass timed as `forward_s`, and the same pass as
+    // `forward_state_action_s` when they are per state-action.
+    let granularity = Granularity::for_features(&[phi]);
+    let forward = if granularity == Granularity::State {
+        fp.set_granularity(Granularity::State);
+        let t = rounds.run(repeats, || {
+            fp.occupancy_into(dynamics, &policy, &[&start_uniform], 1.0, &mut occ)
+                .expect("valid request")
+        });
+        log_pair("forward (state occupancy)", &t);
+        t
+    } else {
+        forward_sa.clone()
+    };
     let features = rounds.run(repeats, || {
-        std::hint::black_box(feature_expectations(&occ, mdp.features(), Par::Rayon).expect("fits"));
+        std::hint::black_box(feature_expectations(&occ, phi, Par::Rayon).expect("fits"));
     });
     log_pair("features", &features);
 
-    let mu = feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0);
-    let demos = Demonstrations::from_expectations(mu, start_uniform.clone(), mdp.features())?;
+    let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
+    let demos = Demonstrations::from_expectations(mu, start_uniform.clone(), phi)?;
     let config = LearnConfig {
         // Eight timed gaps per fit.
         max_iterations: 9,
         tolerance: 0.0,
         learning_rate: 0.05,
         initial_weights: InitialWeights::Random { seed, scale: 0.5 },
-        ..LearnConfig::new(HORIZON)
+        ..LearnConfig::new(horizon)
     };
     let maxent = rounds.learner(learner_runs, |obs| {
         irl_maxent::MaxEntIrl::new(config.clone())
-            .fit_with(dynamics, mdp.features(), &demos, &[], obs)
+            .fit_with(dynamics, phi, &demos, &[], obs)
             .map(|_| ())
     })?;
     let maxent = learner_stats("MCE IRL iteration", &maxent);
@@ -639,7 +924,7 @@ fn measure_kernels<D: Dynamics>(
                 .collect::<Vec<_>>(),
             s_n,
         )?,
-        mdp.features(),
+        phi,
     )?;
     let irlf_config = IrlfConfig {
         learn: config.clone(),
@@ -650,9 +935,9 @@ fn measure_kernels<D: Dynamics>(
         Irlf::new(irlf_config.clone())
             .fit_with(
                 dynamics,
-                mdp.features(),
+                phi,
                 &demos,
-                Some(Failures::new(mdp.features(), &failures)),
+                Some(Failures::new(phi, &failures)),
                 &[],
                 obs,
             )
@@ -669,7 +954,7 @@ fn measure_kernels<D: Dynamics>(
             json!({
                 "backward_s": backward.min(i),
                 "backward_median_s": backward.median(i),
-                "backward_baseline_isa_s": backward_baseline.min(i),
+                "backward_baseline_isa_s": backward_baseline.as_ref().map(|t| t.min(i)),
                 "forward_s": forward.min(i),
                 "forward_median_s": forward.median(i),
                 "forward_state_action_s": forward_sa.min(i),
@@ -743,10 +1028,9 @@ struct PassBytes {
     features: usize,
 }
 
-fn pass_bytes<D: Dynamics>(t: &D, mdp: &Mdp, n_dists: usize) -> PassBytes {
+fn pass_bytes<D: Dynamics>(t: &D, phi: &Features, h: usize, n_dists: usize) -> PassBytes {
     let (s, sa) = (t.n_states(), t.n_states() * t.n_actions());
     let csr = t.sweep_bytes();
-    let h = HORIZON;
     // Backward: h - 1 backups read the CSR and gather V (S doubles); every
     // step reads the per-state reward and writes pi (S*A) and V (S).
     let backward = (h - 1) * (csr + s * 8) + h * (s * 8 + sa * 8 + s * 8);
@@ -760,7 +1044,12 @@ fn pass_bytes<D: Dynamics>(t: &D, mdp: &Mdp, n_dists: usize) -> PassBytes {
     let forward_state_action =
         h * (sa * 8 + s * m * 8 + 2 * sa * m * 8) + (h - 1) * (csr + s * m * 8);
     // Features: read the (state) occupancy and the feature structure, write K*M.
-    let features = s * m * 8 + mdp.features().memory_bytes() + mdp.features().n_features() * m * 8;
+    let occ = if phi.support() == mdp_core::Support::State {
+        s
+    } else {
+        sa
+    };
+    let features = occ * m * 8 + phi.memory_bytes() + phi.n_features() * m * 8;
     PassBytes {
         backward,
         forward,

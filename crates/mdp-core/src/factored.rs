@@ -417,6 +417,10 @@ impl Dynamics for FactoredTransition {
         BackupInput::new(v, work)
     }
 
+    // Always inlined, so that it is compiled into each instruction-set
+    // variant of the planner's block kernel (with AVX-512, a run of 8
+    // states is one vector).
+    #[inline(always)]
     fn expected_next_prepared(
         &self,
         input: &BackupInput<'_>,
@@ -434,25 +438,52 @@ impl Dynamics for FactoredTransition {
             self.controlled.indices(),
             self.controlled.values(),
         );
+        // Each run of one controlled state is computed action by action
+        // into `tmp` (laid out `a * len + i`, so the inner loop runs over
+        // consecutive states and reads `U` contiguously), then transposed
+        // into `out`. Every entry is `0 + sum_q P_C[q] U[..]` in row order,
+        // as `expected_next` computes it.
+        let mut tmp = [0.0f64; TMP];
+        let chunk = (TMP / a_n).max(1);
         let s_start = states.start;
         for (c, p0, s0, s1) in self.runs(states) {
-            let len = s1 - s0;
-            let o = &mut out[(s0 - s_start) * a_n..(s1 - s_start) * a_n];
-            for a in 0..a_n {
-                let r = c * a_n + a;
-                // Column `a` of the run's rows, summed over the controlled
-                // successors in row order (as `expected_next` sums them).
-                for i in 0..len {
-                    o[i * a_n + a] = 0.0;
-                }
-                for q in cp[r]..cp[r + 1] {
-                    let w = cv[q];
-                    let base = ci[q] as usize * n_p + p0;
-                    let line = &u[base..base + len];
-                    for (i, &x) in line.iter().enumerate() {
-                        o[i * a_n + a] += w * x;
+            let mut lo_s = s0;
+            while lo_s < s1 {
+                let len = chunk.min(s1 - lo_s);
+                let p_lo = p0 + (lo_s - s0);
+                let o = &mut out[(lo_s - s_start) * a_n..(lo_s - s_start + len) * a_n];
+                if len * a_n > TMP {
+                    // More actions than the scratch holds: entry by entry.
+                    for (i, row) in o.chunks_exact_mut(a_n).enumerate() {
+                        for (a, x) in row.iter_mut().enumerate() {
+                            let r = c * a_n + a;
+                            let mut acc = 0.0;
+                            for q in cp[r]..cp[r + 1] {
+                                acc += cv[q] * u[ci[q] as usize * n_p + p_lo + i];
+                            }
+                            *x = acc;
+                        }
+                    }
+                } else {
+                    for a in 0..a_n {
+                        let t = &mut tmp[a * len..(a + 1) * len];
+                        t.fill(0.0);
+                        let r = c * a_n + a;
+                        for q in cp[r]..cp[r + 1] {
+                            let w = cv[q];
+                            let base = ci[q] as usize * n_p + p_lo;
+                            for (x, &y) in t.iter_mut().zip(&u[base..base + len]) {
+                                *x += w * y;
+                            }
+                        }
+                    }
+                    for (i, row) in o.chunks_exact_mut(a_n).enumerate() {
+                        for (a, x) in row.iter_mut().enumerate() {
+                            *x = tmp[a * len + i];
+                        }
                     }
                 }
+                lo_s += len;
             }
         }
     }
@@ -511,7 +542,14 @@ impl Dynamics for FactoredTransition {
         span.range()
     }
 
-    /// `W[c', p] += sum_a P_C(c' | c, a) mass[(c, p), a]` for the block.
+    /// `W[c', p] += sum_a P_C(c' | c, a) mass[(c, p), a]` for the block,
+    /// run by run of one controlled state: for each action and controlled
+    /// successor, one pass over the run's consecutive person states, so the
+    /// writes to `W` are contiguous (the mass is read with a stride of `A`;
+    /// transposing it first into a scratch was measured slower: 15.5 against
+    /// 12 ms per sweep at the navigation scale). Runs without mass are
+    /// skipped.
+    #[inline]
     fn push_partial(
         &self,
         states: Range<usize>,
@@ -529,23 +567,36 @@ impl Dynamics for FactoredTransition {
         );
         let mut span = Span::new();
         let s_start = states.start;
+        let row = a_n * m_n;
         for (c, p0, s0, s1) in self.runs(states) {
-            for s in s0..s1 {
-                let p = p0 + (s - s0);
-                for a in 0..a_n {
-                    let k = ((s - s_start) * a_n + a) * m_n;
-                    let m = &mass[k..k + m_n];
-                    let r = c * a_n + a;
-                    let (lo, hi) = (cp[r], cp[r + 1]);
-                    if lo == hi || m.iter().all(|&x| x == 0.0) {
-                        continue;
-                    }
-                    span.add(ci[lo] as usize * n_p + p, ci[hi - 1] as usize * n_p + p);
-                    for q in lo..hi {
-                        let w = cv[q];
-                        let j = (ci[q] as usize * n_p + p) * m_n;
-                        for (o, &x) in out[j..j + m_n].iter_mut().zip(m) {
-                            *o += x * w;
+            let len = s1 - s0;
+            let m_run = &mass[(s0 - s_start) * row..(s1 - s_start) * row];
+            if m_run.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            for a in 0..a_n {
+                let r = c * a_n + a;
+                let (lo, hi) = (cp[r], cp[r + 1]);
+                if lo == hi {
+                    continue;
+                }
+                span.add(
+                    ci[lo] as usize * n_p + p0,
+                    ci[hi - 1] as usize * n_p + p0 + len - 1,
+                );
+                for q in lo..hi {
+                    let w = cv[q];
+                    let base = (ci[q] as usize * n_p + p0) * m_n;
+                    let dst = &mut out[base..base + len * m_n];
+                    if m_n == 1 {
+                        for (o, mm) in dst.iter_mut().zip(m_run.chunks_exact(a_n)) {
+                            *o += mm[a] * w;
+                        }
+                    } else {
+                        for (o, mm) in dst.chunks_exact_mut(m_n).zip(m_run.chunks_exact(row)) {
+                            for (x, &y) in o.iter_mut().zip(&mm[a * m_n..(a + 1) * m_n]) {
+                                *x += y * w;
+                            }
                         }
                     }
                 }
@@ -572,10 +623,15 @@ impl Dynamics for FactoredTransition {
         par.for_each_block2(staged, line, work, line, |_, out, w| {
             w.copy_from_slice(out);
             out.fill(0.0);
-            for (p, wp) in w.chunks_exact(m_n).enumerate() {
-                if wp.iter().all(|&x| x == 0.0) {
-                    continue;
+            if m_n == 1 {
+                for (p, &x) in w.iter().enumerate() {
+                    for q in pp[p]..pp[p + 1] {
+                        out[pi[q] as usize] += pv[q] * x;
+                    }
                 }
+                return;
+            }
+            for (p, wp) in w.chunks_exact(m_n).enumerate() {
                 for q in pp[p]..pp[p + 1] {
                     let j = pi[q] as usize * m_n;
                     let prob = pv[q];
@@ -602,6 +658,10 @@ impl Dynamics for FactoredTransition {
         self.memory_bytes()
     }
 }
+
+/// Values of the stack scratch of [`FactoredTransition`]'s prepared
+/// backup: a run of up to `TMP / A` states at a time.
+const TMP: usize = 512;
 
 /// The smallest and largest state written so far.
 struct Span {

@@ -241,24 +241,32 @@ fn sub_block<D: Dynamics + ?Sized>(
         Some(vn) => dynamics.expected_next_prepared(&vn, s0..s1, pi),
         None => pi.fill(0.0),
     }
-    let mut all_finite = true;
-    for (i, (row, vs)) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()).enumerate() {
-        let s = s0 + i;
-        match reward.support {
-            Support::State => {
-                let r = reward.values[s];
+    // Q = R + gamma * P V over the whole sub-block at once (one contiguous
+    // loop per reward layout, so it vectorises), then the row maxima.
+    match reward.support {
+        Support::State => {
+            for (row, &r) in pi.chunks_exact_mut(a_n).zip(&reward.values[s0..s1]) {
                 for q in row.iter_mut() {
                     *q = r + gamma * *q;
                 }
             }
-            Support::StateAction => {
-                let r = &reward.values[s * a_n..(s + 1) * a_n];
-                for (q, &r) in row.iter_mut().zip(r) {
-                    *q = r + gamma * *q;
-                }
+        }
+        Support::StateAction => {
+            for (q, &r) in pi.iter_mut().zip(&reward.values[s0 * a_n..s1 * a_n]) {
+                *q = r + gamma * *q;
             }
         }
-        let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    }
+    let mut all_finite = true;
+    for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+        // `q > m` skips NaN exactly as `f64::max` does, without its NaN
+        // test on the dependency chain of the row.
+        let mut m = f64::NEG_INFINITY;
+        for &q in row.iter() {
+            if q > m {
+                m = q;
+            }
+        }
         all_finite &= m.is_finite();
         *vs = m;
     }
