@@ -17,6 +17,17 @@
 //! same conditions. The stream read is taken at the start and again at the
 //! end (`stream_read_gbps_end`), to show how far the host drifted.
 //!
+//! `--models factored` (part of the default `all`) times a factored model of
+//! the social-navigation size: a 15 x 15 robot grid (9 actions, 3-4
+//! successors per move, 1 for stop) times a 15 x 15 x 16 person space (1-6
+//! successors), 810,000 states, with 1,401 sparse binary state-action
+//! features (6-10 active per pair), at h = 15 and h = 30, as a
+//! `FactoredTransition` and as its `to_csr()`. Each runs in a process of its
+//! own (`--phase`), so `factored.peak_rss_bytes` and
+//! `factored_csr.peak_rss_bytes` are each model's own;
+//! `factored.speedup_over_csr` divides the CSR's fastest times by the
+//! factored model's.
+//!
 //! What a second thread can gain on this host at all is measured beside the
 //! kernels (`host.start`, `host.end`): the paired speed-up of the stream read
 //! (the ceiling for a memory-bound pass) and of a compute probe that touches
@@ -900,6 +911,12 @@ fn measure_kernels<D: Dynamics>(
     log_pair("features", &features);
 
     let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
+    // The learners plan into policies of their own: free this one (1.75 GB
+    // at h = 30 on the navigation-sized model) so that the peak resident set
+    // is a learner's, not a learner's plus this one.
+    drop(policy);
+    drop(occ);
+    drop(fp);
     let demos = Demonstrations::from_expectations(mu, start_uniform.clone(), phi)?;
     let config = LearnConfig {
         // Eight timed gaps per fit.

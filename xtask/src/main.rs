@@ -1,8 +1,8 @@
 //! Project automation for irlf-rs, run as `cargo xtask <command>`.
 //!
 //! - `cargo xtask reproduce [DOMAIN] [--quick|--full] ...`: the reproduction suite.
-//! - `cargo xtask bench [--quick] [--models main|both] [--repeats N] [--learner-runs N] [--out FILE]`:
-//!   the paper-scale core benchmark,
+//! - `cargo xtask bench [--quick] [--models all|both|main|factored] [--repeats N] [--learner-runs N] [--out FILE]`:
+//!   the paper-scale core benchmark and the factored navigation-sized model,
 //!   written to `target/bench/core.json` and printed as a table.
 //! - `cargo xtask tidy`: repository checks (the crate stack is strict, every
 //!   source file opens with a `//!` doc comment).
@@ -50,8 +50,10 @@ commands:
   reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
             [--preset default|authors|both] [--variant canonical|prototype2015] [--sampled N]
                      run the reproduction suite (default: quick, every domain: grid, factory)
-  bench [--quick] [--models main|both] [--repeats N] [--learner-runs N] [--out FILE]
-                     paper-scale core benchmark (837,808 states x 9 actions)
+  bench [--quick] [--models all|both|main|factored] [--repeats N] [--learner-runs N] [--out FILE]
+                     paper-scale core benchmark (837,808 states x 9 actions; both = with the
+                     uniform-successor model) and the factored navigation-sized model against
+                     its CSR (factored; all = everything, the default)
   tidy               repository checks: crate stack, file docs";
 
 /// The workspace root.

@@ -153,7 +153,10 @@ impl Occupancy {
 /// each chunk scatters into its own buffer, and the buffers are summed in
 /// chunk order. Chunk boundaries depend only on the model and the chunk
 /// count, never on the thread count, so results are bit-identical for any
-/// number of threads; no atomics are used. Earlier measurements on this kind
+/// number of threads; no atomics are used. Blocks are pushed with
+/// [`Dynamics::push_partial`] and the summed buffers finished once per step
+/// with [`Dynamics::finish_push`] (nothing for a CSR model; the passive
+/// factor for a factored one). Earlier measurements on this kind
 /// of machine (reported in the project's core-engine issue, not repeated
 /// here) found this 3-5x faster than atomics and 20-40 % faster than a
 /// gather over a stored transpose, which would also double the model's memory.

@@ -452,7 +452,26 @@ impl Dynamics for FactoredTransition {
                 let len = chunk.min(s1 - lo_s);
                 let p_lo = p0 + (lo_s - s0);
                 let o = &mut out[(lo_s - s_start) * a_n..(lo_s - s_start + len) * a_n];
-                if len * a_n > TMP {
+                if len == LANES {
+                    // The planner's sub-blocks: a run of 8 states is one
+                    // accumulator per action, held in registers.
+                    for a in 0..a_n {
+                        let r = c * a_n + a;
+                        let mut acc = [0.0f64; LANES];
+                        for q in cp[r]..cp[r + 1] {
+                            let w = cv[q];
+                            let base = ci[q] as usize * n_p + p_lo;
+                            let line: &[f64; LANES] =
+                                u[base..base + LANES].try_into().expect("LANES values");
+                            for i in 0..LANES {
+                                acc[i] += w * line[i];
+                            }
+                        }
+                        for i in 0..LANES {
+                            o[i * a_n + a] = acc[i];
+                        }
+                    }
+                } else if len * a_n > TMP {
                     // More actions than the scratch holds: entry by entry.
                     for (i, row) in o.chunks_exact_mut(a_n).enumerate() {
                         for (a, x) in row.iter_mut().enumerate() {
@@ -658,6 +677,10 @@ impl Dynamics for FactoredTransition {
         self.memory_bytes()
     }
 }
+
+/// States of a run computed in registers by the prepared backup (the
+/// planner's sub-block).
+const LANES: usize = 8;
 
 /// Values of the stack scratch of [`FactoredTransition`]'s prepared
 /// backup: a run of up to `TMP / A` states at a time.
