@@ -2,40 +2,8 @@
 //! action-dependent factor and an action-independent one, applied without
 //! materialising the product.
 //!
-//! A robot that moves under the action and a person who ignores the robot
-//! (section 4.3 of the paper) give
-//!
-//! ```text
-//! P(s' | s, a) = P_C(c' | c, a) * P_P(p' | p),   s = c * n_P + p,   S = n_C * n_P
-//! ```
-//!
-//! with `c` the controlled (robot) state and `p` the passive (person) state.
-//! Stored as CSR the product has `nnz(P_C) * nnz(P_P)` entries (69 M for the
-//! 810,000-state navigation model) and every pass streams all of them;
-//! factored it is two small CSR matrices, and each operator is two sparse
-//! products along one axis of the `n_C x n_P` grid of states:
-//!
-//! - backup (once per sweep, [`Dynamics::prepare_backup`]):
-//!   `U[c', p] = sum_p' P_P(p' | p) v[c', p']`, then per block
-//!   `(P v)[c, p, a] = sum_c' P_C(c' | c, a) U[c', p]`;
-//! - push (per block, [`Dynamics::push_partial`]):
-//!   `W[c', p] += sum_a P_C(c' | c, a) m[c, p, a]`, then once per step
-//!   ([`Dynamics::finish_push`]) `out[c', p'] = sum_p P_P(p' | p) W[c', p]`.
-//!
-//! A backup costs `S * nnz_P/n_P + S * A * nnz_C/(n_C A)` multiply-adds
-//! instead of `S * A` times the product's row length, and reads two
-//! state-sized vectors instead of the product's arrays.
-//!
-//! ## More factors
-//! With several passive factors `P(s'|s,a) = P_C(c'|c,a) prod_k P_k(p_k'|p_k)`
-//! and `s = ((c * n_1 + p_1) * n_2 + p_2) ...`, the backup applies each
-//! passive factor along its own axis in turn (`U_k = (I (x) P_k (x) I) U_{k-1}`,
-//! each a batch of small CSR products over contiguous or strided lines) and
-//! the controlled factor last; the push runs the same steps in reverse
-//! order, controlled first. This type builds the two-factor case, which is
-//! what the navigation model needs; a product of passive factors can also be
-//! given to it as one passive factor (its Kronecker product), since only the
-//! controlled factor's size matters for the saving.
+//! The two-factor model, its validation, its operators (see the type's
+//! documentation) and its materialisation as CSR.
 
 use std::ops::Range;
 
@@ -65,8 +33,44 @@ pub struct FactorCsr {
 }
 
 /// A validated two-factor transition model
-/// `P(c * n_P + p' | c * n_P + p, a) = P_C(c' | c, a) P_P(p' | p)` (see the
-/// [module docs](self)).
+/// `P(c' * n_P + p' | c * n_P + p, a) = P_C(c' | c, a) P_P(p' | p)`.
+///
+/// A robot that moves under the action and a person who ignores the robot
+/// (section 4.3 of the paper) give
+///
+/// ```text
+/// P(s' | s, a) = P_C(c' | c, a) * P_P(p' | p),   s = c * n_P + p,   S = n_C * n_P
+/// ```
+///
+/// with `c` the controlled (robot) state and `p` the passive (person) state.
+/// Stored as CSR the product has `nnz(P_C) * nnz(P_P)` entries (about 69 M for
+/// the specified 810,000-state navigation model) and every pass streams all of them;
+/// factored it is two small CSR matrices, and each operator is two sparse
+/// products along one axis of the `n_C x n_P` grid of states:
+///
+/// - backup (once per sweep, [`Dynamics::prepare_backup`]):
+///   `U[c', p] = sum_p' P_P(p' | p) v[c', p']`, then per block
+///   `(P v)[c, p, a] = sum_c' P_C(c' | c, a) U[c', p]`;
+/// - push (per block, [`Dynamics::push_partial`]):
+///   `W[c', p] += sum_a P_C(c' | c, a) m[c, p, a]`, then once per step
+///   ([`Dynamics::finish_push`]) `out[c', p'] = sum_p P_P(p' | p) W[c', p]`.
+///
+/// A backup costs `S * nnz_P/n_P + S * A * nnz_C/(n_C A)` multiply-adds
+/// instead of `S * A` times the product's row length, and reads two
+/// state-sized vectors instead of the product's arrays.
+///
+/// ## More factors
+/// With several passive factors `P(s'|s,a) = P_C(c'|c,a) prod_k P_k(p_k'|p_k)`
+/// and `s = ((c * n_1 + p_1) * n_2 + p_2) ...`, the backup applies each
+/// passive factor along its own axis in turn (`U_k = (I (x) P_k (x) I) U_{k-1}`,
+/// each a batch of small CSR products over contiguous or strided lines) and
+/// the controlled factor last; the push runs the same steps in reverse
+/// order, controlled first. This type builds the two-factor case, which is
+/// what the navigation model needs; a product of passive factors can also be
+/// given to it as one passive factor (its Kronecker product), since only the
+/// controlled factor's size matters for the saving.
+///
+/// ## Example
 ///
 /// ```
 /// use mdp_core::{Dynamics, FactoredTransition, TransitionBuilder};

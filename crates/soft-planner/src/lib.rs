@@ -18,10 +18,10 @@
 //!   one policy used at every step.
 //!
 //! The planner reaches the model only through [`mdp_core::Dynamics`]: once
-//! per sweep [`Dynamics::prepare_backup`](mdp_core::Dynamics::prepare_backup)
-//! (a no-op for CSR models; the passive-factor product for a factored one),
-//! then [`Dynamics::expected_next_prepared`](mdp_core::Dynamics::expected_next_prepared)
-//! over blocks of 64 states (worked through in sub-blocks of 8); each computes its `Q` rows in the output
+//! per sweep [`Dynamics::prepare_backup`] (a no-op for CSR models; the
+//! passive-factor product for a factored one), then
+//! [`Dynamics::expected_next_prepared`] over blocks of 64 states (worked
+//! through in sub-blocks of 8); each computes its `Q` rows in the output
 //! policy buffer itself and turns them into probabilities in place (a
 //! max-subtracted log-sum-exp per state), so the per-step loop allocates
 //! nothing. The block kernel is compiled for several instruction sets and
