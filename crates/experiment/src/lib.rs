@@ -20,10 +20,14 @@
 //! [`write_outputs`] writes `summary.json`, `curves.csv` and a claims table;
 //! figures are drawn by `xtask` from the same results.
 //!
+//! [`stats`] holds the paired statistics claims are judged by: per-run
+//! statistics of a curve and the exact sign-flip permutation test.
+//!
 //! Sits above `irlf`, below the domain crates.
 
 mod protocol;
 mod report;
+pub mod stats;
 
 pub use protocol::{
     run_scenario, sample_dataset, Band, LearnerResult, Protocol, Reference, RunConfig, RunFinal,
