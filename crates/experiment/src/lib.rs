@@ -20,11 +20,15 @@
 //! [`write_outputs`] writes `summary.json`, `curves.csv` and a claims table;
 //! figures are drawn by `xtask` from the same results.
 //!
-//! [`stats`] holds the paired statistics claims are judged by: per-run
-//! statistics of a curve and the exact sign-flip permutation test.
+//! [`stats`] holds the paired statistics claims are judged by (per-run
+//! statistics of a curve and the exact sign-flip permutation test), and
+//! [`claims`] the claims as data ([`claims::ClaimSpec`]: source, statement,
+//! learner against learner or a reference, statistic, direction) with their
+//! evaluation on a scenario's per-run curves.
 //!
 //! Sits above `irlf`, below the domain crates.
 
+pub mod claims;
 mod protocol;
 mod report;
 pub mod stats;
