@@ -222,6 +222,9 @@ pub enum ClaimError {
     },
 }
 
+/// One learner's curves: `[run][iteration] = (V_D,test, V_F,test)`.
+pub type RunCurves = [Vec<(f64, f64)>];
+
 /// Seed of the random sign patterns used beyond 20 runs (fixed, so a
 /// report is reproducible).
 pub const CLAIM_SEED: u64 = 2016;
@@ -233,7 +236,7 @@ pub const CLAIM_SEED: u64 = 2016;
 /// [`ClaimError`] if a learner has no curves or the runs do not pair.
 pub fn evaluate_curves<'a>(
     spec: &ClaimSpec,
-    curves: &dyn Fn(Learner) -> Option<&'a [Vec<(f64, f64)>]>,
+    curves: &dyn Fn(Learner) -> Option<&'a RunCurves>,
 ) -> Result<ClaimResult, ClaimError> {
     let stats_of = |l: Learner| -> Result<Vec<f64>, ClaimError> {
         let runs = curves(l).ok_or_else(|| ClaimError::MissingLearner {
@@ -374,15 +377,17 @@ fn fmt_p(p: f64) -> String {
 mod tests {
     use super::*;
 
+    type Run = Vec<(f64, f64)>;
+
     /// Five runs of three learners, 12 iterations rising by 0.5: IRLF ends 1
     /// above IRL in every run and jumps 1.5 up at every odd iteration before
     /// the last (five dips of 1); annealed IRLF ends 1 above IRL in two runs
     /// and 0.2 below in three. `V_F` is the same for all.
-    fn curves(l: Learner) -> Option<&'static [Vec<(f64, f64)>]> {
+    fn curves(l: Learner) -> Option<&'static RunCurves> {
         use std::sync::OnceLock;
-        static C: OnceLock<[Vec<Vec<(f64, f64)>>; 3]> = OnceLock::new();
+        static C: OnceLock<[Vec<Run>; 3]> = OnceLock::new();
         let c = C.get_or_init(|| {
-            let run = |r: usize, bonus: f64, wiggle: f64| -> Vec<(f64, f64)> {
+            let run = |r: usize, bonus: f64, wiggle: f64| -> Run {
                 (0..12)
                     .map(|t| {
                         let base = t as f64 * 0.5 + r as f64;
@@ -507,7 +512,7 @@ mod tests {
 
     #[test]
     fn unpaired_and_missing_learners_are_errors() {
-        let short = |l: Learner| -> Option<&'static [Vec<(f64, f64)>]> {
+        let short = |l: Learner| -> Option<&'static RunCurves> {
             match l {
                 Learner::Irl => curves(l).map(|c| &c[..4]),
                 Learner::Irlf => curves(l),
