@@ -5,9 +5,11 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use domains_grid::{weights, Grid, HORIZON, SCENARIOS};
+use experiment::claims::{
+    evaluate, judge, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
+};
 use experiment::{
-    compare_final, run_scenario, write_outputs, Claim, Protocol, Scenario, ScenarioResult, Stat,
-    Summary, LEARNERS,
+    run_scenario, write_outputs, Protocol, Scenario, ScenarioResult, Stat, Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
@@ -107,6 +109,7 @@ fn run_preset(
     // Figure 3: the contrasting scenario with more initial states for D.
     let fig3_runs = protocol.runs.max(6);
     let mut fig3 = BTreeMap::new();
+    let mut fig3_results = BTreeMap::new();
     let contrasting = Scenario {
         name: "contrasting".into(),
         w_d: weights("reach_avoid", grid.size)?,
@@ -137,6 +140,7 @@ fn run_preset(
             })
             .collect();
         fig3.insert(n_d, gaps);
+        fig3_results.insert(n_d, r);
     }
 
     // Figure 4: reward maps with the obstacle static at (2, 2).
@@ -193,6 +197,18 @@ fn run_preset(
         near / nn as f64 - far / nf as f64
     };
     let dips: Vec<f64> = maps.iter().map(|(_, m)| dip(m)).collect();
+    // The same dip for each run's own final weights: IRL's minus annealed
+    // IRLF's (positive when IRLF's reward is lower around the obstacle).
+    let run_dips: Vec<f64> = c.learners["irl"]
+        .final_weights
+        .iter()
+        .zip(&ann.final_weights)
+        .zip(&ann.final_weights_failure)
+        .map(|((wi, wd), wf)| {
+            let sum: Vec<f64> = wd.iter().zip(wf).map(|(a, b)| a + b).collect();
+            dip(&map(wi)) - dip(&map(&sum))
+        })
+        .collect();
 
     std::fs::create_dir_all(dir)?;
     let mut extra = BTreeMap::new();
@@ -230,6 +246,8 @@ fn run_preset(
             Preset::Authors => "stationary soft policies from 15 discounted sweeps applied at every step; gamma 0.9 for the experts (and their expectations), 0.95 for the learners".to_string(),
         },
     );
+    let claims = claims(&results, &fig3_results, &run_dips, &dips)?;
+    extra.insert("claims".to_string(), serde_json::to_value(&claims)?);
     let summary = Summary {
         domain: "grid".into(),
         model: model_info(mdp),
@@ -281,8 +299,7 @@ fn run_preset(
     heatmaps_png(&dir.join("fig4.png"), &heat)?;
 
     // Claims.
-    let claims = claims(&results, &fig3, &dips);
-    let mut section = experiment::claims_markdown(
+    let mut section = crate::reproduce::claims_section(
         &format!(
             "Gridworld (section 4.1, Figures 2-4), preset `{}`: {} runs x {} iterations (Figure 3: {} runs)",
             match preset {
@@ -309,83 +326,227 @@ fn run_preset(
     Ok(section)
 }
 
+/// The claims of section 4.1, each judged on the paired runs.
 fn claims(
     results: &BTreeMap<String, ScenarioResult>,
-    fig3: &BTreeMap<usize, BTreeMap<String, Stat>>,
+    fig3: &BTreeMap<usize, ScenarioResult>,
+    run_dips: &[f64],
     dips: &[f64],
-) -> Vec<Claim> {
+) -> Result<Vec<ClaimResult>> {
+    use Learner::{Irl, Irlf, IrlfAnnealed};
+    let irl = Opponent::Learner(Irl);
     let mut out = Vec::new();
-    let mut push = |source: &str, statement: String, (holds, measured): (bool, String)| {
-        out.push(Claim {
+    let mut claim = |source: &str,
+                     statement: &str,
+                     scenario: &str,
+                     metric: Metric,
+                     statistic: Statistic,
+                     a: Learner,
+                     b: Opponent,
+                     direction: Direction,
+                     r: &ScenarioResult|
+     -> Result<()> {
+        let spec = ClaimSpec {
             source: source.into(),
-            statement,
-            measured,
-            holds,
-        });
+            statement: statement.into(),
+            scenario: scenario.into(),
+            metric,
+            statistic,
+            a,
+            b,
+            direction,
+        };
+        out.push(evaluate(&spec, r)?);
+        Ok(())
     };
-    for (name, fig) in [
-        ("contrasting", "2a"),
-        ("overlapping", "2b"),
-        ("complementary", "2c"),
-    ] {
-        for l in ["irlf", "irlf_annealed"] {
-            push(
-                &format!("4.1, Fig. {fig}"),
-                format!("{name}: {l} above IRL on V_D,test"),
-                compare_final(&results[name], "v_d_test", l, "irl", true),
-            );
-        }
+    let early = Statistic::EarlyMean { iterations: 10 };
+    let both = [(Irlf, "IRLF"), (IrlfAnnealed, "annealed IRLF")];
+    let c = &results["contrasting"];
+    for (l, name) in both {
+        claim(
+            "4.1, Fig. 2a",
+            &format!("{name} learns better than IRL"),
+            "contrasting",
+            Metric::VD,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Greater,
+            c,
+        )?;
+        claim(
+            "4.1, Fig. 2a",
+            &format!("{name} learns faster than IRL"),
+            "contrasting",
+            Metric::VD,
+            early,
+            l,
+            irl,
+            Direction::Greater,
+            c,
+        )?;
     }
-    let comp = &results["complementary"];
-    for l in ["irlf", "irlf_annealed"] {
-        push(
+    // "Similar": within a tenth of the distance between the two reference
+    // policies on the same test value, the spread the metric can show here.
+    let reference_gap = |r: &ScenarioResult| {
+        (r.reference["success_policy"].v_f_test - r.reference["failure_policy"].v_f_test).abs()
+    };
+    for (l, name) in both {
+        claim(
+            "4.1, Fig. 2d",
+            &format!("IRL and {name} behave similarly with respect to w^F*"),
+            "contrasting",
+            Metric::VF,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Similar {
+                margin: 0.1 * reference_gap(c),
+            },
+            c,
+        )?;
+    }
+    let o = &results["overlapping"];
+    for (l, name) in both {
+        claim(
+            "4.1, Fig. 2b",
+            &format!("{name} learns better than IRL"),
+            "overlapping",
+            Metric::VD,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Greater,
+            o,
+        )?;
+        claim(
+            "4.1, Fig. 2e",
+            &format!("{name} accumulates more value than IRL in terms of V_F"),
+            "overlapping",
+            Metric::VF,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Greater,
+            o,
+        )?;
+    }
+    let m = &results["complementary"];
+    let own = m.reference["success_policy"].v_f_test;
+    for (l, name) in both {
+        claim(
+            "4.1, Fig. 2c",
+            &format!("{name} performs better than IRL in terms of V_D"),
+            "complementary",
+            Metric::VD,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Greater,
+            m,
+        )?;
+        claim(
             "4.1, Fig. 2f",
-            format!("complementary: {l} below IRL on V_F,test"),
-            compare_final(comp, "v_f_test", l, "irl", false),
-        );
-        let v = comp.learners[l].finals.v_f_test;
-        let own = comp.reference["success_policy"].v_f_test;
-        push(
+            &format!("{name} performs better (lower) than IRL in terms of V_F"),
+            "complementary",
+            Metric::VF,
+            Statistic::Final,
+            l,
+            irl,
+            Direction::Less,
+            m,
+        )?;
+        claim(
             "4.1, Fig. 2f",
-            format!("complementary: {l}'s V_F,test below the successful data's own"),
-            (
-                v.mean < own,
-                format!(
-                    "{l} {:.4} ± {:.4} vs success policy {own:.4}",
-                    v.mean, v.sem
-                ),
-            ),
-        );
+            &format!("{name} outperforms even the successful data in terms of V_F"),
+            "complementary",
+            Metric::VF,
+            Statistic::Final,
+            l,
+            Opponent::Reference {
+                name: "success policy",
+                value: own,
+            },
+            Direction::Less,
+            m,
+        )?;
     }
     for (name, r) in results {
-        let a = r.learners["irlf_annealed"].total_variation_v_d;
-        let f = r.learners["irlf"].total_variation_v_d;
-        push(
+        claim(
             "4.1, Fig. 2",
-            format!("{name}: annealed IRLF more stable than fixed-lambda IRLF (smaller total variation of V_D,test)"),
-            (a.mean < f.mean, format!("annealed {:.4} ± {:.4} vs fixed {:.4} ± {:.4}", a.mean, a.sem, f.mean, f.sem)),
-        );
+            "IRLF is more stable with incremental updates than without",
+            name,
+            Metric::VD,
+            Statistic::ExcessVariation,
+            IrlfAnnealed,
+            Opponent::Learner(Irlf),
+            Direction::Less,
+            r,
+        )?;
     }
-    for l in ["irlf", "irlf_annealed"] {
-        let all = fig3.values().all(|g| g[l].mean < g["irl"].mean);
-        let measured = fig3
-            .iter()
-            .map(|(n, g)| format!("{n}: {:.3} vs IRL {:.3}", g[l].mean, g["irl"].mean))
-            .collect::<Vec<_>>()
-            .join("; ");
-        push(
-            "4.1, Fig. 3",
-            format!("contrasting: {l}'s gap to the expert below IRL's at every number of D starts"),
-            (all, measured),
-        );
+    for name in ["contrasting", "complementary"] {
+        claim(
+            "4.1, Fig. 2",
+            "IRLF with incremental updates learns more slowly",
+            name,
+            Metric::VD,
+            early,
+            IrlfAnnealed,
+            Opponent::Learner(Irlf),
+            Direction::Less,
+            &results[name],
+        )?;
     }
-    // dips: [w_D*, w_F*, IRL, IRLF annealed]
-    push(
+    claim(
+        "4.1, Fig. 2",
+        "IRLF with incremental updates learns faster initially",
+        "overlapping",
+        Metric::VD,
+        early,
+        IrlfAnnealed,
+        Opponent::Learner(Irlf),
+        Direction::Greater,
+        o,
+    )?;
+    claim(
+        "4.1, Fig. 2",
+        "... but plateaus slightly lower",
+        "overlapping",
+        Metric::VD,
+        Statistic::Final,
+        IrlfAnnealed,
+        Opponent::Learner(Irlf),
+        Direction::Less,
+        o,
+    )?;
+    for (n_d, r) in fig3 {
+        for (l, name) in both {
+            claim(
+                "4.1, Fig. 3",
+                &format!("{name}'s gap to the expert is below IRL's ({n_d} D starts)"),
+                "contrasting",
+                Metric::VD,
+                Statistic::Final,
+                l,
+                irl,
+                Direction::Greater,
+                r,
+            )?;
+        }
+    }
+    // dips: [w_D*, w_F*, IRL, IRLF annealed], of the mean weights.
+    out.push(judge(
         "4.1, Fig. 4",
-        "IRLF's reward is low at and around the obstacle where IRL's is flat (dip = mean at the obstacle and its 4 neighbours minus mean elsewhere)".into(),
-        (dips[3] < 0.0 && dips[3] < dips[2], format!("dip IRLF {:.3}, IRL {:.3} (true w_D*: {:.3})", dips[3], dips[2], dips[0])),
-    );
-    out
+        "IRLF's reward is low at and around the obstacle where IRL's is flat",
+        "contrasting",
+        format!(
+            "per run: IRL's dip minus annealed IRLF's (dip = mean reward at the obstacle and its 4 neighbours minus the mean elsewhere; of the mean weights: IRL {:.3}, IRLF {:.3}, w_D* {:.3})",
+            dips[2], dips[3], dips[0]
+        ),
+        run_dips.to_vec(),
+        None,
+    ));
+    Ok(out)
 }
 
 #[cfg(test)]

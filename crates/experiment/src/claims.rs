@@ -282,16 +282,41 @@ pub fn evaluate_curves<'a>(
             Direction::Less => y - x,
         })
         .collect();
+    Ok(judge(
+        &spec.source,
+        &spec.statement,
+        &spec.scenario,
+        describe(spec),
+        differences,
+        match spec.direction {
+            Direction::Similar { margin } => Some(margin),
+            _ => None,
+        },
+    ))
+}
+
+/// Judges per-run paired `differences` already signed so that the claim
+/// predicts them positive (or, with `margin`, a similarity claim on
+/// `a - b`): the sign-flip test and its verdict. For claims whose per-run
+/// statistic is not a curve statistic (a reward map's dip, say).
+pub fn judge(
+    source: &str,
+    statement: &str,
+    scenario: &str,
+    test: String,
+    differences: Vec<f64>,
+    margin: Option<f64>,
+) -> ClaimResult {
     let t = sign_flip(&differences, CLAIM_SEED);
-    let (verdict, margin, two) = match spec.direction {
-        Direction::Similar { margin } => (t.equivalence(margin), Some(margin), Some(t.p_two_sided)),
-        _ => (t.verdict(), None, None),
+    let (verdict, two) = match margin {
+        Some(m) => (t.equivalence(m), Some(t.p_two_sided)),
+        None => (t.verdict(), None),
     };
-    Ok(ClaimResult {
-        source: spec.source.clone(),
-        statement: spec.statement.clone(),
-        scenario: spec.scenario.clone(),
-        test: describe(spec),
+    ClaimResult {
+        source: source.to_string(),
+        statement: statement.to_string(),
+        scenario: scenario.to_string(),
+        test,
         verdict,
         mean: t.mean,
         sem: t.sem,
@@ -301,7 +326,7 @@ pub fn evaluate_curves<'a>(
         margin,
         p_value_two_sided: two,
         differences,
-    })
+    }
 }
 
 /// Evaluates `spec` on a scenario's results.
@@ -322,7 +347,7 @@ fn describe(spec: &ClaimSpec) -> String {
     let rel = match spec.direction {
         Direction::Greater => ">".to_string(),
         Direction::Less => "<".to_string(),
-        Direction::Similar { margin } => format!("within {margin} of"),
+        Direction::Similar { margin } => format!("within {margin:.3} of"),
     };
     format!(
         "{} of {}: {} {rel} {b}",

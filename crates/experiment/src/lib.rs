@@ -17,7 +17,7 @@
 //!    `h` steps, from the empirical distribution of the test states);
 //! 4. aggregates mean and standard error over runs.
 //!
-//! [`write_outputs`] writes `summary.json`, `curves.csv` and a claims table;
+//! [`write_outputs`] writes `summary.json` and `curves.csv`;
 //! figures are drawn by `xtask` from the same results.
 //!
 //! [`stats`] holds the paired statistics claims are judged by (per-run
@@ -37,4 +37,4 @@ pub use protocol::{
     run_scenario, sample_dataset, Band, LearnerResult, Protocol, Reference, RunConfig, RunFinal,
     Scenario, ScenarioConfig, ScenarioResult, Stat, LEARNERS,
 };
-pub use report::{claims_markdown, compare_final, write_outputs, Claim, Summary};
+pub use report::{write_outputs, Summary};

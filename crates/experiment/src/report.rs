@@ -1,4 +1,4 @@
-//! Outputs: `summary.json`, `curves.csv` and the claims table.
+//! Outputs: `summary.json` and `curves.csv`.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -22,68 +22,6 @@ pub struct Summary {
     /// Further top-level sections of `summary.json` (for example `fig3`).
     #[serde(flatten)]
     pub extra: BTreeMap<String, serde_json::Value>,
-}
-
-/// One claim of the paper, checked against measured numbers.
-#[derive(Clone, Debug, Serialize)]
-pub struct Claim {
-    /// Where the claim is made.
-    pub source: String,
-    /// The claim, in words.
-    pub statement: String,
-    /// The numbers measured, in words.
-    pub measured: String,
-    /// Whether the numbers support the claim.
-    pub holds: bool,
-}
-
-/// Compares the final mean of `metric` (`"v_d_test"` or `"v_f_test"`) of
-/// learner `a` against learner `b`: `higher = true` claims `a > b`. The claim
-/// holds if the difference has the claimed sign; the measured text gives both
-/// means with their s.e.m.
-pub fn compare_final(
-    r: &ScenarioResult,
-    metric: &str,
-    a: &str,
-    b: &str,
-    higher: bool,
-) -> (bool, String) {
-    let pick = |l: &str| {
-        let f = &r.learners[l].finals;
-        if metric == "v_d_test" {
-            f.v_d_test
-        } else {
-            f.v_f_test
-        }
-    };
-    let (x, y) = (pick(a), pick(b));
-    let holds = if higher {
-        x.mean > y.mean
-    } else {
-        x.mean < y.mean
-    };
-    (
-        holds,
-        format!(
-            "{a} {:.4} ± {:.4} vs {b} {:.4} ± {:.4}",
-            x.mean, x.sem, y.mean, y.sem
-        ),
-    )
-}
-
-/// The claims as a Markdown table.
-pub fn claims_markdown(title: &str, claims: &[Claim]) -> String {
-    let mut s = format!("## {title}\n\n| source | claim | measured (final mean ± s.e.m.) | holds |\n|---|---|---|---|\n");
-    for c in claims {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} |\n",
-            c.source,
-            c.statement,
-            c.measured.replace('|', "\\|"),
-            if c.holds { "yes" } else { "**no**" }
-        ));
-    }
-    s
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
