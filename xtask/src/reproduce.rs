@@ -246,7 +246,8 @@ fn factory_claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>> {
 pub fn claims_section(title: &str, claims: &[ClaimResult]) -> String {
     let [holds, open, against] = tally(claims);
     let mut s = format!(
-        "## {title}\n\n{holds} claims hold, {open} inconclusive, {against} contradicted (paired sign-flip test over runs, one-sided p < 0.05; similarity: mean ± 2 s.e.m. inside the margin).\n"
+        "## {title}\n\nVerdicts of the {} claims: holds {holds}, inconclusive {open}, contradicted {against} (paired sign-flip test over runs, one-sided p < 0.05; similarity: mean ± 2 s.e.m. inside the margin).\n",
+        claims.len()
     );
     if let Some(n) = claims.iter().map(|c| c.n).min() {
         let floor = 0.5f64.powi(n as i32);
@@ -338,10 +339,10 @@ pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>
 /// The protocol's settings as one sentence for the reports.
 pub fn settings_line(protocol: &Protocol) -> String {
     format!(
-        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {:?}, fixed lambda {:.4}, annealed lambda {:?}, learners' planner {:?}, experts' planner {:?}, {} test and {} + {} training initial states, demonstrations {}.\n",
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {}, IRLF {}, annealed IRLF {}, learners' planner {}, experts' planner {}, {} test and {} + {} training initial states, demonstrations {}.\n",
         protocol.learning_rate,
         protocol.initial_weights,
-        protocol.lambda_fixed,
+        irlf::Lambda::Fixed(protocol.lambda_fixed),
         protocol.lambda_annealed,
         protocol.plan,
         protocol.expert_plan,

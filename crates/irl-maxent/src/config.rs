@@ -24,6 +24,20 @@ pub enum InitialWeights {
     },
 }
 
+/// As a reader would write it: `zero`, `given`, `uniform on [-0.5, 0.5]
+/// (seed 3)`.
+impl std::fmt::Display for InitialWeights {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InitialWeights::Zeros => f.write_str("zero"),
+            InitialWeights::Explicit(_) => f.write_str("given"),
+            InitialWeights::Random { seed, scale } => {
+                write!(f, "uniform on [-{scale}, {scale}] (seed {seed})")
+            }
+        }
+    }
+}
+
 impl InitialWeights {
     /// The weights for `k` features.
     ///

@@ -84,6 +84,47 @@ pub enum Lambda {
     },
 }
 
+/// `x` as `1/y` when that reads better (`1/0.7` rather than `1.4285714285714286`).
+fn reads(x: f64) -> String {
+    let direct = format!("{x}");
+    let short = (1000.0 / x).round() / 1000.0;
+    if direct.len() > 8 && x.is_finite() && (1.0 / short - x).abs() <= 1e-12 * x.abs() {
+        format!("1/{short}")
+    } else {
+        direct
+    }
+}
+
+/// As a reader would write it: `lambda 1/0.9` or `lambda 5 x 0.96 per
+/// iteration, floor 1/0.7`.
+impl std::fmt::Display for Lambda {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Lambda::Fixed(l) => write!(f, "lambda {}", reads(l)),
+            Lambda::Annealed {
+                initial,
+                decay,
+                min,
+            } => write!(
+                f,
+                "lambda {} x {decay} per iteration, floor {}",
+                reads(initial),
+                reads(min)
+            ),
+        }
+    }
+}
+
+/// IRLF's terms of the dual at `w^F`: `- w^F . mu~F - (lambda / 2) |w^F|^2`
+/// (eq. 35), with the quadratic term 0 (not NaN) at `lambda = inf`,
+/// `w^F = 0`.
+pub fn failure_dual_term(w_f: &[f64], mu_tilde_f: &[f64], lambda: f64) -> f64 {
+    let lin: f64 = w_f.iter().zip(mu_tilde_f).map(|(w, m)| w * m).sum();
+    let sq: f64 = w_f.iter().map(|w| w * w).sum();
+    let quad = if sq == 0.0 { 0.0 } else { 0.5 * lambda * sq };
+    -lin - quad
+}
+
 impl Lambda {
     fn initial(&self) -> f64 {
         match *self {
@@ -206,16 +247,7 @@ impl Auxiliary for FailureTerm<'_> {
     }
 
     fn dual_term(&self) -> f64 {
-        let mu_t = self.failures.demos.mu_tilde();
-        let lin: f64 = self.weights.iter().zip(mu_t).map(|(w, m)| w * m).sum();
-        let sq: f64 = self.weights.iter().map(|w| w * w).sum();
-        // With lambda = inf and w^F = 0 the quadratic term is 0, not NaN.
-        let quad = if sq == 0.0 {
-            0.0
-        } else {
-            0.5 * self.lambda * sq
-        };
-        -lin - quad
+        failure_dual_term(&self.weights, self.failures.demos.mu_tilde(), self.lambda)
     }
 
     fn check(&self, n_states: usize, horizon: usize) -> Result<()> {
@@ -347,10 +379,8 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
     let mu_d = ev.expectations(features)?.swap_remove(0);
     let mu_f = ev.expectations(failures.features)?.swap_remove(1);
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let dual = v
-        - dot(w_d, successes.mu_tilde())
-        - dot(w_f, failures.demos.mu_tilde())
-        - 0.5 * lambda * dot(w_f, w_f);
+    let dual = v - dot(w_d, successes.mu_tilde())
+        + failure_dual_term(w_f, failures.demos.mu_tilde(), lambda);
     let g_d = mu_d
         .iter()
         .zip(successes.mu_tilde())

@@ -441,3 +441,27 @@ fn factored_pipeline_same_bits_for_any_thread_count() {
         assert_eq!(par.3, seq.3);
     }
 }
+
+#[test]
+fn lambda_reads_as_written_and_the_dual_term_is_finite_at_infinity() {
+    assert_eq!(Lambda::Fixed(1.0 / 0.9).to_string(), "lambda 1/0.9");
+    assert_eq!(
+        Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.96,
+            min: 1.0 / 0.7
+        }
+        .to_string(),
+        "lambda 5 x 0.96 per iteration, floor 1/0.7"
+    );
+    assert_eq!(Lambda::Fixed(2.5).to_string(), "lambda 2.5");
+    // -w . mu - lambda/2 |w|^2, and 0 (not NaN) at lambda = inf, w = 0.
+    assert_eq!(
+        irlf::failure_dual_term(&[1.0, 2.0], &[3.0, -1.0], 2.0),
+        -1.0 - 5.0
+    );
+    assert_eq!(
+        irlf::failure_dual_term(&[0.0, 0.0], &[3.0, -1.0], f64::INFINITY),
+        0.0
+    );
+}

@@ -43,6 +43,31 @@ pub struct PlanSpec {
     pub mode: PlanMode,
 }
 
+/// As a reader would write it: `time-indexed, h = 15, undiscounted` or
+/// `stationary from 15 sweeps, gamma = 0.95, applied for h = 15 steps`.
+impl std::fmt::Display for PlanSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let gamma = if self.discount == 1.0 {
+            "undiscounted".to_string()
+        } else {
+            format!("gamma = {}", self.discount)
+        };
+        match self.mode {
+            PlanMode::TimeIndexed => write!(f, "time-indexed, h = {}, {gamma}", self.horizon),
+            PlanMode::Stationary(Sweeps::Fixed(n)) => write!(
+                f,
+                "stationary from {n} sweeps, {gamma}, applied for h = {} steps",
+                self.horizon
+            ),
+            PlanMode::Stationary(Sweeps::Tolerance { tol, max_sweeps }) => write!(
+                f,
+                "stationary, sweeps until the change is below {tol:e} (at most {max_sweeps}), {gamma}, applied for h = {} steps",
+                self.horizon
+            ),
+        }
+    }
+}
+
 impl PlanSpec {
     /// The exact undiscounted finite-horizon policy (the paper's setting).
     pub fn time_indexed(horizon: usize) -> Self {

@@ -397,3 +397,15 @@ fn policies_from_probabilities_are_validated() {
         })
     ));
 }
+
+#[test]
+fn plan_specs_read_as_written() {
+    assert_eq!(
+        PlanSpec::time_indexed(15).to_string(),
+        "time-indexed, h = 15, undiscounted"
+    );
+    assert_eq!(
+        PlanSpec::stationary(15, 0.95, 15).to_string(),
+        "stationary from 15 sweeps, gamma = 0.95, applied for h = 15 steps"
+    );
+}
