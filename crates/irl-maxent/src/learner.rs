@@ -20,7 +20,8 @@ pub struct IterationRecord {
     pub weights: Vec<f64>,
     /// `w^F` the policy was planned with (IRLF only).
     pub weights_failure: Option<Vec<f64>>,
-    /// `lambda` in force at this iteration (IRLF only).
+    /// The `lambda` that produced this iteration's `w^F` by eq. (38), the
+    /// initial one at iteration 0 (IRLF only); the dual uses it too.
     pub lambda: Option<f64>,
     /// `||mu_pi|D - mu~D||_2`, the norm of the gradient of eq. (19)/(36).
     pub gradient_norm: f64,
@@ -107,7 +108,8 @@ pub trait Auxiliary {
     fn start(&self) -> &StartDistribution;
     /// Its current weights.
     fn weights(&self) -> &[f64];
-    /// The regulariser `lambda` in force.
+    /// The regulariser `lambda` in phase with [`Auxiliary::weights`]: the
+    /// one they were solved with.
     fn lambda(&self) -> f64;
     /// Its terms of the dual at the current weights.
     fn dual_term(&self) -> f64;

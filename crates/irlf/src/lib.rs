@@ -225,7 +225,11 @@ pub fn failure_gradient(mu_pi_f: &[f64], mu_tilde_f: &[f64], w_f: &[f64], lambda
 struct FailureTerm<'a> {
     failures: Failures<'a>,
     schedule: Lambda,
+    /// The `lambda` the next update solves eq. (38) with.
     lambda: f64,
+    /// The `lambda` that produced `weights` (the initial one for the
+    /// initial zero weights), reported with them and used in the dual.
+    weights_lambda: f64,
     weights: Vec<f64>,
 }
 
@@ -243,11 +247,15 @@ impl Auxiliary for FailureTerm<'_> {
     }
 
     fn lambda(&self) -> f64 {
-        self.lambda
+        self.weights_lambda
     }
 
     fn dual_term(&self) -> f64 {
-        failure_dual_term(&self.weights, self.failures.demos.mu_tilde(), self.lambda)
+        failure_dual_term(
+            &self.weights,
+            self.failures.demos.mu_tilde(),
+            self.weights_lambda,
+        )
     }
 
     fn check(&self, n_states: usize, horizon: usize) -> Result<()> {
@@ -278,6 +286,7 @@ impl Auxiliary for FailureTerm<'_> {
     fn update(&mut self, mu_pi: &[f64]) {
         self.weights =
             closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.lambda);
+        self.weights_lambda = self.lambda;
         self.lambda = self.schedule.next(self.lambda);
     }
 }
@@ -339,6 +348,7 @@ impl Irlf {
             failures: f,
             schedule: self.config.lambda,
             lambda: self.config.lambda.initial(),
+            weights_lambda: self.config.lambda.initial(),
             weights: vec![0.0; f.features.n_features()],
         });
         let aux = term.as_mut().map(|t| t as &mut dyn Auxiliary);

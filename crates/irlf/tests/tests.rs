@@ -188,17 +188,22 @@ fn each_w_f_is_eq_38_of_the_previous_policy_and_zeroes_eq_37() {
         "w^F starts at 0"
     );
     for k in 1..seen.len() {
-        let (mu_prev, _, lambda_prev) = &seen[k - 1];
-        let expect = closed_form_failure_weights(mu_prev, s.f.mu_tilde(), *lambda_prev);
+        let mu_prev = &seen[k - 1].0;
+        // The recorded lambda is the one this iteration's w^F was solved with.
+        let lambda = seen[k].2;
+        let expect = closed_form_failure_weights(mu_prev, s.f.mu_tilde(), lambda);
         assert_eq!(seen[k].1.as_ref().unwrap(), &expect, "iteration {k}");
         // Eq. (37) at the policy eq. (38) was computed from is zero.
-        let g = failure_gradient(mu_prev, s.f.mu_tilde(), &expect, *lambda_prev);
+        let g = failure_gradient(mu_prev, s.f.mu_tilde(), &expect, lambda);
         assert!(g.iter().all(|x| x.abs() < 1e-12), "{g:?}");
     }
-    // Lambda: 5, 4.5, 4.05, ... never below the floor, reaching it.
+    // Lambda in phase with w^F: the initial 5 for the initial zero weights
+    // and for the first solved ones, then 4.5, 4.05, ... never below the
+    // floor, reaching it.
     let lambdas: Vec<f64> = seen.iter().map(|x| x.2).collect();
     assert_eq!(lambdas[0], 5.0);
-    assert!((lambdas[1] - 4.5).abs() < 1e-15);
+    assert_eq!(lambdas[1], 5.0);
+    assert!((lambdas[2] - 4.5).abs() < 1e-15);
     assert!(lambdas.iter().all(|l| *l >= 1.5));
     assert_eq!(*lambdas.last().unwrap(), 1.5);
     assert!(lambdas.windows(2).all(|w| w[1] <= w[0]));
