@@ -226,10 +226,10 @@ struct FailureTerm<'a> {
     failures: Failures<'a>,
     schedule: Lambda,
     /// The `lambda` the next update solves eq. (38) with.
-    lambda: f64,
+    next_lambda: f64,
     /// The `lambda` that produced `weights` (the initial one for the
     /// initial zero weights), reported with them and used in the dual.
-    weights_lambda: f64,
+    lambda: f64,
     weights: Vec<f64>,
 }
 
@@ -247,15 +247,11 @@ impl Auxiliary for FailureTerm<'_> {
     }
 
     fn lambda(&self) -> f64 {
-        self.weights_lambda
+        self.lambda
     }
 
     fn dual_term(&self) -> f64 {
-        failure_dual_term(
-            &self.weights,
-            self.failures.demos.mu_tilde(),
-            self.weights_lambda,
-        )
+        failure_dual_term(&self.weights, self.failures.demos.mu_tilde(), self.lambda)
     }
 
     fn check(&self, n_states: usize, horizon: usize) -> Result<()> {
@@ -285,9 +281,9 @@ impl Auxiliary for FailureTerm<'_> {
 
     fn update(&mut self, mu_pi: &[f64]) {
         self.weights =
-            closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.lambda);
-        self.weights_lambda = self.lambda;
-        self.lambda = self.schedule.next(self.lambda);
+            closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.next_lambda);
+        self.lambda = self.next_lambda;
+        self.next_lambda = self.schedule.next(self.next_lambda);
     }
 }
 
@@ -347,8 +343,8 @@ impl Irlf {
         let mut term = failures.map(|f| FailureTerm {
             failures: f,
             schedule: self.config.lambda,
+            next_lambda: self.config.lambda.initial(),
             lambda: self.config.lambda.initial(),
-            weights_lambda: self.config.lambda.initial(),
             weights: vec![0.0; f.features.n_features()],
         });
         let aux = term.as_mut().map(|t| t as &mut dyn Auxiliary);
