@@ -242,7 +242,7 @@ fn write_json(path: &std::path::Path, report: &Value) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    std::fs::write(path, serde_json::to_string_pretty(report)?)
+    mdp_core::write_atomic(path, serde_json::to_string_pretty(report)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 

@@ -322,7 +322,7 @@ fn run_preset(
             Preset::Authors => "grid/authors/",
         }
     ));
-    std::fs::write(dir.join("REPORT.md"), &section)?;
+    mdp_core::write_atomic(&dir.join("REPORT.md"), section.as_bytes())?;
     Ok(section)
 }
 

@@ -78,7 +78,7 @@ pub fn run(args: &[String]) -> Result<()> {
         report.push('\n');
     }
     std::fs::create_dir_all(&root)?;
-    std::fs::write(root.join("REPORT.md"), &report)?;
+    mdp_core::write_atomic(&root.join("REPORT.md"), report.as_bytes())?;
     println!("{report}");
     println!("wrote {}", root.join("REPORT.md").display());
     Ok(())
@@ -185,7 +185,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
     section.push_str(&finals_table(&summary.scenarios));
     section
         .push_str("\nFiles: `summary.json`, `curves.csv`, `fig5.png` in this domain's folder.\n");
-    std::fs::write(dir.join("REPORT.md"), &section)?;
+    mdp_core::write_atomic(&dir.join("REPORT.md"), section.as_bytes())?;
     Ok(section)
 }
 

@@ -1,9 +1,9 @@
 //! Outputs: `summary.json` and `curves.csv`.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
+use mdp_core::write_atomic;
 use serde::Serialize;
 
 use crate::protocol::{ScenarioResult, LEARNERS};
@@ -22,16 +22,6 @@ pub struct Summary {
     /// Further top-level sections of `summary.json` (for example `fig3`).
     #[serde(flatten)]
     pub extra: BTreeMap<String, serde_json::Value>,
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp-irlf");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
 }
 
 /// Writes `summary.json` and `curves.csv` (tidy: scenario, learner, run,

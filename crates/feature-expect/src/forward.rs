@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use mdp_core::{Dynamics, Par, StartDistribution};
+use mdp_core::{resize_buffer, Dynamics, Par, StartDistribution};
 use rayon::prelude::*;
 use soft_planner::Policy;
 
@@ -286,16 +286,16 @@ impl ForwardPass {
         out.n_states = s_n;
         out.n_actions = a_n;
         out.n_dists = m_n;
-        resize(&mut out.data, s_n * occ_row);
+        resize_buffer(&mut out.data, s_n * occ_row);
         out.data.fill(0.0);
-        resize(&mut self.cur, s_n * m_n);
+        resize_buffer(&mut self.cur, s_n * m_n);
         for (m, p) in starts.iter().enumerate() {
             for (s, &x) in p.probs().iter().enumerate() {
                 self.cur[s * m_n + m] = x;
             }
         }
-        resize(&mut self.bufs, chunks * s_n * m_n);
-        resize(&mut self.mass, chunks * BLOCK * a_n * m_n);
+        resize_buffer(&mut self.bufs, chunks * s_n * m_n);
+        resize_buffer(&mut self.mass, chunks * BLOCK * a_n * m_n);
 
         let bounds = chunk_bounds(dynamics, chunks);
         // One (visitation, scatter buffer, mass scratch) triple per chunk,
@@ -521,11 +521,4 @@ fn chunk_bounds<D: Dynamics + ?Sized>(dynamics: &D, chunks: usize) -> Vec<Range<
         lo = hi;
     }
     bounds
-}
-
-fn resize(v: &mut Vec<f64>, n: usize) {
-    if v.len() != n {
-        v.clear();
-        v.resize(n, 0.0);
-    }
 }

@@ -446,33 +446,15 @@ pub fn npz_bytes(arrays: &[Out]) -> Vec<u8> {
     zip.finish().expect("writing to memory").into_inner()
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory, synced, then renamed over `path`.
+/// Writes `bytes` to `path` atomically ([`mdp_core::write_atomic`]: an
+/// exclusively created temporary file with an unpredictable name in the
+/// same directory, synced, then renamed).
 ///
 /// # Errors
 /// [`CliError::Io`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| CliError::Io {
+    mdp_core::write_atomic(path, bytes).map_err(|source| CliError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+    })
 }

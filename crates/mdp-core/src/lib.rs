@@ -63,6 +63,7 @@
 //! # Ok::<(), mdp_core::MdpError>(())
 //! ```
 
+mod buffers;
 mod compact;
 mod data;
 mod dynamics;
@@ -75,6 +76,7 @@ mod par;
 mod synthetic;
 mod transition;
 
+pub use buffers::{resize_buffer, write_atomic};
 pub use compact::CompactTransition;
 pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
 pub use dynamics::{BackupInput, Dynamics};

@@ -7,7 +7,6 @@
 //! is unmaintained, RUSTSEC-2025-0141). A truncated or corrupted file is an
 //! error, and a decoded model is validated exactly like a constructed one.
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -139,8 +138,7 @@ impl Mdp {
         }
     }
 
-    /// Writes the model to `path` atomically (a temporary file in the same
-    /// directory, then a rename).
+    /// Writes the model to `path` atomically ([`crate::write_atomic`]).
     ///
     /// # Errors
     /// [`MdpError::Io`].
@@ -150,13 +148,7 @@ impl Mdp {
             path: path.to_path_buf(),
             source,
         };
-        let tmp = path.with_extension("tmp-irlf");
-        {
-            let mut f = std::fs::File::create(&tmp).map_err(io)?;
-            f.write_all(&self.to_bytes()).map_err(io)?;
-            f.sync_all().map_err(io)?;
-        }
-        std::fs::rename(&tmp, path).map_err(io)
+        crate::buffers::write_atomic(path, &self.to_bytes()).map_err(io)
     }
 
     /// Reads and validates a model written by [`Mdp::save`].

@@ -58,7 +58,7 @@ pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use spec::{PlanMode, PlanSpec, Sweeps};
 
-use mdp_core::{Dynamics, Par, Reward};
+use mdp_core::{resize_buffer, Dynamics, Par, Reward};
 
 /// Soft value iteration for a [`PlanSpec`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,8 +131,8 @@ impl SoftPlanner {
         match self.spec.mode {
             PlanMode::TimeIndexed => {
                 out.stationary = false;
-                resize(&mut out.probs, h * sa);
-                resize(&mut out.values, h * s_n);
+                resize_buffer(&mut out.probs, h * sa);
+                resize_buffer(&mut out.values, h * s_n);
                 // Backward from t = h (index h - 1), where V_{h+1} = 0.
                 for t in (0..h).rev() {
                     let (now, later) = out.values.split_at_mut((t + 1) * s_n);
@@ -154,9 +154,9 @@ impl SoftPlanner {
             }
             PlanMode::Stationary(sweeps) => {
                 out.stationary = true;
-                resize(&mut out.probs, sa);
-                resize(&mut out.values, s_n);
-                resize(&mut out.scratch, s_n);
+                resize_buffer(&mut out.probs, sa);
+                resize_buffer(&mut out.values, s_n);
+                resize_buffer(&mut out.scratch, s_n);
                 let (max, tol) = match sweeps {
                     Sweeps::Fixed(n) => (n, None),
                     Sweeps::Tolerance { tol, max_sweeps } => (max_sweeps, Some(tol)),
@@ -193,13 +193,6 @@ impl SoftPlanner {
             }
         }
         Ok(())
-    }
-}
-
-fn resize(v: &mut Vec<f64>, n: usize) {
-    if v.len() != n {
-        v.clear();
-        v.resize(n, 0.0);
     }
 }
 
