@@ -2,7 +2,8 @@
 //!
 //! - The crate stack is strict: each internal crate depends only on crates
 //!   below it (`mdp-core` ← `soft-planner` ← `feature-expect` ← `irl-maxent`
-//!   ← `irlf` ← `domains-*` ← `irlf-cli`).
+//!   ← `irlf` ← `experiment` ← `domains-*` ← `irlf-cli`), its tests
+//!   included (dev-dependencies are edges too).
 //! - Every Rust source file opens with a `//!` doc comment.
 
 use std::path::Path;
@@ -71,15 +72,19 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-/// Names in the `[dependencies]` table (not dev-dependencies: tests may use
-/// any crate below or beside).
+/// Names in the `[dependencies]`, `[dev-dependencies]` and
+/// `[build-dependencies]` tables: a test that reaches up the stack is an
+/// upward edge too.
 fn dependencies(manifest: &str) -> Vec<String> {
     let mut in_deps = false;
     let mut out = Vec::new();
     for line in manifest.lines() {
         let l = line.trim();
         if l.starts_with('[') {
-            in_deps = l == "[dependencies]";
+            in_deps = matches!(
+                l,
+                "[dependencies]" | "[dev-dependencies]" | "[build-dependencies]"
+            );
             continue;
         }
         if in_deps {
@@ -113,4 +118,18 @@ fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dev_and_build_dependencies_count_as_edges() {
+        let manifest = "[package]\nname = \"x\"\n\n[dependencies]\nmdp-core.workspace = true\nserde = { version = \"1\" }\n\n[dev-dependencies]\ndomains-factory.workspace = true\n\n[build-dependencies]\ncc = \"1\"\n\n[lints]\nworkspace = true\n";
+        assert_eq!(
+            dependencies(manifest),
+            ["mdp-core", "serde", "domains-factory", "cc"]
+        );
+    }
 }

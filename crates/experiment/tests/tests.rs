@@ -1,5 +1,6 @@
-//! Smoke test of the shared protocol on the Factory domain: the output keys
-//! other tools read, finite values, one entry per iteration, determinism.
+//! Smoke test of the shared protocol on a seeded random model (the domain
+//! crates sit above this one): the output keys other tools read, finite
+//! values, one entry per iteration, determinism.
 
 use experiment::{run_scenario, write_outputs, Protocol, Scenario, Stat, Summary, LEARNERS};
 use irl_maxent::InitialWeights;
@@ -26,14 +27,21 @@ fn protocol(runs: usize, iterations: usize) -> Protocol {
 fn scenario() -> Scenario {
     Scenario {
         name: "factory".into(),
-        w_d: domains_factory::W_D.to_vec(),
-        w_f: domains_factory::W_F.to_vec(),
+        w_d: vec![0.1, 0.1, 0.2, 0.2, 0.4],
+        w_f: vec![1.0, -0.1, 0.4, 0.0, -2.0],
     }
+}
+
+/// 512 states, 10 actions and 5 dense features, like the Factory's sizes.
+fn model() -> mdp_core::Mdp {
+    mdp_core::SyntheticMdp::small(512, 10, 5, 11)
+        .build()
+        .unwrap()
 }
 
 #[test]
 fn quick_run_has_the_stable_keys_and_finite_curves() {
-    let mdp = domains_factory::build(Default::default()).unwrap();
+    let mdp = model();
     let r = run_scenario(&mdp, &scenario(), &protocol(3, 6), &|| {}).unwrap();
     let summary = Summary {
         domain: "factory".into(),
@@ -93,7 +101,7 @@ fn quick_run_has_the_stable_keys_and_finite_curves() {
 
 #[test]
 fn same_seed_same_bits_for_any_thread_count() {
-    let mdp = domains_factory::build(Default::default()).unwrap();
+    let mdp = model();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -112,7 +120,7 @@ fn same_seed_same_bits_for_any_thread_count() {
 
 #[test]
 fn sampled_demonstrations_run_too() {
-    let mdp = domains_factory::build(Default::default()).unwrap();
+    let mdp = model();
     let mut p = protocol(2, 3);
     p.sampled_trajectories = Some(4);
     let r = run_scenario(&mdp, &scenario(), &p, &|| {}).unwrap();
