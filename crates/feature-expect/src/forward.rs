@@ -156,10 +156,9 @@ impl Occupancy {
 /// number of threads; no atomics are used. Blocks are pushed with
 /// [`Dynamics::push_partial`] and the summed buffers finished once per step
 /// with [`Dynamics::finish_push`] (nothing for a CSR model; the passive
-/// factor for a factored one). Earlier measurements on this kind
-/// of machine (reported in the project's core-engine issue, not repeated
-/// here) found this 3-5x faster than atomics and 20-40 % faster than a
-/// gather over a stored transpose, which would also double the model's memory.
+/// factor for a factored one). Per-chunk buffers avoid both atomics (whose
+/// order would depend on the threads) and a gather over a stored transpose
+/// of the model (which would double its memory).
 #[derive(Clone, Debug)]
 pub struct ForwardPass {
     par: Par,

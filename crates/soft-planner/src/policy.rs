@@ -14,9 +14,8 @@ use crate::error::{PlannerError, Result};
 /// Memory: a time-indexed policy holds `h * S * A` probabilities and `h * S`
 /// values in `f64`: for 837,808 states x 9 actions and `h = 30`, 1.81 GB and
 /// 0.20 GB. `pi_t` is stored rather than recomputed from `V_{t+1}` in the
-/// forward pass: earlier measurements on this kind of machine (reported in
-/// the project's core-engine issue, not repeated here) found recomputing it
-/// 3-4x slower.
+/// forward pass, which would repeat the backup and its exponentials at every
+/// step of every forward pass.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Policy {
     pub(crate) n_states: usize,
