@@ -51,13 +51,71 @@ fn register_font() {
     });
 }
 
-/// Draws `panels` side by side (`rows x cols`) into `path`.
+/// Height of the legend strip above the panels of [`curves_png`].
+const LEGEND_STRIP: u32 = 36;
+
+/// A tick label for a count: the integer at whole values, nothing between.
+fn count_label(x: &f64) -> String {
+    if (x - x.round()).abs() < 1e-9 {
+        format!("{}", x.round() as i64)
+    } else {
+        String::new()
+    }
+}
+
+/// A tick label with as many decimals as the axis range needs.
+fn value_label(range: f64) -> impl Fn(&f64) -> String {
+    let decimals = if range >= 20.0 {
+        0
+    } else if range >= 2.0 {
+        1
+    } else {
+        2
+    };
+    move |y| format!("{y:.decimals$}")
+}
+
+/// Draws `panels` side by side (`rows x cols`) into `path`, with one legend
+/// for all of them in a strip above (the panels share their curves'
+/// labels), so no legend covers data.
 pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -> Result<()> {
     register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (560 * cols as u32, 420 * rows as u32)).into_drawing_area();
+    let root = BitMapBackend::new(path, (560 * cols as u32, 420 * rows as u32 + LEGEND_STRIP))
+        .into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let areas = root.split_evenly((rows, cols));
+    let (strip, body) = root.split_vertically(LEGEND_STRIP);
+    if let Some(first) = panels.first() {
+        let mut x = 20i32;
+        let y = (LEGEND_STRIP / 2) as i32;
+        let font = ("sans-serif", 15).into_font();
+        let entries = first
+            .curves
+            .iter()
+            .map(|c| (c.label, false))
+            .chain(first.references.iter().map(|(l, _)| (*l, true)));
+        for (i, (label, dashed)) in entries.enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let segments: Vec<(i32, i32)> = if dashed {
+                vec![(x, x + 8), (x + 14, x + 22)]
+            } else {
+                vec![(x, x + 22)]
+            };
+            for (a, b) in segments {
+                strip
+                    .draw(&PathElement::new(
+                        vec![(a, y), (b, y)],
+                        color.stroke_width(3),
+                    ))
+                    .map_err(|e| err(&e))?;
+            }
+            strip
+                .draw(&Text::new(label.to_string(), (x + 28, y - 8), font.clone()))
+                .map_err(|e| err(&e))?;
+            x += 40 + 8 * label.len() as i32;
+        }
+    }
+    let areas = body.split_evenly((rows, cols));
     for (area, panel) in areas.iter().zip(panels) {
         let n = panel
             .curves
@@ -86,10 +144,13 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
             .y_label_area_size(56)
             .build_cartesian_2d(0f64..(n - 1) as f64, (lo - pad)..(hi + pad))
             .map_err(|e| err(&e))?;
+        let y_fmt = value_label(hi - lo + 2.0 * pad);
         chart
             .configure_mesh()
             .x_desc("iteration")
             .y_desc(panel.y_label)
+            .x_label_formatter(&count_label)
+            .y_label_formatter(&y_fmt)
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| err(&e))?;
@@ -118,13 +179,9 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
                     c.mean.iter().enumerate().map(|(x, m)| (x as f64, *m)),
                     color.stroke_width(2),
                 ))
-                .map_err(|e| err(&e))?
-                .label(c.label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+                .map_err(|e| err(&e))?;
         }
-        for (j, (label, v)) in panel.references.iter().enumerate() {
+        for (j, (_, v)) in panel.references.iter().enumerate() {
             let color = COLORS[(panel.curves.len() + j) % COLORS.len()];
             let last = (n - 1) as f64;
             chart
@@ -134,20 +191,8 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
                         color.stroke_width(2),
                     )
                 }))
-                .map_err(|e| err(&e))?
-                .label(*label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 7, y)], color.stroke_width(2))
-                });
+                .map_err(|e| err(&e))?;
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
@@ -195,6 +240,8 @@ pub fn heatmaps_png(path: &Path, maps: &[Heatmap<'_>]) -> Result<()> {
             .disable_mesh()
             .x_labels(nx + 1)
             .y_labels(ny + 1)
+            .x_label_formatter(&count_label)
+            .y_label_formatter(&count_label)
             .x_desc("robot x")
             .y_desc("robot y")
             .label_style(("sans-serif", 12))
@@ -312,13 +359,53 @@ pub fn errorbars_png(
             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
             .map_err(|e| err(&e))?;
     }
+    let points: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| {
+            s.points
+                .iter()
+                .enumerate()
+                .flat_map(|(i, (m, e))| [(i as f64, m - e), (i as f64, *m), (i as f64, m + e)])
+        })
+        .collect();
     chart
         .configure_series_labels()
         .label_font(("sans-serif", 13))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
+        .position(emptiest_corner(
+            &points,
+            (-0.5, n as f64 - 0.5),
+            (lo - pad, hi + pad),
+        ))
         .draw()
         .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// The corner of the plot holding the fewest of `points` (upper right on a
+/// tie), for a legend that covers as little data as possible.
+fn emptiest_corner(
+    points: &[(f64, f64)],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    let (xm, ym) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let count = |right: bool, upper: bool| {
+        points
+            .iter()
+            .filter(|&&(x, y)| (x >= xm) == right && (y >= ym) == upper)
+            .count()
+    };
+    [
+        (count(true, true), SeriesLabelPosition::UpperRight),
+        (count(false, true), SeriesLabelPosition::UpperLeft),
+        (count(true, false), SeriesLabelPosition::LowerRight),
+        (count(false, false), SeriesLabelPosition::LowerLeft),
+    ]
+    .into_iter()
+    .min_by_key(|(c, _)| *c)
+    .map(|(_, p)| p)
+    .unwrap_or(SeriesLabelPosition::UpperRight)
 }
