@@ -9,7 +9,7 @@ use experiment::claims::{
     evaluate, judge, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
 use experiment::{
-    run_scenario, write_outputs, Protocol, Scenario, ScenarioResult, Stat, Summary, LEARNERS,
+    run_scenario, write_outputs, Model, Protocol, Scenario, ScenarioResult, Stat, Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
@@ -100,7 +100,7 @@ fn run_preset(
             w_f: weights(f, grid.size)?,
         };
         let bar = progress(protocol.runs as u64, &format!("grid {preset:?} {name}"));
-        let r = run_scenario(mdp, &scenario, &protocol, &|| bar.inc(1))
+        let r = run_scenario(Model::of(mdp), &scenario, &protocol, &|| bar.inc(1))
             .with_context(|| format!("grid scenario {name}"))?;
         bar.finish_and_clear();
         results.insert(name.to_string(), r);
@@ -125,7 +125,7 @@ fn run_preset(
             p.runs as u64,
             &format!("grid {preset:?} fig3 |D starts| = {n_d}"),
         );
-        let r = run_scenario(mdp, &contrasting, &p, &|| bar.inc(1))?;
+        let r = run_scenario(Model::of(mdp), &contrasting, &p, &|| bar.inc(1))?;
         bar.finish_and_clear();
         let expert = r.reference["success_policy"].v_d_test;
         let gaps: BTreeMap<String, Stat> = LEARNERS

@@ -12,7 +12,7 @@ use experiment::claims::{
     Statistic,
 };
 use experiment::{
-    run_scenario, write_outputs, Protocol, Scenario, ScenarioResult, Summary, LEARNERS,
+    run_scenario, write_outputs, Model, Protocol, Scenario, ScenarioResult, Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
@@ -145,8 +145,8 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         LEARNERS.len()
     );
     let bar = progress(protocol.runs as u64, "factory");
-    let result =
-        run_scenario(&mdp, &scenario, &protocol, &|| bar.inc(1)).context("factory protocol")?;
+    let result = run_scenario(Model::of(&mdp), &scenario, &protocol, &|| bar.inc(1))
+        .context("factory protocol")?;
     bar.finish_and_clear();
 
     let mut notes = std::collections::BTreeMap::new();

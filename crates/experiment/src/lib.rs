@@ -1,7 +1,9 @@
 //! # experiment
 //!
 //! The evaluation protocol of section 4 of Shiarlis, Messias & Whiteson
-//! (AAMAS 2016), written once for every domain. A domain supplies its model,
+//! (AAMAS 2016), written once for every domain and for any transition model
+//! behind [`mdp_core::Dynamics`] ([`Model`]: CSR, factored, or the
+//! caller's own). A domain supplies its model,
 //! ground-truth weights (`w^D*`, `w^F*`) and protocol defaults as a
 //! [`Scenario`] and a [`Protocol`]; [`run_scenario`] then
 //!
@@ -34,7 +36,7 @@ mod report;
 pub mod stats;
 
 pub use protocol::{
-    run_scenario, sample_dataset, Band, LearnerResult, Protocol, Reference, RunConfig, RunFinal,
-    Scenario, ScenarioConfig, ScenarioResult, Stat, LEARNERS,
+    run_scenario, sample_dataset, Band, LearnerResult, Model, Protocol, Reference, RunConfig,
+    RunFinal, Scenario, ScenarioConfig, ScenarioResult, Stat, LEARNERS,
 };
 pub use report::{write_outputs, Summary};

@@ -3,7 +3,7 @@
 use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Result};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use mdp_core::{Dataset, Dynamics, Mdp, Par, StartDistribution, Trajectory};
+use mdp_core::{Dataset, Dynamics, Features, Mdp, Par, StartDistribution, Trajectory, Transition};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -196,14 +196,54 @@ fn draw_states(rng: &mut ChaCha8Rng, n: usize, n_states: usize) -> Vec<u32> {
         .collect()
 }
 
-fn expectations(
-    mdp: &Mdp,
+/// What the protocol runs on: any transition model behind [`Dynamics`]
+/// (CSR, factored, or one of the caller's) with its reward features.
+#[derive(Debug)]
+pub struct Model<'a, D: Dynamics + ?Sized> {
+    /// The transition model; the protocol plans, pushes and samples through
+    /// [`Dynamics`] only.
+    pub dynamics: &'a D,
+    /// The reward features `phi`.
+    pub features: &'a Features,
+}
+
+impl<D: Dynamics + ?Sized> Clone for Model<'_, D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<D: Dynamics + ?Sized> Copy for Model<'_, D> {}
+
+impl<'a, D: Dynamics + ?Sized> Model<'a, D> {
+    /// A model of `dynamics` and `features`.
+    ///
+    /// # Errors
+    /// [`mdp_core::MdpError::FeatureRows`] if the features do not fit.
+    pub fn new(dynamics: &'a D, features: &'a Features) -> Result<Self> {
+        features.check_model(dynamics.n_states(), dynamics.n_actions())?;
+        Ok(Model { dynamics, features })
+    }
+}
+
+impl<'a> Model<'a, Transition> {
+    /// The CSR model and features of `mdp` (validated together already).
+    pub fn of(mdp: &'a Mdp) -> Self {
+        Model {
+            dynamics: mdp.transition(),
+            features: mdp.features(),
+        }
+    }
+}
+
+fn expectations<D: Dynamics + ?Sized>(
+    model: Model<'_, D>,
     pi: &Policy,
     start: &StartDistribution,
     discount: f64,
 ) -> Result<Vec<f64>> {
-    let occ = ForwardPass::new(Par::Rayon).occupancy(mdp.transition(), pi, &[start], discount)?;
-    Ok(feature_expectations(&occ, mdp.features(), Par::Rayon)?.remove(0))
+    let occ = ForwardPass::new(Par::Rayon).occupancy(model.dynamics, pi, &[start], discount)?;
+    Ok(feature_expectations(&occ, model.features, Par::Rayon)?.remove(0))
 }
 
 /// Samples `per_start` trajectories of `policy`'s horizon from each state in
@@ -211,14 +251,14 @@ fn expectations(
 ///
 /// # Errors
 /// A dataset that does not fit the model (not expected).
-pub fn sample_dataset(
-    mdp: &Mdp,
+pub fn sample_dataset<D: Dynamics + ?Sized>(
+    dynamics: &D,
     policy: &Policy,
     starts: &[u32],
     per_start: usize,
     rng: &mut ChaCha8Rng,
 ) -> Result<Dataset> {
-    let t = mdp.transition();
+    let t = dynamics;
     let a_n = t.n_actions();
     let mut trajs = Vec::with_capacity(starts.len() * per_start);
     for &s0 in starts {
@@ -257,29 +297,29 @@ fn draw(probs: &[f64], rng: &mut ChaCha8Rng) -> usize {
 ///
 /// # Errors
 /// Any learner error (invalid protocol settings, weights of the wrong length).
-pub fn run_scenario(
-    mdp: &Mdp,
+pub fn run_scenario<D: Dynamics + ?Sized>(
+    model: Model<'_, D>,
     scenario: &Scenario,
     protocol: &Protocol,
     on_run: &(dyn Fn() + Sync),
 ) -> Result<ScenarioResult> {
-    let s_n = mdp.n_states();
-    let phi = mdp.features();
+    let s_n = model.dynamics.n_states();
+    let phi = model.features;
     phi.check_weights("w_d", &scenario.w_d)?;
     phi.check_weights("w_f", &scenario.w_f)?;
     let plan = protocol.plan;
     let gamma = plan.discount;
     let expert_gamma = protocol.expert_plan.discount;
     let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
-    let pi_d = planner.plan(mdp.transition(), &phi.reward(&scenario.w_d))?;
-    let pi_f = planner.plan(mdp.transition(), &phi.reward(&scenario.w_f))?;
+    let pi_d = planner.plan(model.dynamics, &phi.reward(&scenario.w_d))?;
+    let pi_f = planner.plan(model.dynamics, &phi.reward(&scenario.w_f))?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
     let test_states = draw_states(&mut rng, protocol.n_test, s_n);
     let test = StartDistribution::from_states(&test_states, s_n)?;
     let mut reference = std::collections::BTreeMap::new();
     for (name, pi) in [("success_policy", &pi_d), ("failure_policy", &pi_f)] {
-        let mu = expectations(mdp, pi, &test, 1.0)?;
+        let mu = expectations(model, pi, &test, 1.0)?;
         reference.insert(
             name.to_string(),
             Reference {
@@ -303,25 +343,29 @@ pub fn run_scenario(
             );
             let train_d = draw_states(&mut rng, protocol.n_train_d, s_n);
             let train_f = draw_states(&mut rng, protocol.n_train_f, s_n);
-            let demos = |pi: &Policy,
-                         states: &[u32],
-                         rng: &mut ChaCha8Rng|
-             -> Result<Demonstrations> {
-                match protocol.sampled_trajectories {
-                    None => {
-                        let start = StartDistribution::from_states(states, s_n)?;
-                        Demonstrations::from_expectations(
-                            expectations(mdp, pi, &start, expert_gamma)?,
-                            start,
-                            phi,
-                        )
+            let demos =
+                |pi: &Policy, states: &[u32], rng: &mut ChaCha8Rng| -> Result<Demonstrations> {
+                    match protocol.sampled_trajectories {
+                        None => {
+                            let start = StartDistribution::from_states(states, s_n)?;
+                            Demonstrations::from_expectations(
+                                expectations(model, pi, &start, expert_gamma)?,
+                                start,
+                                phi,
+                            )
+                        }
+                        Some(n) => {
+                            let data = sample_dataset(model.dynamics, pi, states, n, rng)?;
+                            Demonstrations::from_dataset(
+                                data,
+                                phi,
+                                s_n,
+                                model.dynamics.n_actions(),
+                                expert_gamma,
+                            )
+                        }
                     }
-                    Some(n) => {
-                        let data = sample_dataset(mdp, pi, states, n, rng)?;
-                        Demonstrations::from_dataset(data, phi, s_n, mdp.n_actions(), expert_gamma)
-                    }
-                }
-            };
+                };
             let d = demos(&pi_d, &train_d, &mut rng)?;
             let f = demos(&pi_f, &train_f, &mut rng)?;
             let learn = LearnConfig {
@@ -341,7 +385,7 @@ pub fn run_scenario(
                     let mu_test = if gamma == 1.0 {
                         v.extra_mu[0].clone()
                     } else {
-                        match expectations(mdp, v.policy, &test, 1.0) {
+                        match expectations(model, v.policy, &test, 1.0) {
                             Ok(mu) => mu,
                             Err(e) => {
                                 eval_err.get_or_insert(e);
@@ -357,7 +401,7 @@ pub fn run_scenario(
                 let extra = std::slice::from_ref(&test);
                 let fit = match learner {
                     "irl" => MaxEntIrl::new(learn.clone()).fit_with(
-                        mdp.transition(),
+                        model.dynamics,
                         phi,
                         &d,
                         extra,
@@ -374,7 +418,7 @@ pub fn run_scenario(
                             lambda,
                         };
                         Irlf::new(config).fit_with(
-                            mdp.transition(),
+                            model.dynamics,
                             phi,
                             &d,
                             Some(Failures::new(phi, &f)),

@@ -2,7 +2,7 @@
 //! crates sit above this one): the output keys other tools read, finite
 //! values, one entry per iteration, determinism.
 
-use experiment::{run_scenario, write_outputs, Protocol, Scenario, Stat, Summary, LEARNERS};
+use experiment::{run_scenario, write_outputs, Model, Protocol, Scenario, Stat, Summary, LEARNERS};
 use irl_maxent::InitialWeights;
 use soft_planner::PlanSpec;
 
@@ -42,7 +42,7 @@ fn model() -> mdp_core::Mdp {
 #[test]
 fn quick_run_has_the_stable_keys_and_finite_curves() {
     let mdp = model();
-    let r = run_scenario(&mdp, &scenario(), &protocol(3, 6), &|| {}).unwrap();
+    let r = run_scenario(Model::of(&mdp), &scenario(), &protocol(3, 6), &|| {}).unwrap();
     let summary = Summary {
         domain: "factory".into(),
         model: [
@@ -107,14 +107,17 @@ fn same_seed_same_bits_for_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let r = pool.install(|| run_scenario(&mdp, &scenario(), &protocol(4, 5), &|| {}).unwrap());
+        let r = pool.install(|| {
+            run_scenario(Model::of(&mdp), &scenario(), &protocol(4, 5), &|| {}).unwrap()
+        });
         serde_json::to_string(&r).unwrap()
     };
     assert_eq!(run(1), run(2));
     let mut other = protocol(4, 5);
     other.seed = 8;
     let r8 =
-        serde_json::to_string(&run_scenario(&mdp, &scenario(), &other, &|| {}).unwrap()).unwrap();
+        serde_json::to_string(&run_scenario(Model::of(&mdp), &scenario(), &other, &|| {}).unwrap())
+            .unwrap();
     assert_ne!(run(1), r8);
 }
 
@@ -123,7 +126,7 @@ fn sampled_demonstrations_run_too() {
     let mdp = model();
     let mut p = protocol(2, 3);
     p.sampled_trajectories = Some(4);
-    let r = run_scenario(&mdp, &scenario(), &p, &|| {}).unwrap();
+    let r = run_scenario(Model::of(&mdp), &scenario(), &p, &|| {}).unwrap();
     assert!(r.learners["irl"]
         .v_d_test
         .mean
@@ -138,4 +141,116 @@ fn stat_by_hand() {
     assert_eq!(s.mean, 2.0);
     assert!((s.sem - 1.0 / 3f64.sqrt()).abs() < 1e-15);
     assert_eq!(Stat::of(&[5.0]).sem, 0.0);
+}
+
+/// A transition model that is not CSR: the whole `S*A x S` matrix, dense.
+/// It implements only the required methods of `Dynamics`.
+struct Dense {
+    s_n: usize,
+    a_n: usize,
+    p: Vec<f64>,
+}
+
+impl Dense {
+    fn of(t: &mdp_core::Transition) -> Self {
+        use mdp_core::Dynamics;
+        let (s_n, a_n) = (t.n_states(), t.n_actions());
+        let mut p = vec![0.0; s_n * a_n * s_n];
+        for s in 0..s_n {
+            for a in 0..a_n {
+                let (idx, val) = t.row(s, a);
+                for (&j, &x) in idx.iter().zip(val) {
+                    p[(s * a_n + a) * s_n + j as usize] = x;
+                }
+            }
+        }
+        Dense { s_n, a_n, p }
+    }
+
+    fn row(&self, s: usize, a: usize) -> &[f64] {
+        let r = s * self.a_n + a;
+        &self.p[r * self.s_n..(r + 1) * self.s_n]
+    }
+}
+
+impl mdp_core::Dynamics for Dense {
+    fn n_states(&self) -> usize {
+        self.s_n
+    }
+
+    fn n_actions(&self) -> usize {
+        self.a_n
+    }
+
+    fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
+        for (i, s) in states.enumerate() {
+            for a in 0..self.a_n {
+                out[i * self.a_n + a] = self.row(s, a).iter().zip(v).map(|(p, x)| p * x).sum();
+            }
+        }
+    }
+
+    fn push(
+        &self,
+        states: std::ops::Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> std::ops::Range<usize> {
+        for (i, s) in states.enumerate() {
+            for a in 0..self.a_n {
+                let m = &mass[(i * self.a_n + a) * n_dists..(i * self.a_n + a + 1) * n_dists];
+                for (j, &p) in self.row(s, a).iter().enumerate() {
+                    for (k, &x) in m.iter().enumerate() {
+                        out[j * n_dists + k] += x * p;
+                    }
+                }
+            }
+        }
+        0..self.s_n
+    }
+
+    fn sample_next(&self, s: usize, a: usize, rng: &mut dyn rand::RngCore) -> usize {
+        let u: f64 = rand::Rng::random(rng);
+        let mut acc = 0.0;
+        let mut last = 0;
+        for (j, &p) in self.row(s, a).iter().enumerate() {
+            if p > 0.0 {
+                acc += p;
+                last = j;
+                if u < acc {
+                    return j;
+                }
+            }
+        }
+        last
+    }
+}
+
+#[test]
+fn the_protocol_needs_nothing_but_dynamics() {
+    let mdp = mdp_core::SyntheticMdp::small(60, 4, 5, 3).build().unwrap();
+    let dense = Dense::of(mdp.transition());
+    let dense_model = Model::new(&dense, mdp.features()).unwrap();
+    for sampled in [None, Some(2)] {
+        let p = Protocol {
+            sampled_trajectories: sampled,
+            ..protocol(2, 5)
+        };
+        let a = run_scenario(Model::of(&mdp), &scenario(), &p, &|| {}).unwrap();
+        let b = run_scenario(dense_model, &scenario(), &p, &|| {}).unwrap();
+        for l in LEARNERS {
+            for (x, y) in a.learners[l].curves.iter().zip(&b.learners[l].curves) {
+                for (u, v) in x.iter().zip(y) {
+                    assert!(
+                        (u.0 - v.0).abs() < 1e-9 && (u.1 - v.1).abs() < 1e-9,
+                        "{l}, sampled {sampled:?}: {u:?} vs {v:?}"
+                    );
+                }
+            }
+        }
+    }
+    // Features that do not fit the model are refused.
+    let other = mdp_core::SyntheticMdp::small(30, 4, 5, 3).build().unwrap();
+    assert!(Model::new(&dense, other.features()).is_err());
 }
