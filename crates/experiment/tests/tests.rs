@@ -153,7 +153,6 @@ struct Dense {
 
 impl Dense {
     fn of(t: &mdp_core::Transition) -> Self {
-        use mdp_core::Dynamics;
         let (s_n, a_n) = (t.n_states(), t.n_actions());
         let mut p = vec![0.0; s_n * a_n * s_n];
         for s in 0..s_n {
