@@ -575,6 +575,86 @@ mod tests {
         }
     }
 
+    /// The text with every number printed to three or more decimals
+    /// rounded to two, so that a snapshot reviews the format, not the last
+    /// digits of a measurement.
+    fn round_numbers(text: &str) -> String {
+        let mut out = String::with_capacity(text.len());
+        let chars: Vec<char> = text.chars().collect();
+        let mut i = 0;
+        while i < chars.len() {
+            let start = i;
+            while i < chars.len() && chars[i].is_ascii_digit() {
+                i += 1;
+            }
+            if i > start && i + 1 < chars.len() && chars[i] == '.' && chars[i + 1].is_ascii_digit()
+            {
+                let mut j = i + 1;
+                while j < chars.len() && chars[j].is_ascii_digit() {
+                    j += 1;
+                }
+                let token: String = chars[start..j].iter().collect();
+                if j - i > 3 {
+                    let x: f64 = token.parse().expect("digits.digits");
+                    out.push_str(&format!("{x:.2}"));
+                } else {
+                    out.push_str(&token);
+                }
+                i = j;
+            } else if i > start {
+                out.extend(&chars[start..i]);
+            } else {
+                out.push(chars[i]);
+                i += 1;
+            }
+        }
+        out
+    }
+
+    /// The key structure of a JSON document: objects with their keys,
+    /// arrays as their length and the shape of their first element, scalars
+    /// as their type.
+    fn json_shape(v: &serde_json::Value, indent: usize, out: &mut String) {
+        use serde_json::Value;
+        let pad = "  ".repeat(indent);
+        match v {
+            Value::Object(o) => {
+                for (k, x) in o {
+                    match x {
+                        Value::Object(_) => {
+                            out.push_str(&format!("{pad}{k}:\n"));
+                            json_shape(x, indent + 1, out);
+                        }
+                        _ => {
+                            out.push_str(&format!("{pad}{k}: "));
+                            json_shape(x, indent + 1, out);
+                        }
+                    }
+                }
+            }
+            Value::Array(a) => {
+                out.push_str(&format!("[{} x ", a.len()));
+                match a.first() {
+                    Some(Value::Object(_)) => {
+                        out.push_str("object]\n");
+                        json_shape(&a[0], indent + 1, out);
+                    }
+                    Some(first) => {
+                        let mut inner = String::new();
+                        json_shape(first, indent + 1, &mut inner);
+                        out.push_str(inner.trim_end());
+                        out.push_str("]\n");
+                    }
+                    None => out.push_str("nothing]\n"),
+                }
+            }
+            Value::Number(_) => out.push_str("number\n"),
+            Value::String(_) => out.push_str("string\n"),
+            Value::Bool(_) => out.push_str("bool\n"),
+            Value::Null => out.push_str("null\n"),
+        }
+    }
+
     #[test]
     fn quick_driver_writes_the_stable_keys_and_files() {
         let dir = std::env::temp_dir().join(format!("grid-driver-{}", std::process::id()));
@@ -625,6 +705,11 @@ mod tests {
                 }
             }
         }
+        // The formats, as reviewed snapshots.
+        insta::assert_snapshot!("grid_report", round_numbers(&report));
+        let mut shape = String::new();
+        json_shape(&v, 0, &mut shape);
+        insta::assert_snapshot!("grid_summary_shape", shape);
         assert_eq!(v["fig3"]["gap"].as_object().unwrap().len(), 4);
         assert_eq!(v["fig4"]["maps"].as_array().unwrap().len(), 4);
         finite_numbers(&v, "summary");
