@@ -59,6 +59,7 @@ fn protocol(opts: &Options, preset: Preset) -> Protocol {
         plan,
         expert_plan,
         sampled_trajectories: opts.sampled,
+        expert_beta: opts.beta,
     }
 }
 
@@ -667,6 +668,7 @@ mod tests {
             variant: Default::default(),
             sampled: None,
             preset: Some("default".into()),
+            beta: 1.0,
         };
         let report = run(&opts, &dir).unwrap();
         assert!(report.contains("| 4.1, Fig. 3 |"));

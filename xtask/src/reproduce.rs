@@ -33,6 +33,8 @@ pub struct Options {
     pub variant: FactoryVariant,
     pub sampled: Option<usize>,
     pub preset: Option<String>,
+    /// Inverse temperature of the experts (`Protocol::expert_beta`).
+    pub beta: f64,
 }
 
 pub fn run(args: &[String]) -> Result<()> {
@@ -56,6 +58,7 @@ pub fn run(args: &[String]) -> Result<()> {
         variant,
         sampled: flags.value("--sampled")?,
         preset: flags.value("--preset")?,
+        beta: flags.value("--beta")?.unwrap_or(1.0),
     };
     let positional = flags.finish()?;
     let domains: Vec<String> = if positional.is_empty() {
@@ -131,6 +134,7 @@ fn factory(opts: &Options, dir: &Path) -> Result<String> {
         plan: PlanSpec::time_indexed(Defaults::HORIZON),
         expert_plan: PlanSpec::time_indexed(Defaults::HORIZON),
         sampled_trajectories: opts.sampled,
+        expert_beta: opts.beta,
     };
     let scenario = Scenario {
         name: "factory".to_string(),
@@ -339,7 +343,7 @@ pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>
 /// The protocol's settings as one sentence for the reports.
 pub fn settings_line(protocol: &Protocol) -> String {
     format!(
-        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {}, IRLF {}, annealed IRLF {}, learners' planner {}, experts' planner {}, {} test and {} + {} training initial states, demonstrations {}.\n",
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {}, IRLF {}, annealed IRLF {}, learners' planner {}, experts' planner {}, {} test and {} + {} training initial states, demonstrations {}, experts the {}.\n",
         protocol.learning_rate,
         protocol.initial_weights,
         irlf::Lambda::Fixed(protocol.lambda_fixed),
@@ -352,6 +356,11 @@ pub fn settings_line(protocol: &Protocol) -> String {
         match protocol.sampled_trajectories {
             None => "exact (forward pass of the expert policy)".to_string(),
             Some(n) => format!("{n} sampled trajectories per initial state"),
+        },
+        if protocol.expert_beta == 1.0 {
+            "soft policies of w*".to_string()
+        } else {
+            format!("soft policies of {} w* (inverse temperature {})", protocol.expert_beta, protocol.expert_beta)
         }
     )
 }

@@ -55,6 +55,11 @@ pub struct Protocol {
     /// `None`: exact expectations of the experts; `Some(n)`: `n` sampled
     /// trajectories per training initial state.
     pub sampled_trajectories: Option<usize>,
+    /// Inverse temperature `beta` of the experts: they follow the maximum
+    /// causal entropy policy of `beta * w*` (1: the soft policy of `w*`
+    /// itself; larger: closer to the optimal policy of `w*`). Test values are
+    /// always measured with `w*` itself.
+    pub expert_beta: f64,
 }
 
 impl Protocol {
@@ -310,9 +315,18 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
     let plan = protocol.plan;
     let gamma = plan.discount;
     let expert_gamma = protocol.expert_plan.discount;
+    let beta = protocol.expert_beta;
+    if !(beta.is_finite() && beta > 0.0) {
+        return Err(irl_maxent::IrlError::InvalidConfig {
+            name: "expert_beta",
+            value: beta.to_string(),
+            expected: "a finite inverse temperature > 0",
+        });
+    }
+    let sharpened = |w: &[f64]| -> Vec<f64> { w.iter().map(|x| beta * x).collect() };
     let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
-    let pi_d = planner.plan(model.dynamics, &phi.reward(&scenario.w_d))?;
-    let pi_f = planner.plan(model.dynamics, &phi.reward(&scenario.w_f))?;
+    let pi_d = planner.plan(model.dynamics, &phi.reward(&sharpened(&scenario.w_d)))?;
+    let pi_f = planner.plan(model.dynamics, &phi.reward(&sharpened(&scenario.w_f)))?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
     let test_states = draw_states(&mut rng, protocol.n_test, s_n);

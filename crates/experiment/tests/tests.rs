@@ -21,6 +21,7 @@ fn protocol(runs: usize, iterations: usize) -> Protocol {
         plan: PlanSpec::time_indexed(15),
         expert_plan: PlanSpec::time_indexed(15),
         sampled_trajectories: None,
+        expert_beta: 1.0,
     }
 }
 
@@ -252,4 +253,34 @@ fn the_protocol_needs_nothing_but_dynamics() {
     // Features that do not fit the model are refused.
     let other = mdp_core::SyntheticMdp::small(30, 4, 5, 3).build().unwrap();
     assert!(Model::new(&dense, other.features()).is_err());
+}
+
+#[test]
+fn sharper_experts_and_invalid_temperatures() {
+    let mdp = model();
+    let value_of = |beta: f64| {
+        let p = Protocol {
+            expert_beta: beta,
+            ..protocol(1, 2)
+        };
+        run_scenario(Model::of(&mdp), &scenario(), &p, &|| {})
+            .unwrap()
+            .reference["success_policy"]
+            .v_d_test
+    };
+    // The soft policy of beta * w_D* tends to w_D*'s optimal policy as beta
+    // grows: its value under w_D* rises towards the optimum.
+    let (soft, sharp, sharper) = (value_of(1.0), value_of(10.0), value_of(100.0));
+    assert!(
+        soft < sharp && sharp <= sharper + 1e-9,
+        "{soft} {sharp} {sharper}"
+    );
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let p = Protocol {
+            expert_beta: bad,
+            ..protocol(1, 2)
+        };
+        let e = run_scenario(Model::of(&mdp), &scenario(), &p, &|| {}).unwrap_err();
+        assert!(e.to_string().contains("expert_beta"), "{e}");
+    }
 }
