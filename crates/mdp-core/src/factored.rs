@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::dynamics::{BackupInput, Dynamics};
 use crate::error::{Factor, MdpError, Result};
-use crate::kernels;
+use crate::kernels::{self, Span};
 use crate::par::Par;
 use crate::transition::Transition;
 
@@ -689,32 +689,3 @@ const LANES: usize = 8;
 /// Values of the stack scratch of [`FactoredTransition`]'s prepared
 /// backup: a run of up to `TMP / A` states at a time.
 const TMP: usize = 512;
-
-/// The smallest and largest state written so far.
-struct Span {
-    min: usize,
-    max: usize,
-}
-
-impl Span {
-    fn new() -> Self {
-        Span {
-            min: usize::MAX,
-            max: 0,
-        }
-    }
-
-    #[inline(always)]
-    fn add(&mut self, first: usize, last: usize) {
-        self.min = self.min.min(first);
-        self.max = self.max.max(last);
-    }
-
-    fn range(&self) -> Range<usize> {
-        if self.min > self.max {
-            0..0
-        } else {
-            self.min..self.max + 1
-        }
-    }
-}

@@ -82,7 +82,7 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
             for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
                 let hi = hi.get();
                 if lo < hi && m.iter().any(|&x| x != 0.0) {
-                    span.add(indices[lo], indices[hi - 1]);
+                    span.add(indices[lo] as usize, indices[hi - 1] as usize);
                     for q in lo..hi {
                         let j = indices[q] as usize * n_dists;
                         let p: f64 = values[q].into();
@@ -115,7 +115,7 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
         let hi = hi.get();
         let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
         if lo < hi && m.iter().any(|&x| x != 0.0) {
-            span.add(indices[lo], indices[hi - 1]);
+            span.add(indices[lo] as usize, indices[hi - 1] as usize);
             for q in lo..hi {
                 let j = indices[q] as usize * M;
                 let p: f64 = values[q].into();
@@ -130,32 +130,35 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
     span.range()
 }
 
-/// The smallest and largest successor written so far.
-struct Span {
-    min: u32,
-    max: u32,
+/// The smallest and largest successor written so far (shared by every
+/// `Dynamics` implementation of this crate).
+pub(crate) struct Span {
+    min: usize,
+    max: usize,
 }
 
 impl Span {
     #[inline(always)]
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Span {
-            min: u32::MAX,
+            min: usize::MAX,
             max: 0,
         }
     }
 
+    /// Notes that successors `first..=last` may have been written.
     #[inline(always)]
-    fn add(&mut self, first: u32, last: u32) {
+    pub(crate) fn add(&mut self, first: usize, last: usize) {
         self.min = self.min.min(first);
         self.max = self.max.max(last);
     }
 
-    fn range(&self) -> Range<usize> {
+    /// The range written (empty if nothing was).
+    pub(crate) fn range(&self) -> Range<usize> {
         if self.min > self.max {
             0..0
         } else {
-            self.min as usize..self.max as usize + 1
+            self.min..self.max + 1
         }
     }
 }
