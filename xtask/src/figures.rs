@@ -409,3 +409,132 @@ fn emptiest_corner(
     .map(|(_, p)| p)
     .unwrap_or(SeriesLabelPosition::UpperRight)
 }
+
+/// Draws a domain's figure (data from `experiment::domain::Figure`).
+pub fn render(path: &Path, figure: &experiment::domain::Figure) -> Result<()> {
+    use experiment::domain::Figure;
+    match figure {
+        Figure::Curves { panels, rows, cols } => {
+            let borrowed: Vec<Panel<'_>> = panels
+                .iter()
+                .map(|p| Panel {
+                    title: p.title.clone(),
+                    y_label: &p.y_label,
+                    curves: p
+                        .curves
+                        .iter()
+                        .map(|c| Curve {
+                            label: &c.label,
+                            mean: &c.mean,
+                            sem: &c.sem,
+                        })
+                        .collect(),
+                    references: p.references.iter().map(|(l, v)| (l.as_str(), *v)).collect(),
+                })
+                .collect();
+            curves_png(path, &borrowed, *rows, *cols)
+        }
+        Figure::Paths {
+            panels,
+            cols,
+            legend,
+        } => paths_png(path, panels, *cols, legend),
+    }
+}
+
+/// Path panels (an arena each, `cols` per row) with a legend strip above:
+/// each path a line in its series' colour, or dots that darken with time.
+pub fn paths_png(
+    path: &Path,
+    panels: &[experiment::domain::PathPanel],
+    cols: usize,
+    legend: &[String],
+) -> Result<()> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let root = BitMapBackend::new(path, (420 * cols as u32, 440 * rows as u32 + LEGEND_STRIP))
+        .into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (strip, body) = root.split_vertically(LEGEND_STRIP);
+    let font = ("sans-serif", 15).into_font();
+    let mut x = 20i32;
+    let y = (LEGEND_STRIP / 2) as i32;
+    for (i, label) in legend.iter().enumerate() {
+        strip
+            .draw(&PathElement::new(
+                vec![(x, y), (x + 22, y)],
+                COLORS[i % COLORS.len()].stroke_width(3),
+            ))
+            .map_err(|e| err(&e))?;
+        strip
+            .draw(&Text::new(label.clone(), (x + 28, y - 8), font.clone()))
+            .map_err(|e| err(&e))?;
+        x += 40 + 8 * label.len() as i32;
+    }
+    let areas = body.split_evenly((rows, cols));
+    for (area, panel) in areas.iter().zip(panels) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 17))
+            .margin(12)
+            .x_label_area_size(32)
+            .y_label_area_size(40)
+            .build_cartesian_2d(
+                panel.x_range[0]..panel.x_range[1],
+                panel.y_range[0]..panel.y_range[1],
+            )
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .light_line_style(WHITE)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for p in &panel.paths {
+            let color = COLORS[p.series % COLORS.len()];
+            let pts: Vec<(f64, f64)> = p.points.iter().map(|q| (q[0], q[1])).collect();
+            if p.fade_dots {
+                let n = pts.len().max(2) as f64;
+                chart
+                    .draw_series(pts.iter().enumerate().map(|(i, &q)| {
+                        // From a pale tint at the start to the full colour.
+                        let t = 0.15 + 0.85 * i as f64 / (n - 1.0);
+                        Circle::new(q, 3, color.mix(t).filled())
+                    }))
+                    .map_err(|e| err(&e))?;
+            } else {
+                chart
+                    // One pixel wide: a walker's 180-degree turn at a wall
+                    // would draw a long mitre spike with a wider stroke.
+                    .draw_series(LineSeries::new(pts.clone(), color.mix(0.8).stroke_width(1)))
+                    .map_err(|e| err(&e))?;
+                if let Some(&first) = pts.first() {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(first, 4, color.filled())))
+                        .map_err(|e| err(&e))?;
+                }
+            }
+        }
+        for (label, q) in &panel.markers {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (q[0], q[1]),
+                    7,
+                    BLACK.stroke_width(3),
+                )))
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label.clone(),
+                    (q[0] + 0.12, q[1] + 0.12),
+                    ("sans-serif", 13).into_font(),
+                )))
+                .map_err(|e| err(&e))?;
+        }
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

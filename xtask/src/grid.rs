@@ -17,7 +17,8 @@ use serde_json::json;
 use soft_planner::PlanSpec;
 
 use crate::figures::{curves_png, errorbars_png, heatmaps_png, Heatmap, Series};
-use crate::reproduce::{finals_table, model_info, progress, settings_line, value_panel, Options};
+use crate::reproduce::{model_info, progress, value_panel, Options};
+use experiment::{claims_section, finals_table, settings_line};
 
 /// Numbers of D's initial states in Figure 3.
 const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
@@ -300,7 +301,7 @@ fn run_preset(
     heatmaps_png(&dir.join("fig4.png"), &heat)?;
 
     // Claims.
-    let mut section = crate::reproduce::claims_section(
+    let mut section = claims_section(
         &format!(
             "Gridworld (section 4.1, Figures 2-4), preset `{}`: {} runs x {} iterations (Figure 3: {} runs)",
             match preset {

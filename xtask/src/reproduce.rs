@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use domains_factory::FactoryVariant;
 use experiment::claims::{
-    claims_table, evaluate, tally, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent,
-    Statistic,
+    evaluate, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
+use experiment::domain::{Domain, Preset, Progress, Request};
 use experiment::{
-    run_scenario, write_outputs, Model, Protocol, Scenario, ScenarioResult, Summary, LEARNERS,
+    claims_section, finals_table, run_scenario, settings_line, write_outputs, Model, Protocol,
+    Scenario, ScenarioResult, Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
@@ -22,7 +23,13 @@ use crate::figures::{curves_png, Curve, Panel};
 use crate::{project_root, Flags};
 
 /// The domains that exist, in the order they run.
-const DOMAINS: &[&str] = &["grid", "factory"];
+const DOMAINS: &[&str] = &["grid", "factory", "socialnav"];
+
+/// The domains that implement `experiment::domain::Domain`: the driver runs
+/// them, renders their figures and writes their files.
+fn registry() -> Vec<Box<dyn Domain>> {
+    vec![Box::new(domains_socialnav::SocialNav)]
+}
 
 pub struct Options {
     pub full: bool,
@@ -75,7 +82,10 @@ pub fn run(args: &[String]) -> Result<()> {
         let section = match d.as_str() {
             "factory" => factory(&opts, &root.join("factory"))?,
             "grid" => crate::grid::run(&opts, &root.join("grid"))?,
-            other => bail!("unknown domain `{other}` (known: {})", DOMAINS.join(", ")),
+            other => match registry().into_iter().find(|x| x.name() == other) {
+                Some(domain) => run_domain(domain.as_ref(), &opts, &root.join(other))?,
+                None => bail!("unknown domain `{other}` (known: {})", DOMAINS.join(", ")),
+            },
         };
         report.push_str(&section);
         report.push('\n');
@@ -85,6 +95,72 @@ pub fn run(args: &[String]) -> Result<()> {
     println!("{report}");
     println!("wrote {}", root.join("REPORT.md").display());
     Ok(())
+}
+
+/// Progress bars for a registry domain, one per phase.
+struct Bars {
+    bar: std::sync::Mutex<Option<indicatif::ProgressBar>>,
+}
+
+impl Progress for Bars {
+    fn phase(&self, name: &str, total: u64) {
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(name.to_string());
+        if let Ok(mut b) = self.bar.lock() {
+            *b = Some(bar);
+        }
+    }
+
+    fn tick(&self) {
+        if let Ok(b) = self.bar.lock() {
+            if let Some(b) = b.as_ref() {
+                b.inc(1);
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Ok(mut b) = self.bar.lock() {
+            if let Some(b) = b.take() {
+                eprintln!("{}: {:.1} s", b.prefix(), b.elapsed().as_secs_f64());
+                b.finish_and_clear();
+            }
+        }
+    }
+}
+
+/// Runs a registry domain and writes its files: `summary.json`,
+/// `curves.csv`, its figures and its REPORT.md section.
+fn run_domain(domain: &dyn Domain, opts: &Options, dir: &Path) -> Result<String> {
+    let request = Request {
+        preset: if opts.full {
+            Preset::Full
+        } else {
+            Preset::Quick
+        },
+        runs: opts.runs,
+        iterations: opts.iterations,
+        seed: opts.seed,
+        dir: dir.to_path_buf(),
+        options: Default::default(),
+    };
+    let bars = Bars {
+        bar: std::sync::Mutex::new(None),
+    };
+    let out = domain
+        .reproduce(&request, &bars)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", domain.name()))?;
+    write_outputs(dir, &out.summary).with_context(|| format!("writing {}", dir.display()))?;
+    for (name, figure) in &out.figures {
+        crate::figures::render(&dir.join(name), figure)?;
+    }
+    mdp_core::write_atomic(&dir.join("REPORT.md"), out.report.as_bytes())?;
+    Ok(out.report)
 }
 
 pub fn progress(total: u64, name: &str) -> indicatif::ProgressBar {
@@ -98,7 +174,7 @@ pub fn progress(total: u64, name: &str) -> indicatif::ProgressBar {
     bar
 }
 
-pub fn model_info(mdp: &Mdp) -> std::collections::BTreeMap<String, usize> {
+pub fn model_info(mdp: &Mdp) -> std::collections::BTreeMap<String, serde_json::Value> {
     [
         ("n_states", mdp.n_states()),
         ("n_actions", mdp.n_actions()),
@@ -106,7 +182,7 @@ pub fn model_info(mdp: &Mdp) -> std::collections::BTreeMap<String, usize> {
         ("nnz", mdp.transition().nnz()),
     ]
     .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
+    .map(|(k, v)| (k.to_string(), v.into()))
     .collect()
 }
 
@@ -245,27 +321,6 @@ fn factory_claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>> {
     Ok(out)
 }
 
-/// A domain's section of REPORT.md: its title, how many claims hold, are
-/// inconclusive or contradicted, and the claims table.
-pub fn claims_section(title: &str, claims: &[ClaimResult]) -> String {
-    let [holds, open, against] = tally(claims);
-    let mut s = format!(
-        "## {title}\n\nVerdicts of the {} claims: holds {holds}, inconclusive {open}, contradicted {against} (paired sign-flip test over runs, one-sided p < 0.05; similarity: mean ± 2 s.e.m. inside the margin).\n",
-        claims.len()
-    );
-    if let Some(n) = claims.iter().map(|c| c.n).min() {
-        let floor = 0.5f64.powi(n as i32);
-        if floor >= experiment::stats::ALPHA {
-            s.push_str(&format!(
-                "With {n} runs the smallest one-sided p the test can give is 1/2^{n} = {floor:.3}, so no directional claim can hold at this size: this is a smoke test; `--full` runs the paper's protocol.\n"
-            ));
-        }
-    }
-    s.push('\n');
-    s.push_str(&claims_table(claims));
-    s
-}
-
 /// One panel of a value curve: `V_D,test` (or `V_F,test` if `failure`)
 /// over iterations for the three learners, mean ± s.e.m., with the two
 /// reference policies as dashed lines.
@@ -307,62 +362,6 @@ pub fn value_panel<'a>(title: &str, r: &'a ScenarioResult, failure: bool) -> Pan
             ("failure policy", pick("failure_policy")),
         ],
     }
-}
-
-/// Final values (mean ± s.e.m. over runs), the total variation of each
-/// learner's V_D,test curve (its oscillation) and the reference policies'
-/// values, one Markdown table for all scenarios.
-pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>) -> String {
-    let mut t = String::from("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
-    for (name, r) in results {
-        for l in LEARNERS {
-            let x = &r.learners[l];
-            t.push_str(&format!(
-                "| {name} | {l} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
-                x.finals.v_d_test.mean,
-                x.finals.v_d_test.sem,
-                x.finals.v_f_test.mean,
-                x.finals.v_f_test.sem,
-                x.total_variation_v_d.mean,
-                x.total_variation_v_d.sem
-            ));
-        }
-        for p in ["success_policy", "failure_policy"] {
-            let x = &r.reference[p];
-            t.push_str(&format!(
-                "| {name} | {} | {:.3} | {:.3} | |\n",
-                p.replace('_', " "),
-                x.v_d_test,
-                x.v_f_test
-            ));
-        }
-    }
-    t
-}
-
-/// The protocol's settings as one sentence for the reports.
-pub fn settings_line(protocol: &Protocol) -> String {
-    format!(
-        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {}, IRLF {}, annealed IRLF {}, learners' planner {}, experts' planner {}, {} test and {} + {} training initial states, demonstrations {}, experts the {}.\n",
-        protocol.learning_rate,
-        protocol.initial_weights,
-        irlf::Lambda::Fixed(protocol.lambda_fixed),
-        protocol.lambda_annealed,
-        protocol.plan,
-        protocol.expert_plan,
-        protocol.n_test,
-        protocol.n_train_d,
-        protocol.n_train_f,
-        match protocol.sampled_trajectories {
-            None => "exact (forward pass of the expert policy)".to_string(),
-            Some(n) => format!("{n} sampled trajectories per initial state"),
-        },
-        if protocol.expert_beta == 1.0 {
-            "soft policies of w*".to_string()
-        } else {
-            format!("soft policies of {} w* (inverse temperature {})", protocol.expert_beta, protocol.expert_beta)
-        }
-    )
 }
 
 /// The two-panel figure of one scenario.

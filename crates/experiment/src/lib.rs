@@ -28,15 +28,24 @@
 //! learner against learner or a reference, statistic, direction) with their
 //! evaluation on a scenario's per-run curves.
 //!
+//! [`domain`] is the interface a domain crate implements for the
+//! reproduction driver ([`domain::Domain`]: run a preset, return the summary,
+//! a report section and the figures as data); [`Hooks`] let a domain draw
+//! initial states its own way and measure the behaviour of policies.
+//!
 //! Sits above `irlf`, below the domain crates.
 
 pub mod claims;
+pub mod domain;
 mod protocol;
 mod report;
 pub mod stats;
 
 pub use protocol::{
-    run_scenario, sample_dataset, Band, LearnerResult, Model, Protocol, Reference, RunConfig,
-    RunFinal, Scenario, ScenarioConfig, ScenarioResult, Stat, LEARNERS,
+    behaviour_seed, run_scenario, run_scenario_with, sample_dataset, Band, Behaviour,
+    BehaviourProbe, Hooks, LearnerResult, Model, Protocol, Reference, RunConfig, RunFinal,
+    Scenario, ScenarioConfig, ScenarioResult, StartRole, StartSampler, Stat, LEARNERS,
 };
-pub use report::{write_outputs, Summary};
+pub use report::{
+    claims_section, finals_table, settings_line, value_panels, write_outputs, Summary,
+};

@@ -147,6 +147,50 @@ pub struct LearnerResult {
     /// Raw curves: `[run][iteration] = (V_D,test, V_F,test)`.
     #[serde(skip)]
     pub curves: Vec<Vec<(f64, f64)>>,
+    /// Each run's behavioural statistics of the final policy (when the
+    /// domain measures them, see [`Hooks::behaviour`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub behaviour: Vec<Behaviour>,
+}
+
+/// Behavioural statistics of a policy, by name (for example
+/// `reach_rate`).
+pub type Behaviour = std::collections::BTreeMap<String, f64>;
+
+/// Whose initial states a draw is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartRole {
+    /// The test states, drawn once.
+    Test,
+    /// A run's training states of D.
+    TrainD,
+    /// A run's training states of F.
+    TrainF,
+}
+
+/// Draws `n` initial states for a role from a stream.
+pub type StartSampler<'a> = dyn Fn(StartRole, usize, &mut ChaCha8Rng) -> Vec<u32> + Sync + 'a;
+
+/// Measures a policy's behaviour (given a seed for any rollouts).
+pub type BehaviourProbe<'a> = dyn Fn(&Policy, u64) -> Behaviour + Sync + 'a;
+
+/// What a domain may add to the protocol.
+#[derive(Clone, Copy, Default)]
+pub struct Hooks<'a> {
+    /// How initial states are drawn (default: uniform over states).
+    pub starts: Option<&'a StartSampler<'a>>,
+    /// Behaviour of the two reference policies and of each learner's final
+    /// policy in every run (default: none).
+    pub behaviour: Option<&'a BehaviourProbe<'a>>,
+}
+
+impl std::fmt::Debug for Hooks<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hooks")
+            .field("starts", &self.starts.is_some())
+            .field("behaviour", &self.behaviour.is_some())
+            .finish()
+    }
 }
 
 /// Test values of the two soft-optimal reference policies.
@@ -193,9 +237,12 @@ pub struct ScenarioResult {
     pub reference: std::collections::BTreeMap<String, Reference>,
     /// `irl`, `irlf`, `irlf_annealed`.
     pub learners: std::collections::BTreeMap<String, LearnerResult>,
+    /// Behaviour of `success_policy` and `failure_policy` (when measured).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub reference_behaviour: std::collections::BTreeMap<String, Behaviour>,
 }
 
-fn draw_states(rng: &mut ChaCha8Rng, n: usize, n_states: usize) -> Vec<u32> {
+fn draw_uniform(rng: &mut ChaCha8Rng, n: usize, n_states: usize) -> Vec<u32> {
     (0..n)
         .map(|_| rng.random_range(0..n_states) as u32)
         .collect()
@@ -297,8 +344,8 @@ fn draw(probs: &[f64], rng: &mut ChaCha8Rng) -> usize {
     probs.len().saturating_sub(1)
 }
 
-/// Runs the protocol on one scenario. `on_run` is called after each run
-/// (for a progress bar).
+/// Runs the protocol on one scenario with uniformly drawn initial states.
+/// `on_run` is called after each run (for a progress bar).
 ///
 /// # Errors
 /// Any learner error (invalid protocol settings, weights of the wrong length).
@@ -308,7 +355,44 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
     protocol: &Protocol,
     on_run: &(dyn Fn() + Sync),
 ) -> Result<ScenarioResult> {
+    run_scenario_with(model, scenario, protocol, Hooks::default(), on_run)
+}
+
+/// Seed of the behaviour rollouts of learner `li` (in [`LEARNERS`] order)
+/// in run `r`; the references use `r = 0` and `li = 3` (success policy), `4`
+/// (failure policy).
+pub fn behaviour_seed(seed: u64, r: usize, li: usize) -> u64 {
+    seed ^ 0xB5AD_4ECE_DA1C_E2A9u64.wrapping_mul((r * 8 + li + 1) as u64)
+}
+
+/// Runs the protocol on one scenario with the domain's [`Hooks`].
+///
+/// # Errors
+/// Any learner error; [`mdp_core::MdpError::StateOutOfRange`] for a start
+/// sampler that draws a state outside the model.
+pub fn run_scenario_with<D: Dynamics + ?Sized>(
+    model: Model<'_, D>,
+    scenario: &Scenario,
+    protocol: &Protocol,
+    hooks: Hooks<'_>,
+    on_run: &(dyn Fn() + Sync),
+) -> Result<ScenarioResult> {
     let s_n = model.dynamics.n_states();
+    let draw_states = |role: StartRole, rng: &mut ChaCha8Rng, n: usize| -> Result<Vec<u32>> {
+        let states = match hooks.starts {
+            Some(f) => f(role, n, rng),
+            None => draw_uniform(rng, n, s_n),
+        };
+        if let Some(&s) = states.iter().find(|&&s| s as usize >= s_n) {
+            return Err(mdp_core::MdpError::StateOutOfRange {
+                context: format!("initial state drawn for {role:?}"),
+                state: u64::from(s),
+                n_states: s_n,
+            }
+            .into());
+        }
+        Ok(states)
+    };
     let phi = model.features;
     phi.check_weights("w_d", &scenario.w_d)?;
     phi.check_weights("w_f", &scenario.w_f)?;
@@ -329,10 +413,20 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
     let pi_f = planner.plan(model.dynamics, &phi.reward(&sharpened(&scenario.w_f)))?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
-    let test_states = draw_states(&mut rng, protocol.n_test, s_n);
+    let test_states = draw_states(StartRole::Test, &mut rng, protocol.n_test)?;
     let test = StartDistribution::from_states(&test_states, s_n)?;
     let mut reference = std::collections::BTreeMap::new();
-    for (name, pi) in [("success_policy", &pi_d), ("failure_policy", &pi_f)] {
+    let mut reference_behaviour = std::collections::BTreeMap::new();
+    for (i, (name, pi)) in [("success_policy", &pi_d), ("failure_policy", &pi_f)]
+        .into_iter()
+        .enumerate()
+    {
+        if let Some(probe) = hooks.behaviour {
+            reference_behaviour.insert(
+                name.to_string(),
+                probe(pi, behaviour_seed(protocol.seed, 0, LEARNERS.len() + i)),
+            );
+        }
         let mu = expectations(model, pi, &test, 1.0)?;
         reference.insert(
             name.to_string(),
@@ -345,7 +439,12 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
 
     type RunOut = (
         RunConfig,
-        Vec<(Vec<(f64, f64)>, Vec<f64>, Option<Vec<f64>>)>,
+        Vec<(
+            Vec<(f64, f64)>,
+            Vec<f64>,
+            Option<Vec<f64>>,
+            Option<Behaviour>,
+        )>,
     );
     let runs: Vec<Result<RunOut>> = (0..protocol.runs)
         .into_par_iter()
@@ -355,8 +454,8 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
                     .seed
                     .wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(r as u64 + 1)),
             );
-            let train_d = draw_states(&mut rng, protocol.n_train_d, s_n);
-            let train_f = draw_states(&mut rng, protocol.n_train_f, s_n);
+            let train_d = draw_states(StartRole::TrainD, &mut rng, protocol.n_train_d)?;
+            let train_f = draw_states(StartRole::TrainF, &mut rng, protocol.n_train_f)?;
             let demos =
                 |pi: &Policy, states: &[u32], rng: &mut ChaCha8Rng| -> Result<Demonstrations> {
                     match protocol.sampled_trajectories {
@@ -392,10 +491,16 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
                 forward_chunks: feature_expect::DEFAULT_CHUNKS,
             };
             let mut out = Vec::with_capacity(3);
-            for learner in LEARNERS {
+            for (li, learner) in LEARNERS.into_iter().enumerate() {
                 let mut curve: Vec<(f64, f64)> = Vec::with_capacity(protocol.iterations);
                 let mut eval_err = None;
+                let mut behaviour = None;
                 let mut observer = |v: &IterationView<'_>| {
+                    if v.record.iteration + 1 == protocol.iterations {
+                        if let Some(probe) = hooks.behaviour {
+                            behaviour = Some(probe(v.policy, behaviour_seed(protocol.seed, r, li)));
+                        }
+                    }
                     let mu_test = if gamma == 1.0 {
                         v.extra_mu[0].clone()
                     } else {
@@ -444,7 +549,7 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
                 if let Some(e) = eval_err {
                     return Err(e);
                 }
-                out.push((curve, fit.weights, fit.weights_failure));
+                out.push((curve, fit.weights, fit.weights_failure, behaviour));
             }
             on_run();
             Ok((
@@ -502,6 +607,7 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
                 total_variation_v_d: Stat::of(&tv),
                 final_weights: runs.iter().map(|(_, o)| o[li].1.clone()).collect(),
                 final_weights_failure: runs.iter().filter_map(|(_, o)| o[li].2.clone()).collect(),
+                behaviour: runs.iter().filter_map(|(_, o)| o[li].3.clone()).collect(),
                 curves,
             },
         );
@@ -517,5 +623,6 @@ pub fn run_scenario<D: Dynamics + ?Sized>(
         },
         reference,
         learners,
+        reference_behaviour,
     })
 }

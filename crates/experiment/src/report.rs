@@ -6,15 +6,18 @@ use std::path::Path;
 use mdp_core::write_atomic;
 use serde::Serialize;
 
-use crate::protocol::{ScenarioResult, LEARNERS};
+use crate::claims::{claims_table, tally, ClaimResult};
+use crate::domain::{CurveData, CurvePanel};
+use crate::protocol::{Protocol, ScenarioResult, LEARNERS};
 
 /// Everything one domain's reproduction produced.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     /// Domain name.
     pub domain: String,
-    /// `n_states`, `n_actions`, `n_features`, `nnz`.
-    pub model: BTreeMap<String, usize>,
+    /// The model's sizes (`n_states`, `n_actions`, `n_features`, `nnz`, and
+    /// whatever else the domain records about its model).
+    pub model: BTreeMap<String, serde_json::Value>,
     /// Results by scenario name.
     pub scenarios: BTreeMap<String, ScenarioResult>,
     /// Free-form notes recorded with the results (preset, variant, ...).
@@ -44,4 +47,126 @@ pub fn write_outputs(dir: &Path, summary: &Summary) -> std::io::Result<()> {
         }
     }
     write_atomic(&dir.join("curves.csv"), csv.as_bytes())
+}
+
+/// A domain's section of REPORT.md: its title, how many claims hold, are
+/// inconclusive or contradicted, and the claims table.
+pub fn claims_section(title: &str, claims: &[ClaimResult]) -> String {
+    let [holds, open, against] = tally(claims);
+    let mut s = format!(
+        "## {title}\n\nVerdicts of the {} claims: holds {holds}, inconclusive {open}, contradicted {against} (paired sign-flip test over runs, one-sided p < 0.05; similarity: mean ± 2 s.e.m. inside the margin).\n",
+        claims.len()
+    );
+    if let Some(n) = claims.iter().map(|c| c.n).min() {
+        let floor = 0.5f64.powi(n as i32);
+        if floor >= crate::stats::ALPHA {
+            s.push_str(&format!(
+                "With {n} runs the smallest one-sided p the test can give is 1/2^{n} = {floor:.3}, so no directional claim can hold at this size: this is a smoke test; `--full` runs the paper's protocol.\n"
+            ));
+        }
+    }
+    s.push('\n');
+    s.push_str(&claims_table(claims));
+    s
+}
+
+/// Final values (mean ± s.e.m. over runs), the total variation of each
+/// learner's V_D,test curve (its oscillation) and the reference policies'
+/// values, one Markdown table for all scenarios.
+pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>) -> String {
+    let mut t = String::from("\nFinal values (mean ± s.e.m. over runs) and total variation of the V_D,test curve (oscillation):\n\n| scenario | learner | V_D,test | V_F,test | total variation of V_D |\n|---|---|---|---|---|\n");
+    for (name, r) in results {
+        for l in LEARNERS {
+            let x = &r.learners[l];
+            t.push_str(&format!(
+                "| {name} | {l} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
+                x.finals.v_d_test.mean,
+                x.finals.v_d_test.sem,
+                x.finals.v_f_test.mean,
+                x.finals.v_f_test.sem,
+                x.total_variation_v_d.mean,
+                x.total_variation_v_d.sem
+            ));
+        }
+        for p in ["success_policy", "failure_policy"] {
+            let x = &r.reference[p];
+            t.push_str(&format!(
+                "| {name} | {} | {:.3} | {:.3} | |\n",
+                p.replace('_', " "),
+                x.v_d_test,
+                x.v_f_test
+            ));
+        }
+    }
+    t
+}
+
+/// The protocol's settings as one sentence for the reports.
+pub fn settings_line(protocol: &Protocol) -> String {
+    format!(
+        "\nSettings (not tuned toward any claim): step {} on w^D, w^D starts at {}, IRLF {}, annealed IRLF {}, learners' planner {}, experts' planner {}, {} test and {} + {} training initial states, demonstrations {}, experts the {}.\n",
+        protocol.learning_rate,
+        protocol.initial_weights,
+        irlf::Lambda::Fixed(protocol.lambda_fixed),
+        protocol.lambda_annealed,
+        protocol.plan,
+        protocol.expert_plan,
+        protocol.n_test,
+        protocol.n_train_d,
+        protocol.n_train_f,
+        match protocol.sampled_trajectories {
+            None => "exact (forward pass of the expert policy)".to_string(),
+            Some(n) => format!("{n} sampled trajectories per initial state"),
+        },
+        if protocol.expert_beta == 1.0 {
+            "soft policies of w*".to_string()
+        } else {
+            format!("soft policies of {} w* (inverse temperature {})", protocol.expert_beta, protocol.expert_beta)
+        }
+    )
+}
+
+/// The two panels of one scenario's value curves: `V_D,test` and
+/// `V_F,test` over iterations for the three learners (mean ± s.e.m.), the
+/// two reference policies as dashed lines.
+pub fn value_panels(title: &str, r: &ScenarioResult) -> Vec<CurvePanel> {
+    const LABELS: [(&str, &str); 3] = [
+        ("irl", "IRL"),
+        ("irlf", "IRLF"),
+        ("irlf_annealed", "IRLF (annealed)"),
+    ];
+    [false, true]
+        .into_iter()
+        .map(|failure| {
+            let y = if failure { "V_F,test" } else { "V_D,test" };
+            let pick = |p: &str| {
+                let x = &r.reference[p];
+                if failure {
+                    x.v_f_test
+                } else {
+                    x.v_d_test
+                }
+            };
+            CurvePanel {
+                title: format!("{title}: {y}"),
+                y_label: y.to_string(),
+                curves: LABELS
+                    .iter()
+                    .map(|(k, label)| {
+                        let l = &r.learners[*k];
+                        let band = if failure { &l.v_f_test } else { &l.v_d_test };
+                        CurveData {
+                            label: label.to_string(),
+                            mean: band.mean.clone(),
+                            sem: band.sem.clone(),
+                        }
+                    })
+                    .collect(),
+                references: vec![
+                    ("success policy".to_string(), pick("success_policy")),
+                    ("failure policy".to_string(), pick("failure_policy")),
+                ],
+            }
+        })
+        .collect()
 }

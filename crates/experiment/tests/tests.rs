@@ -47,8 +47,8 @@ fn quick_run_has_the_stable_keys_and_finite_curves() {
     let summary = Summary {
         domain: "factory".into(),
         model: [
-            ("n_states".to_string(), 512usize),
-            ("nnz".to_string(), 7872),
+            ("n_states".to_string(), 512usize.into()),
+            ("nnz".to_string(), 7872.into()),
         ]
         .into_iter()
         .collect(),

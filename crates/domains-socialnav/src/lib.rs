@@ -1,0 +1,104 @@
+//! # domains-socialnav
+//!
+//! The social-navigation experiment of section 4.3 of Shiarlis, Messias &
+//! Whiteson (AAMAS 2016) on a synthetic stand-in. The paper learned from 47
+//! teleoperated and 59 failed runs of a telepresence robot on a model of
+//! 837,808 states built from private recordings; this crate generates its
+//! data instead (specified in `docs/domain-socialnav.md` of the shared
+//! docs) and builds a full product of similar size, **810,000 states**
+//! (15^2 robot cells x 15^2 person cells x 16 person modes), 9 actions and
+//! exactly 1,401 binary state-action features, on a factored transition
+//! that is never materialised.
+//!
+//! - [`sim`]: the seeded continuous simulator (a holonomic robot, a standing
+//!   or walking person, a 5 m x 5 m arena).
+//! - [`generate`]: the scripted generators of D (expert runs) and F (three
+//!   kinds of failure) with their acceptance rules.
+//! - [`grid`]: the discretisation and the state numbering
+//!   `s = r * n_P + p`.
+//! - [`features`]: the 1,401 features, stored sparse.
+//! - [`model`]: the factored transition counted from D, smoothed and
+//!   capped, as a [`mdp_core::FactoredTransition`].
+//! - [`SocialNav`]: the protocol of section 4.3 as this crate's
+//!   [`experiment::domain::Domain`]: ground truth `w^D*`, `w^F*` by MCE IRL
+//!   on D and on F (cached by configuration), 100 test starts, runs of IRL,
+//!   IRLF and annealed IRLF, the claims of the section judged on paired
+//!   runs, behavioural metrics, and Figures 6-8 as data.
+//!
+//! ```no_run
+//! use domains_socialnav::{build, Settings};
+//! use mdp_core::Dynamics;
+//!
+//! let built = build(&Settings::quick(2016)).unwrap();
+//! assert_eq!(built.transition.n_states(), 9 * 9 * 9 * 9 * 16);
+//! assert_eq!(built.features.n_features(), 1401);
+//! ```
+
+mod domain;
+pub mod features;
+pub mod generate;
+pub mod grid;
+pub mod model;
+pub mod sim;
+
+pub use domain::{
+    behaviour, build, ground_truth, Built, GroundTruth, RolloutStats, Settings, SocialNav,
+};
+
+/// What can go wrong in this domain.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A generated set would have no runs.
+    #[error("the {set} set has no runs")]
+    EmptyData {
+        /// `"D"` or `"F"`.
+        set: &'static str,
+    },
+    /// A scripted run was never accepted.
+    #[error("run {index} ({kind}) was not accepted in {attempts} attempts")]
+    Generation {
+        /// The run's kind.
+        kind: &'static str,
+        /// Its index in the set.
+        index: usize,
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// The counted model is inconsistent.
+    #[error("counted model: {0}")]
+    Model(String),
+    /// A setting is out of range.
+    #[error("setting {name} = {value}: expected {expected}")]
+    Setting {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// An option this domain does not know.
+    #[error("socialnav does not take --{0}")]
+    UnknownOption(String),
+    /// A model error.
+    #[error(transparent)]
+    Mdp(#[from] mdp_core::MdpError),
+    /// A learner error.
+    #[error(transparent)]
+    Learn(#[from] irl_maxent::IrlError),
+    /// A planner error.
+    #[error(transparent)]
+    Plan(#[from] soft_planner::PlannerError),
+    /// A claim could not be evaluated.
+    #[error(transparent)]
+    Claim(#[from] experiment::claims::ClaimError),
+    /// Reading or writing the ground-truth cache.
+    #[error("ground-truth cache {path}: {source}")]
+    Cache {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The I/O or format error.
+        source: std::io::Error,
+    },
+}

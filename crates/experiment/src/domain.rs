@@ -1,0 +1,168 @@
+//! The interface between a domain crate and the reproduction driver.
+//!
+//! A domain crate implements [`Domain`]: given a [`Request`] (preset, run
+//! counts, seed, output folder, domain flags) it runs its protocol and
+//! returns a [`Reproduction`]: the `summary.json` contents, its section of
+//! REPORT.md and its figures as data ([`Figure`]: what to draw, not how).
+//! The driver (`cargo xtask reproduce`) holds a registry of domains, renders
+//! the figures and writes the files; it holds nothing specific to a domain.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::report::Summary;
+
+/// Which protocol a request runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// A small version that runs in about a minute (CI and a first look).
+    Quick,
+    /// The paper's protocol.
+    Full,
+}
+
+/// What the driver asks of a domain.
+#[derive(Clone, Debug)]
+pub struct Request {
+    /// Quick or full.
+    pub preset: Preset,
+    /// Overrides the preset's number of runs.
+    pub runs: Option<usize>,
+    /// Overrides the preset's learner iterations.
+    pub iterations: Option<usize>,
+    /// Master seed.
+    pub seed: u64,
+    /// The domain's output folder (caches may live below it).
+    pub dir: PathBuf,
+    /// Flags the driver does not know, `--name value` as `name -> value`;
+    /// a domain refuses the ones it does not know either.
+    pub options: BTreeMap<String, String>,
+}
+
+/// A curve with its standard-error band.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CurveData {
+    /// Legend label.
+    pub label: String,
+    /// Mean per iteration.
+    pub mean: Vec<f64>,
+    /// Standard error per iteration.
+    pub sem: Vec<f64>,
+}
+
+/// Curves over iterations and horizontal reference lines.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CurvePanel {
+    /// Title.
+    pub title: String,
+    /// Y axis label.
+    pub y_label: String,
+    /// Curves.
+    pub curves: Vec<CurveData>,
+    /// `(label, value)` lines, drawn dashed.
+    pub references: Vec<(String, f64)>,
+}
+
+/// A path in the plane.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PathData {
+    /// Points in order.
+    pub points: Vec<[f64; 2]>,
+    /// Colour index into the driver's palette (one per legend entry).
+    pub series: usize,
+    /// Draw dots that darken with time instead of a line.
+    pub fade_dots: bool,
+}
+
+/// Paths in a rectangular arena with labelled markers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PathPanel {
+    /// Title.
+    pub title: String,
+    /// `[x_min, x_max]`.
+    pub x_range: [f64; 2],
+    /// `[y_min, y_max]`.
+    pub y_range: [f64; 2],
+    /// Paths.
+    pub paths: Vec<PathData>,
+    /// `(label, position)` markers (for example a target).
+    pub markers: Vec<(String, [f64; 2])>,
+}
+
+/// A figure as data.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Figure {
+    /// Value curves, `rows x cols` panels.
+    Curves {
+        /// Panels, row by row.
+        panels: Vec<CurvePanel>,
+        /// Rows of panels.
+        rows: usize,
+        /// Columns of panels.
+        cols: usize,
+    },
+    /// Trajectory plots, `cols` panels per row.
+    Paths {
+        /// Panels, row by row.
+        panels: Vec<PathPanel>,
+        /// Panels per row.
+        cols: usize,
+        /// Legend labels of the series (path colours).
+        legend: Vec<String>,
+    },
+}
+
+/// What a domain's reproduction produced.
+#[derive(Clone, Debug)]
+pub struct Reproduction {
+    /// `summary.json`.
+    pub summary: Summary,
+    /// The domain's section of REPORT.md (also written as its own
+    /// REPORT.md).
+    pub report: String,
+    /// `(file name, figure)`, for example `("fig8.png", ...)`.
+    pub figures: Vec<(String, Figure)>,
+}
+
+/// Progress of a reproduction, phase by phase (the driver shows a bar).
+pub trait Progress: Sync {
+    /// A phase named `name` with `total` steps begins.
+    fn phase(&self, name: &str, total: u64);
+    /// One step of the current phase is done.
+    fn tick(&self);
+    /// The current phase is over.
+    fn finish(&self);
+}
+
+/// Progress that shows nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Silent;
+
+impl Progress for Silent {
+    fn phase(&self, _: &str, _: u64) {}
+    fn tick(&self) {}
+    fn finish(&self) {}
+}
+
+/// The error a domain reports (its own error type, boxed).
+pub type DomainError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A domain's reproduction.
+pub trait Domain: Sync {
+    /// Name on the command line and of the output folder.
+    fn name(&self) -> &'static str;
+    /// One line for the driver's help.
+    fn about(&self) -> &'static str;
+    /// Runs the reproduction.
+    ///
+    /// # Errors
+    /// The domain's own errors (an unknown option, a failed protocol step).
+    fn reproduce(
+        &self,
+        request: &Request,
+        progress: &dyn Progress,
+    ) -> Result<Reproduction, DomainError>;
+}
