@@ -552,10 +552,10 @@ fn claims(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn finite_numbers(v: &serde_json::Value, path: &str) {
+    pub(crate) fn finite_numbers(v: &serde_json::Value, path: &str) {
         match v {
             serde_json::Value::Number(n) => {
                 assert!(n.as_f64().is_some_and(f64::is_finite), "{path}")
@@ -580,7 +580,7 @@ mod tests {
     /// The text with every number printed to three or more decimals
     /// rounded to two, so that a snapshot reviews the format, not the last
     /// digits of a measurement.
-    fn round_numbers(text: &str) -> String {
+    pub(crate) fn round_numbers(text: &str) -> String {
         let mut out = String::with_capacity(text.len());
         let chars: Vec<char> = text.chars().collect();
         let mut i = 0;
@@ -616,7 +616,7 @@ mod tests {
     /// The key structure of a JSON document: objects with their keys,
     /// arrays as their length and the shape of their first element, scalars
     /// as their type.
-    fn json_shape(v: &serde_json::Value, indent: usize, out: &mut String) {
+    pub(crate) fn json_shape(v: &serde_json::Value, indent: usize, out: &mut String) {
         use serde_json::Value;
         let pad = "  ".repeat(indent);
         match v {
@@ -666,7 +666,7 @@ mod tests {
             iterations: Some(4),
             seed: 3,
             out: Some(dir.clone()),
-            variant: Default::default(),
+            raw: Default::default(),
             sampled: None,
             preset: Some("default".into()),
             beta: 1.0,

@@ -50,7 +50,8 @@ commands:
   reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
             [--preset default|authors|both] [--variant canonical|prototype2015] [--sampled N]
             [--beta B]
-                     run the reproduction suite (default: quick, every domain: grid, factory)
+                     run the reproduction suite (default: quick, every domain: grid, factory,
+                     socialnav); --preset: grid; --sampled, --beta: grid and factory; --variant: factory
   bench [--quick] [--models all|both|main|factored] [--repeats N] [--learner-runs N] [--out FILE]
                      paper-scale core benchmark (837,808 states x 9 actions; both = with the
                      uniform-successor model) and the factored navigation-sized model against

@@ -15,7 +15,11 @@
 //! for [`FactoryVariant::Prototype2015`], as the authors' 2015 code did), and
 //! the result is divided by its total.
 //!
-//! Sits on `mdp-core` only (domains are at the top of the stack).
+//! [`Factory`] is the section's reproduction as an
+//! [`experiment::domain::Domain`]: the protocol, the claims judged on paired
+//! runs and Figure 5 as data.
+//!
+//! Sits above `experiment` (domains are at the top of the stack).
 //!
 //! ## Example
 //! ```
@@ -31,6 +35,10 @@
 //! assert_eq!(W_D, [0.1, 0.1, 0.2, 0.2, 0.4]);
 //! # Ok::<(), mdp_core::MdpError>(())
 //! ```
+
+mod reproduction;
+
+pub use reproduction::{claims, Factory, ReproductionError, PAPER_BETA, PAPER_SAMPLED};
 
 use mdp_core::{Features, Mdp, Result, Support, TransitionBuilder};
 use serde::{Deserialize, Serialize};

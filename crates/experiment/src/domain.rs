@@ -156,6 +156,12 @@ pub trait Domain: Sync {
     fn name(&self) -> &'static str;
     /// One line for the driver's help.
     fn about(&self) -> &'static str;
+    /// The options (flags without `--`) it accepts in
+    /// [`Request::options`]; the driver passes each flag only to the
+    /// domains that list it.
+    fn options(&self) -> &'static [&'static str] {
+        &[]
+    }
     /// Runs the reproduction.
     ///
     /// # Errors

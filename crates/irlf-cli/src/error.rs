@@ -32,6 +32,10 @@ pub enum CliError {
     /// As [`CliError::Model`].
     #[error(transparent)]
     Expect(#[from] feature_expect::ExpectError),
+    /// A built-in domain could not be built: exit code 1 (it is not the
+    /// user's input).
+    #[error("building the domain: {0}")]
+    Domain(String),
     /// Writing an output failed: exit code 1 (an unreadable input is
     /// [`CliError::Input`]).
     #[error("i/o error on {path}: {source}")]
@@ -48,9 +52,14 @@ impl CliError {
     /// `2` for bad input or usage, `1` for anything else.
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Io { .. } => 1,
+            CliError::Io { .. } | CliError::Domain(_) => 1,
             _ => 2,
         }
+    }
+
+    /// A [`CliError::Domain`] from a domain crate's error.
+    pub fn domain(e: impl std::fmt::Display) -> Self {
+        CliError::Domain(e.to_string())
     }
 
     /// A [`CliError::Input`] for `path`.

@@ -40,10 +40,13 @@ enum Algo {
     Irlf,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Domain {
     Grid,
     Factory,
+    /// Section 4.3's synthetic stand-in (810,000 states; 104,976 with
+    /// --quick); its ground truth is learned by MCE IRL on the generated runs.
+    Socialnav,
 }
 
 #[derive(Subcommand)]
@@ -123,6 +126,16 @@ enum Command {
         scenario: Option<String>,
         #[arg(long)]
         out: PathBuf,
+        /// socialnav: the quick preset's 9 x 9 grid instead of the full 15 x 15.
+        #[arg(long)]
+        quick: bool,
+        /// socialnav: read and keep the learned ground truth in this folder
+        /// (the reproduction keeps it in results/socialnav/cache).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        /// socialnav: the seed of the generated runs.
+        #[arg(long, default_value_t = 2016)]
+        seed: u64,
     },
 }
 
@@ -421,7 +434,15 @@ fn run(cli: Cli) -> Result<()> {
             domain,
             scenario,
             out,
+            quick,
+            cache,
+            seed,
         } => {
+            if domain != Domain::Socialnav && (quick || cache.is_some()) {
+                return Err(CliError::Usage(
+                    "--quick and --cache apply to the socialnav export only".into(),
+                ));
+            }
             let (m, w_d, w_f, name) = match domain {
                 Domain::Grid => {
                     let name = scenario.unwrap_or_else(|| "contrasting".into());
@@ -448,6 +469,32 @@ fn run(cli: Cli) -> Result<()> {
                         domains_factory::W_D.to_vec(),
                         domains_factory::W_F.to_vec(),
                         "factory".into(),
+                    )
+                }
+                Domain::Socialnav => {
+                    if let Some(s) = scenario.filter(|s| s != "socialnav") {
+                        return Err(CliError::Usage(format!(
+                            "the socialnav domain has one scenario, `socialnav`, not `{s}`"
+                        )));
+                    }
+                    let settings = if quick {
+                        domains_socialnav::Settings::quick(seed)
+                    } else {
+                        domains_socialnav::Settings::full(seed)
+                    };
+                    let built = domains_socialnav::build(&settings).map_err(CliError::domain)?;
+                    let (gt, _) = domains_socialnav::ground_truth(
+                        &built,
+                        cache.as_deref(),
+                        &experiment::domain::Silent,
+                    )
+                    .map_err(CliError::domain)?;
+                    let csr = built.transition.to_csr()?;
+                    (
+                        Mdp::new(csr, built.features)?,
+                        gt.w_d,
+                        gt.w_f,
+                        "socialnav".into(),
                     )
                 }
             };
