@@ -439,6 +439,32 @@ pub fn render(path: &Path, figure: &experiment::domain::Figure) -> Result<()> {
             cols,
             legend,
         } => paths_png(path, panels, *cols, legend),
+        Figure::ErrorBars {
+            title,
+            x_label,
+            y_label,
+            categories,
+            series,
+        } => {
+            let borrowed: Vec<Series<'_>> = series
+                .iter()
+                .map(|(label, points)| Series {
+                    label,
+                    points: points.clone(),
+                })
+                .collect();
+            errorbars_png(path, title, x_label, y_label, categories, &borrowed)
+        }
+        Figure::Heatmaps { maps } => {
+            let borrowed: Vec<Heatmap<'_>> = maps
+                .iter()
+                .map(|(title, values)| Heatmap {
+                    title,
+                    values: values.clone(),
+                })
+                .collect();
+            heatmaps_png(path, &borrowed)
+        }
     }
 }
 

@@ -10,7 +10,6 @@
 
 mod bench;
 mod figures;
-mod grid;
 mod reproduce;
 mod tidy;
 

@@ -253,6 +253,7 @@ impl Factory {
             summary,
             report,
             figures,
+            folder: None,
         })
     }
 }
@@ -378,7 +379,7 @@ impl Domain for Factory {
         &self,
         request: &Request,
         progress: &dyn Progress,
-    ) -> Result<Reproduction, DomainError> {
-        Ok(self.run(request, progress)?)
+    ) -> Result<Vec<Reproduction>, DomainError> {
+        Ok(vec![self.run(request, progress)?])
     }
 }

@@ -20,7 +20,10 @@ fn request(options: &[(&str, &str)]) -> Request {
 
 #[test]
 fn a_small_run_has_both_readings_their_six_claims_each_and_figure_5() {
-    let out = Factory.reproduce(&request(&[]), &Silent).unwrap();
+    let mut parts = Factory.reproduce(&request(&[]), &Silent).unwrap();
+    assert_eq!(parts.len(), 1);
+    let out = parts.remove(0);
+    assert_eq!(out.folder, None);
     let claims = out.summary.extra["claims"].as_array().unwrap();
     assert_eq!(claims.len(), 12);
     for (i, c) in claims.iter().enumerate() {
@@ -75,7 +78,8 @@ fn options_are_parsed_and_checked() {
             ]),
             &Silent,
         )
-        .unwrap();
+        .unwrap()
+        .remove(0);
     assert_eq!(out.summary.notes["variant"], "Prototype2015");
     // A given sampling or temperature runs that reading only.
     assert_eq!(out.summary.scenarios.len(), 1);

@@ -16,6 +16,10 @@
 //!   `|y_r - y_t|`, `|x_r - x_o|`, `|y_r - y_o|`, in that order.
 //! - Ground truth: [`weights`] for `reach_avoid`, `collide`, `reach` and
 //!   `collide_reach`; the three [`SCENARIOS`] pair them as (D, F).
+//! - [`GridDomain`]: the section's reproduction as an
+//!   [`experiment::domain::Domain`] (both [`Preset`]s, Figure 3's sweep over
+//!   D's initial states, Figure 4's reward maps, the claims judged on paired
+//!   runs, Figures 2-4 as data).
 //!
 //! ## Example
 //! ```
@@ -29,6 +33,10 @@
 //! assert_eq!(g.decode(next), State { robot: (4, 0), obstacle: (0, 2), motion: 1 });
 //! # Ok::<(), mdp_core::MdpError>(())
 //! ```
+
+mod reproduction;
+
+pub use reproduction::{protocol, GridDomain, GridError, Preset};
 
 use mdp_core::{Features, Mdp, MdpError, Result, Support, TransitionBuilder};
 use serde::{Deserialize, Serialize};

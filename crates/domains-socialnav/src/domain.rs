@@ -987,6 +987,7 @@ impl SocialNav {
             summary,
             report,
             figures,
+            folder: None,
         })
     }
 }
@@ -1008,7 +1009,7 @@ impl Domain for SocialNav {
         &self,
         request: &Request,
         progress: &dyn Progress,
-    ) -> Result<Reproduction, DomainError> {
+    ) -> Result<Vec<Reproduction>, DomainError> {
         if let Some(k) = request.options.keys().next() {
             return Err(Box::new(Error::UnknownOption(k.clone())));
         }
@@ -1019,6 +1020,6 @@ impl Domain for SocialNav {
         if let Some(i) = request.iterations {
             s.iterations = i;
         }
-        Ok(self.run(&s, &request.dir, progress)?)
+        Ok(vec![self.run(&s, &request.dir, progress)?])
     }
 }

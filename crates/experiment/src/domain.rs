@@ -104,6 +104,25 @@ pub enum Figure {
         /// Columns of panels.
         cols: usize,
     },
+    /// Points with error bars over categories, one series per learner.
+    ErrorBars {
+        /// Title.
+        title: String,
+        /// X axis label.
+        x_label: String,
+        /// Y axis label.
+        y_label: String,
+        /// The categories along x.
+        categories: Vec<String>,
+        /// `(legend label, (mean, sem) per category)`.
+        series: Vec<(String, Vec<(f64, f64)>)>,
+    },
+    /// Heatmaps side by side: `(title, values[y][x])`, `y = 0` at the
+    /// bottom, the value written in each cell.
+    Heatmaps {
+        /// The maps.
+        maps: Vec<(String, Vec<Vec<f64>>)>,
+    },
     /// Trajectory plots, `cols` panels per row.
     Paths {
         /// Panels, row by row.
@@ -125,6 +144,9 @@ pub struct Reproduction {
     pub report: String,
     /// `(file name, figure)`, for example `("fig8.png", ...)`.
     pub figures: Vec<(String, Figure)>,
+    /// The subfolder of the domain's folder these files go to (`None`: the
+    /// folder itself), for a domain that reproduces several presets.
+    pub folder: Option<String>,
 }
 
 /// Progress of a reproduction, phase by phase (the driver shows a bar).
@@ -162,7 +184,8 @@ pub trait Domain: Sync {
     fn options(&self) -> &'static [&'static str] {
         &[]
     }
-    /// Runs the reproduction.
+    /// Runs the reproduction: one [`Reproduction`] per part (most domains
+    /// have one; each part names its folder).
     ///
     /// # Errors
     /// The domain's own errors (an unknown option, a failed protocol step).
@@ -170,5 +193,5 @@ pub trait Domain: Sync {
         &self,
         request: &Request,
         progress: &dyn Progress,
-    ) -> Result<Reproduction, DomainError>;
+    ) -> Result<Vec<Reproduction>, DomainError>;
 }

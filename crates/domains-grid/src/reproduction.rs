@@ -1,24 +1,59 @@
-//! Section 4.1: the simulated navigation gridworld, Figures 2, 3 and 4.
+//! Section 4.1's reproduction as a [`Domain`]: both presets (the paper's
+//! exact finite-horizon planner and the authors' code's discounted
+//! stationary settings), Figure 3's sweep over the number of D's initial
+//! states, Figure 4's reward maps, the section's claims judged on paired
+//! runs, and Figures 2-4 as data.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
-use anyhow::{Context, Result};
-use domains_grid::{weights, Grid, HORIZON, SCENARIOS};
 use experiment::claims::{
-    evaluate, judge, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
+    evaluate, judge, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent,
+    Statistic,
+};
+use experiment::domain::{
+    Domain, DomainError, Figure, Preset as RunPreset, Progress, Reproduction, Request,
 };
 use experiment::{
-    run_scenario, write_outputs, Model, Protocol, Scenario, ScenarioResult, Stat, Summary, LEARNERS,
+    claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
+    Scenario, ScenarioResult, Stat, Summary, LEARNERS,
 };
 use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
 use serde_json::json;
 use soft_planner::PlanSpec;
 
-use crate::figures::{curves_png, errorbars_png, heatmaps_png, Heatmap, Series};
-use crate::reproduce::{model_info, progress, value_panel, Options};
-use experiment::{claims_section, finals_table, settings_line};
+use crate::{weights, Grid, HORIZON, SCENARIOS};
+
+/// What can go wrong in the gridworld's reproduction.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// An option with a value this domain does not accept.
+    #[error("grid: --{name} {value}: expected {expected}")]
+    Option {
+        /// The option.
+        name: String,
+        /// Its value.
+        value: String,
+        /// What it accepts.
+        expected: &'static str,
+    },
+    /// An option this domain does not know.
+    #[error("grid does not take --{0}")]
+    UnknownOption(String),
+    /// A model error.
+    #[error(transparent)]
+    Mdp(#[from] mdp_core::MdpError),
+    /// A protocol error.
+    #[error(transparent)]
+    Learn(#[from] irl_maxent::IrlError),
+    /// A claim could not be evaluated.
+    #[error(transparent)]
+    Claim(#[from] ClaimError),
+    /// The summary could not be serialised.
+    #[error("grid summary: {0}")]
+    Json(#[from] serde_json::Error),
+}
 
 /// Numbers of D's initial states in Figure 3.
 const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
@@ -34,7 +69,10 @@ pub enum Preset {
     Authors,
 }
 
-fn protocol(opts: &Options, preset: Preset) -> Protocol {
+/// The protocol of a preset: 4 runs x 30 iterations (full: 20 x 60), 5 + 5
+/// training and 100 test states, the authors' step and `lambda` settings.
+pub fn protocol(request: &Request, preset: Preset, sampled: Option<usize>, beta: f64) -> Protocol {
+    let full = request.preset == RunPreset::Full;
     let (plan, expert_plan) = match preset {
         Preset::Default => (
             PlanSpec::time_indexed(HORIZON),
@@ -46,12 +84,12 @@ fn protocol(opts: &Options, preset: Preset) -> Protocol {
         ),
     };
     Protocol {
-        runs: opts.runs.unwrap_or(if opts.full { 20 } else { 4 }),
-        iterations: opts.iterations.unwrap_or(if opts.full { 60 } else { 30 }),
+        runs: request.runs.unwrap_or(if full { 20 } else { 4 }),
+        iterations: request.iterations.unwrap_or(if full { 60 } else { 30 }),
         n_train_d: 5,
         n_train_f: 5,
         n_test: 100,
-        seed: opts.seed,
+        seed: request.seed,
         // The authors' step; both presets use it (not tuned).
         learning_rate: Protocol::AUTHORS_LEARNING_RATE,
         initial_weights: InitialWeights::Zeros,
@@ -59,41 +97,21 @@ fn protocol(opts: &Options, preset: Preset) -> Protocol {
         lambda_annealed: Protocol::AUTHORS_LAMBDA_ANNEALED,
         plan,
         expert_plan,
-        sampled_trajectories: opts.sampled,
-        expert_beta: opts.beta,
+        sampled_trajectories: sampled,
+        expert_beta: beta,
     }
-}
-
-pub fn run(opts: &Options, dir: &Path) -> Result<String> {
-    let presets: Vec<Preset> = match opts.preset.as_deref() {
-        None | Some("both") => vec![Preset::Default, Preset::Authors],
-        Some("default") => vec![Preset::Default],
-        Some("authors") => vec![Preset::Authors],
-        Some(p) => anyhow::bail!("--preset {p}: expected default, authors or both"),
-    };
-    let grid = Grid::default();
-    let mdp = grid.build()?;
-    let mut out = String::new();
-    for preset in presets {
-        let d = if preset == Preset::Default && opts.preset.as_deref() != Some("authors") {
-            dir.to_path_buf()
-        } else {
-            dir.join("authors")
-        };
-        out.push_str(&run_preset(opts, &d, &grid, &mdp, preset)?);
-        out.push('\n');
-    }
-    Ok(out)
 }
 
 fn run_preset(
-    opts: &Options,
-    dir: &Path,
+    request: &Request,
+    folder: Option<String>,
     grid: &Grid,
     mdp: &Mdp,
     preset: Preset,
-) -> Result<String> {
-    let protocol = protocol(opts, preset);
+    (sampled, beta): (Option<usize>, f64),
+    progress: &dyn Progress,
+) -> Result<Reproduction, GridError> {
+    let protocol = protocol(request, preset, sampled, beta);
     let mut results = BTreeMap::new();
     for (name, d, f) in SCENARIOS {
         let scenario = Scenario {
@@ -101,10 +119,9 @@ fn run_preset(
             w_d: weights(d, grid.size)?,
             w_f: weights(f, grid.size)?,
         };
-        let bar = progress(protocol.runs as u64, &format!("grid {preset:?} {name}"));
-        let r = run_scenario(Model::of(mdp), &scenario, &protocol, &|| bar.inc(1))
-            .with_context(|| format!("grid scenario {name}"))?;
-        bar.finish_and_clear();
+        progress.phase(&format!("grid {preset:?} {name}"), protocol.runs as u64);
+        let r = run_scenario(Model::of(mdp), &scenario, &protocol, &|| progress.tick())?;
+        progress.finish();
         results.insert(name.to_string(), r);
     }
 
@@ -123,12 +140,12 @@ fn run_preset(
             runs: fig3_runs,
             ..protocol.clone()
         };
-        let bar = progress(
-            p.runs as u64,
+        progress.phase(
             &format!("grid {preset:?} fig3 |D starts| = {n_d}"),
+            p.runs as u64,
         );
-        let r = run_scenario(Model::of(mdp), &contrasting, &p, &|| bar.inc(1))?;
-        bar.finish_and_clear();
+        let r = run_scenario(Model::of(mdp), &contrasting, &p, &|| progress.tick())?;
+        progress.finish();
         let expert = r.reference["success_policy"].v_d_test;
         let gaps: BTreeMap<String, Stat> = LEARNERS
             .iter()
@@ -165,7 +182,7 @@ fn run_preset(
             .map(|y| {
                 (0..grid.size)
                     .map(|x| {
-                        let s = grid.encode(domains_grid::State {
+                        let s = grid.encode(crate::State {
                             robot: (x, y),
                             obstacle: (2, 2),
                             motion: 0,
@@ -212,7 +229,6 @@ fn run_preset(
         })
         .collect();
 
-    std::fs::create_dir_all(dir)?;
     let mut extra = BTreeMap::new();
     extra.insert(
         "fig3".to_string(),
@@ -239,7 +255,12 @@ fn run_preset(
     notes.insert("preset".to_string(), format!("{preset:?}"));
     notes.insert(
         "mode".to_string(),
-        if opts.full { "full" } else { "quick" }.to_string(),
+        if request.preset == RunPreset::Full {
+            "full"
+        } else {
+            "quick"
+        }
+        .to_string(),
     );
     notes.insert(
         "planner".to_string(),
@@ -252,53 +273,70 @@ fn run_preset(
     extra.insert("claims".to_string(), serde_json::to_value(&claims)?);
     let summary = Summary {
         domain: "grid".into(),
-        model: model_info(mdp),
+        model: [
+            ("n_states", mdp.n_states()),
+            ("n_actions", mdp.n_actions()),
+            ("n_features", mdp.features().n_features()),
+            ("nnz", mdp.transition().nnz()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v.into()))
+        .collect(),
         scenarios: results.clone(),
         notes,
         extra,
     };
-    write_outputs(dir, &summary)?;
 
-    // Figures.
+    // Figures, as data.
     let labels = [
         ("irl", "IRL"),
         ("irlf", "IRLF"),
         ("irlf_annealed", "IRLF (annealed)"),
     ];
     let mut panels = Vec::new();
-    for failure in [false, true] {
+    for k in 0..2 {
         for (name, _, _) in SCENARIOS {
-            panels.push(value_panel(name, &results[name], failure));
+            panels.push(value_panels(name, &results[name]).swap_remove(k));
         }
     }
-    curves_png(&dir.join("fig2.png"), &panels, 2, 3)?;
-    let x_labels: Vec<String> = FIG3_SIZES.iter().map(|n| n.to_string()).collect();
-    let series: Vec<Series<'_>> = labels
-        .iter()
-        .map(|(k, label)| Series {
-            label,
-            points: FIG3_SIZES
-                .iter()
-                .map(|n| (fig3[n][*k].mean, fig3[n][*k].sem))
-                .collect(),
-        })
-        .collect();
-    errorbars_png(
-        &dir.join("fig3.png"),
-        "contrasting: expert value minus learner's V_D,test",
-        "initial states for D",
-        "w_D* . mu~D_test - V_D,test",
-        &x_labels,
-        &series,
-    )?;
-    let heat: Vec<Heatmap<'_>> = maps
-        .iter()
-        .map(|(t, m)| Heatmap {
-            title: t,
-            values: m.clone(),
-        })
-        .collect();
-    heatmaps_png(&dir.join("fig4.png"), &heat)?;
+    let fig3_figure = Figure::ErrorBars {
+        title: "contrasting: expert value minus learner's V_D,test".into(),
+        x_label: "initial states for D".into(),
+        y_label: "w_D* . mu~D_test - V_D,test".into(),
+        categories: FIG3_SIZES.iter().map(|n| n.to_string()).collect(),
+        series: labels
+            .iter()
+            .map(|(k, label)| {
+                (
+                    label.to_string(),
+                    FIG3_SIZES
+                        .iter()
+                        .map(|n| (fig3[n][*k].mean, fig3[n][*k].sem))
+                        .collect(),
+                )
+            })
+            .collect(),
+    };
+    let figures = vec![
+        (
+            "fig2.png".to_string(),
+            Figure::Curves {
+                panels,
+                rows: 2,
+                cols: 3,
+            },
+        ),
+        ("fig3.png".to_string(), fig3_figure),
+        (
+            "fig4.png".to_string(),
+            Figure::Heatmaps {
+                maps: maps
+                    .iter()
+                    .map(|(t, m)| (t.to_string(), m.clone()))
+                    .collect(),
+            },
+        ),
+    ];
 
     // Claims.
     let mut section = claims_section(
@@ -324,8 +362,12 @@ fn run_preset(
             Preset::Authors => "grid/authors/",
         }
     ));
-    mdp_core::write_atomic(&dir.join("REPORT.md"), section.as_bytes())?;
-    Ok(section)
+    Ok(Reproduction {
+        summary,
+        report: section,
+        figures,
+        folder,
+    })
 }
 
 /// The claims of section 4.1, each judged on the paired runs.
@@ -334,7 +376,7 @@ fn claims(
     fig3: &BTreeMap<usize, ScenarioResult>,
     run_dips: &[f64],
     dips: &[f64],
-) -> Result<Vec<ClaimResult>> {
+) -> Result<Vec<ClaimResult>, ClaimError> {
     use Learner::{Irl, Irlf, IrlfAnnealed};
     let irl = Opponent::Learner(Irl);
     let mut out = Vec::new();
@@ -347,7 +389,7 @@ fn claims(
                      b: Opponent,
                      direction: Direction,
                      r: &ScenarioResult|
-     -> Result<()> {
+     -> Result<(), ClaimError> {
         let spec = ClaimSpec {
             source: source.into(),
             statement: statement.into(),
@@ -551,176 +593,88 @@ fn claims(
     Ok(out)
 }
 
-#[cfg(test)]
-pub(crate) mod tests {
-    use super::*;
+/// The gridworld domain of section 4.1 (Figures 2-4).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GridDomain;
 
-    pub(crate) fn finite_numbers(v: &serde_json::Value, path: &str) {
-        match v {
-            serde_json::Value::Number(n) => {
-                assert!(n.as_f64().is_some_and(f64::is_finite), "{path}")
-            }
-            serde_json::Value::Array(a) => a
-                .iter()
-                .enumerate()
-                .for_each(|(i, x)| finite_numbers(x, &format!("{path}[{i}]"))),
-            serde_json::Value::Object(o) => o
-                .iter()
-                .for_each(|(k, x)| finite_numbers(x, &format!("{path}.{k}"))),
-            // serde_json writes NaN and infinities as null: only the one
-            // optional setting may be null.
-            serde_json::Value::Null => assert!(
-                path.ends_with("sampled_trajectories"),
-                "null (non-finite?) at {path}"
-            ),
-            _ => {}
-        }
+impl Domain for GridDomain {
+    fn name(&self) -> &'static str {
+        "grid"
     }
 
-    /// The text with every number printed to three or more decimals
-    /// rounded to two, so that a snapshot reviews the format, not the last
-    /// digits of a measurement.
-    pub(crate) fn round_numbers(text: &str) -> String {
-        let mut out = String::with_capacity(text.len());
-        let chars: Vec<char> = text.chars().collect();
-        let mut i = 0;
-        while i < chars.len() {
-            let start = i;
-            while i < chars.len() && chars[i].is_ascii_digit() {
-                i += 1;
-            }
-            if i > start && i + 1 < chars.len() && chars[i] == '.' && chars[i + 1].is_ascii_digit()
-            {
-                let mut j = i + 1;
-                while j < chars.len() && chars[j].is_ascii_digit() {
-                    j += 1;
-                }
-                let token: String = chars[start..j].iter().collect();
-                if j - i > 3 {
-                    let x: f64 = token.parse().expect("digits.digits");
-                    out.push_str(&format!("{x:.2}"));
-                } else {
-                    out.push_str(&token);
-                }
-                i = j;
-            } else if i > start {
-                out.extend(&chars[start..i]);
-            } else {
-                out.push(chars[i]);
-                i += 1;
-            }
-        }
-        out
+    fn about(&self) -> &'static str {
+        "section 4.1, Figures 2-4: the simulated navigation gridworld, 3,125 states, three scenarios"
     }
 
-    /// The key structure of a JSON document: objects with their keys,
-    /// arrays as their length and the shape of their first element, scalars
-    /// as their type.
-    pub(crate) fn json_shape(v: &serde_json::Value, indent: usize, out: &mut String) {
-        use serde_json::Value;
-        let pad = "  ".repeat(indent);
-        match v {
-            Value::Object(o) => {
-                for (k, x) in o {
-                    match x {
-                        Value::Object(_) => {
-                            out.push_str(&format!("{pad}{k}:\n"));
-                            json_shape(x, indent + 1, out);
-                        }
-                        _ => {
-                            out.push_str(&format!("{pad}{k}: "));
-                            json_shape(x, indent + 1, out);
-                        }
-                    }
-                }
-            }
-            Value::Array(a) => {
-                out.push_str(&format!("[{} x ", a.len()));
-                match a.first() {
-                    Some(Value::Object(_)) => {
-                        out.push_str("object]\n");
-                        json_shape(&a[0], indent + 1, out);
-                    }
-                    Some(first) => {
-                        let mut inner = String::new();
-                        json_shape(first, indent + 1, &mut inner);
-                        out.push_str(inner.trim_end());
-                        out.push_str("]\n");
-                    }
-                    None => out.push_str("nothing]\n"),
-                }
-            }
-            Value::Number(_) => out.push_str("number\n"),
-            Value::String(_) => out.push_str("string\n"),
-            Value::Bool(_) => out.push_str("bool\n"),
-            Value::Null => out.push_str("null\n"),
-        }
+    fn options(&self) -> &'static [&'static str] {
+        &["preset", "sampled", "beta"]
     }
 
-    #[test]
-    fn quick_driver_writes_the_stable_keys_and_files() {
-        let dir = std::env::temp_dir().join(format!("grid-driver-{}", std::process::id()));
-        let opts = Options {
-            full: false,
-            runs: Some(2),
-            iterations: Some(4),
-            seed: 3,
-            out: Some(dir.clone()),
-            raw: Default::default(),
-            sampled: None,
-            preset: Some("default".into()),
-            beta: 1.0,
+    fn reproduce(
+        &self,
+        request: &Request,
+        progress: &dyn Progress,
+    ) -> Result<Vec<Reproduction>, DomainError> {
+        Ok(reproduce(request, progress)?)
+    }
+}
+
+fn reproduce(request: &Request, progress: &dyn Progress) -> Result<Vec<Reproduction>, GridError> {
+    let mut which = "both".to_string();
+    let mut sampled = None;
+    let mut beta = 1.0;
+    for (name, value) in &request.options {
+        let bad = |expected| GridError::Option {
+            name: name.clone(),
+            value: value.clone(),
+            expected,
         };
-        let report = run(&opts, &dir).unwrap();
-        assert!(report.contains("| 4.1, Fig. 3 |"));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-                .unwrap();
-        assert_eq!(v["model"]["n_states"], 3125);
-        assert_eq!(v["model"]["n_actions"], 5);
-        assert_eq!(v["model"]["n_features"], 20);
-        assert_eq!(v["model"]["nnz"], 15625);
-        for (name, _, _) in SCENARIOS {
-            let s = &v["scenarios"][name];
-            assert_eq!(s["config"]["horizon"], 15);
-            assert_eq!(s["config"]["test_states"].as_array().unwrap().len(), 100);
-            let runs = s["config"]["runs"].as_array().unwrap();
-            assert_eq!(runs.len(), 2);
-            assert!(runs
-                .iter()
-                .all(|r| r["train_states_d"].as_array().unwrap().len() == 5
-                    && r["train_states_f"].as_array().unwrap().len() == 5));
-            for p in ["success_policy", "failure_policy"] {
-                for m in ["v_d_test", "v_f_test"] {
-                    assert!(s["reference"][p][m].is_number());
+        match name.as_str() {
+            "preset" => {
+                if !["default", "authors", "both"].contains(&value.as_str()) {
+                    return Err(bad("default, authors or both"));
                 }
+                which = value.clone();
             }
-            for l in LEARNERS {
-                for m in ["v_d_test", "v_f_test"] {
-                    for k in ["mean", "sem"] {
-                        assert_eq!(
-                            s["learners"][l][m][k].as_array().unwrap().len(),
-                            4,
-                            "{name}.{l}.{m}.{k}"
-                        );
-                        assert!(s["learners"][l]["final"][m][k].is_number());
-                    }
-                }
+            "sampled" => {
+                sampled = Some(
+                    value
+                        .parse::<usize>()
+                        .ok()
+                        .filter(|&n| n > 0)
+                        .ok_or_else(|| bad("a number of trajectories >= 1"))?,
+                )
             }
+            "beta" => {
+                beta = value
+                    .parse::<f64>()
+                    .map_err(|_| bad("a finite inverse temperature > 0"))?
+            }
+            other => return Err(GridError::UnknownOption(other.to_string())),
         }
-        // The formats, as reviewed snapshots.
-        insta::assert_snapshot!("grid_report", round_numbers(&report));
-        let mut shape = String::new();
-        json_shape(&v, 0, &mut shape);
-        insta::assert_snapshot!("grid_summary_shape", shape);
-        assert_eq!(v["fig3"]["gap"].as_object().unwrap().len(), 4);
-        assert_eq!(v["fig4"]["maps"].as_array().unwrap().len(), 4);
-        finite_numbers(&v, "summary");
-        let csv = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
-        assert_eq!(csv.lines().count(), 1 + 3 * 3 * 2 * 4);
-        for f in ["fig2.png", "fig3.png", "fig4.png", "REPORT.md"] {
-            assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 0, "{f}");
-        }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
+    let presets: Vec<Preset> = match which.as_str() {
+        "default" => vec![Preset::Default],
+        "authors" => vec![Preset::Authors],
+        _ => vec![Preset::Default, Preset::Authors],
+    };
+    let grid = Grid::default();
+    let mdp = grid.build()?;
+    presets
+        .into_iter()
+        .map(|preset| {
+            // The default preset writes the domain's folder itself, the
+            // authors' preset its `authors/` subfolder.
+            let folder = (preset == Preset::Authors).then(|| "authors".to_string());
+            run_preset(
+                request,
+                folder,
+                &grid,
+                &mdp,
+                preset,
+                (sampled, beta),
+                progress,
+            )
+        })
+        .collect()
 }
