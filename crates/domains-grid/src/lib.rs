@@ -175,15 +175,52 @@ impl Grid {
     }
 }
 
+/// The ground-truth rewards of the three scenarios.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reward {
+    /// Reach the target, avoid the obstacle.
+    ReachAvoid,
+    /// Collide with the obstacle.
+    Collide,
+    /// Reach the target.
+    Reach,
+    /// Collide with the obstacle and reach the target.
+    CollideReach,
+}
+
+impl std::str::FromStr for Reward {
+    type Err = UnknownReward;
+
+    fn from_str(name: &str) -> std::result::Result<Self, UnknownReward> {
+        Ok(match name {
+            "reach_avoid" => Reward::ReachAvoid,
+            "collide" => Reward::Collide,
+            "reach" => Reward::Reach,
+            "collide_reach" => Reward::CollideReach,
+            _ => {
+                return Err(UnknownReward {
+                    name: name.to_string(),
+                })
+            }
+        })
+    }
+}
+
+/// A reward name that is not one of the gridworld's.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown gridworld reward `{name}` (known: reach_avoid, collide, reach, collide_reach)")]
+pub struct UnknownReward {
+    /// The name given.
+    pub name: String,
+}
+
 /// The ground-truth weight vectors used by the authors, for a grid of `size`
 /// (every feature -7 except the ones listed): `reach_avoid` (f0 = f5 = 0,
 /// f10 = f15 = -10), `collide` (f10 = f15 = +1, f11 = f16 = 0), `reach`
 /// (f0 = f5 = -3), `collide_reach` (f10 = f15 = -1, f11 = f16 = -7,
 /// f0 = f5 = +1). Indices are for `size = 5`; in general `f(n k + i)`.
-///
-/// # Errors
-/// [`MdpError::Empty`] for an unknown name (it names the reward).
-pub fn weights(name: &str, size: usize) -> Result<Vec<f64>> {
+pub fn reward_weights(reward: Reward, size: usize) -> Vec<f64> {
     let n = size;
     let mut w = vec![-7.0; 4 * n];
     let set = |w: &mut Vec<f64>, pairs: &[(usize, f64)]| {
@@ -191,12 +228,12 @@ pub fn weights(name: &str, size: usize) -> Result<Vec<f64>> {
             w[k] = v;
         }
     };
-    match name {
-        "reach_avoid" => set(
+    match reward {
+        Reward::ReachAvoid => set(
             &mut w,
             &[(0, 0.0), (n, 0.0), (2 * n, -10.0), (3 * n, -10.0)],
         ),
-        "collide" => set(
+        Reward::Collide => set(
             &mut w,
             &[
                 (2 * n, 1.0),
@@ -205,8 +242,8 @@ pub fn weights(name: &str, size: usize) -> Result<Vec<f64>> {
                 (3 * n + 1, 0.0),
             ],
         ),
-        "reach" => set(&mut w, &[(0, -3.0), (n, -3.0)]),
-        "collide_reach" => set(
+        Reward::Reach => set(&mut w, &[(0, -3.0), (n, -3.0)]),
+        Reward::CollideReach => set(
             &mut w,
             &[
                 (2 * n, -1.0),
@@ -217,13 +254,17 @@ pub fn weights(name: &str, size: usize) -> Result<Vec<f64>> {
                 (n, 1.0),
             ],
         ),
-        _ => {
-            return Err(MdpError::Empty {
-                what: "known reward (reach_avoid, collide, reach, collide_reach)",
-            })
-        }
     }
-    Ok(w)
+    w
+}
+
+/// The weights of the reward named `name` (see [`Reward`]) for a grid of
+/// `size`.
+///
+/// # Errors
+/// [`UnknownReward`] for a name that is not one of [`Reward`]'s.
+pub fn weights(name: &str, size: usize) -> std::result::Result<Vec<f64>, UnknownReward> {
+    Ok(reward_weights(name.parse()?, size))
 }
 
 /// The three scenarios as `(name, D reward, F reward)`.

@@ -44,6 +44,9 @@ pub enum GridError {
     /// A model error.
     #[error(transparent)]
     Mdp(#[from] mdp_core::MdpError),
+    /// A scenario names a reward that does not exist.
+    #[error(transparent)]
+    Reward(#[from] crate::UnknownReward),
     /// A protocol error.
     #[error(transparent)]
     Learn(#[from] irl_maxent::IrlError),
@@ -64,8 +67,12 @@ const FIG3_SIZES: [usize; 4] = [5, 50, 200, 2000];
 pub enum Preset {
     /// Exact time-indexed undiscounted policies for experts and learners.
     Default,
-    /// Stationary policies from 15 discounted sweeps; gamma 0.9 for the
-    /// experts, 0.95 for the learners.
+    /// The authors' code's planner only: stationary policies from 15
+    /// discounted sweeps, gamma 0.9 for the experts, 0.95 for the learners.
+    /// Everything else is this project's protocol, not the authors' code:
+    /// the paper's eq. (38) sign for `w^F`, 5 + 5 training starts, and the
+    /// annealing schedule's first `lambda` of 5.0 (their code starts at 4.8).
+    /// It isolates the planner's effect on the claims.
     Authors,
 }
 
@@ -266,7 +273,7 @@ fn run_preset(
         "planner".to_string(),
         match preset {
             Preset::Default => "exact finite-horizon time-indexed soft policies, h = 15, undiscounted, experts and learners".to_string(),
-            Preset::Authors => "stationary soft policies from 15 discounted sweeps applied at every step; gamma 0.9 for the experts (and their expectations), 0.95 for the learners".to_string(),
+            Preset::Authors => "the authors' code's planner only: stationary soft policies from 15 discounted sweeps applied at every step; gamma 0.9 for the experts (and their expectations), 0.95 for the learners; eq. 38's sign, the start counts and the first lambda (5.0, theirs 4.8) are this project's".to_string(),
         },
     );
     let claims = claims(&results, &fig3_results, &run_dips, &dips)?;
@@ -353,6 +360,9 @@ fn run_preset(
         &claims,
     );
     section.push_str(&settings_line(&protocol));
+    if preset == Preset::Authors {
+        section.push_str("The `authors` preset takes only the planner from the authors' code (stationary policies, gamma 0.9 for the experts and 0.95 for the learners); the sign of eq. 38, the start counts and the first lambda (5.0; their code: 4.8) are this project's, so it isolates the planner's effect.\n");
+    }
     section.push_str("IRLF's closed-form w^F (eq. 38) is a saddle-point step, so its curves oscillate; the total variation below measures it.\n");
     section.push_str(&finals_table(&results));
     section.push_str(&format!(

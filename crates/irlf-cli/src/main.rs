@@ -453,8 +453,8 @@ fn run(cli: Cli) -> Result<()> {
                     let g = domains_grid::Grid::default();
                     (
                         g.build()?,
-                        domains_grid::weights(d, g.size)?,
-                        domains_grid::weights(f, g.size)?,
+                        domains_grid::weights(d, g.size).map_err(CliError::domain)?,
+                        domains_grid::weights(f, g.size).map_err(CliError::domain)?,
                         name,
                     )
                 }
