@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use experiment::claims::{
     evaluate, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
-use experiment::domain::{Domain, DomainError, Figure, Preset, Progress, Reproduction, Request};
+use experiment::domain::{
+    BadOption, Domain, DomainError, Figure, Preset, Progress, Reproduction, Request,
+};
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
     Scenario, ScenarioResult, Summary, LEARNERS,
@@ -21,15 +23,8 @@ use crate::{build, Defaults, FactoryVariant, W_D, W_F};
 #[non_exhaustive]
 pub enum ReproductionError {
     /// An option with a value this domain does not accept.
-    #[error("factory: --{name} {value}: expected {expected}")]
-    Option {
-        /// The option.
-        name: String,
-        /// Its value.
-        value: String,
-        /// What it accepts.
-        expected: &'static str,
-    },
+    #[error("factory: {0}")]
+    Option(#[from] BadOption),
     /// An option this domain does not know.
     #[error("factory does not take --{0}")]
     UnknownOption(String),
@@ -97,36 +92,25 @@ impl Factory {
         progress: &dyn Progress,
     ) -> Result<Reproduction, ReproductionError> {
         let mut variant = FactoryVariant::Canonical;
-        let mut sampled = None;
-        let mut beta = 1.0;
+        let experts = request.expert_options()?;
+        let (sampled, beta) = (experts.sampled, experts.beta.unwrap_or(1.0));
         for (name, value) in &request.options {
-            let bad = |expected| ReproductionError::Option {
-                name: name.clone(),
-                value: value.clone(),
-                expected,
-            };
             match name.as_str() {
                 "variant" => {
                     variant = match value.as_str() {
                         "canonical" => FactoryVariant::Canonical,
                         "prototype2015" => FactoryVariant::Prototype2015,
-                        _ => return Err(bad("canonical or prototype2015")),
+                        _ => {
+                            return Err(BadOption {
+                                name: name.clone(),
+                                value: value.clone(),
+                                expected: "canonical or prototype2015",
+                            }
+                            .into())
+                        }
                     }
                 }
-                "sampled" => {
-                    sampled = Some(
-                        value
-                            .parse::<usize>()
-                            .ok()
-                            .filter(|&n| n > 0)
-                            .ok_or_else(|| bad("a number of trajectories >= 1"))?,
-                    )
-                }
-                "beta" => {
-                    beta = value
-                        .parse::<f64>()
-                        .map_err(|_| bad("a finite inverse temperature > 0"))?
-                }
+                "sampled" | "beta" => {}
                 other => return Err(ReproductionError::UnknownOption(other.to_string())),
             }
         }

@@ -11,7 +11,7 @@ use experiment::claims::{
     Statistic,
 };
 use experiment::domain::{
-    Domain, DomainError, Figure, Preset as RunPreset, Progress, Reproduction, Request,
+    BadOption, Domain, DomainError, Figure, Preset as RunPreset, Progress, Reproduction, Request,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -29,15 +29,8 @@ use crate::{weights, Grid, HORIZON, SCENARIOS};
 #[non_exhaustive]
 pub enum GridError {
     /// An option with a value this domain does not accept.
-    #[error("grid: --{name} {value}: expected {expected}")]
-    Option {
-        /// The option.
-        name: String,
-        /// Its value.
-        value: String,
-        /// What it accepts.
-        expected: &'static str,
-    },
+    #[error("grid: {0}")]
+    Option(#[from] BadOption),
     /// An option this domain does not know.
     #[error("grid does not take --{0}")]
     UnknownOption(String),
@@ -631,35 +624,22 @@ impl Domain for GridDomain {
 
 fn reproduce(request: &Request, progress: &dyn Progress) -> Result<Vec<Reproduction>, GridError> {
     let mut which = "both".to_string();
-    let mut sampled = None;
-    let mut beta = 1.0;
+    let experts = request.expert_options()?;
+    let (sampled, beta) = (experts.sampled, experts.beta.unwrap_or(1.0));
     for (name, value) in &request.options {
-        let bad = |expected| GridError::Option {
-            name: name.clone(),
-            value: value.clone(),
-            expected,
-        };
         match name.as_str() {
             "preset" => {
                 if !["default", "authors", "both"].contains(&value.as_str()) {
-                    return Err(bad("default, authors or both"));
+                    return Err(BadOption {
+                        name: name.clone(),
+                        value: value.clone(),
+                        expected: "default, authors or both",
+                    }
+                    .into());
                 }
                 which = value.clone();
             }
-            "sampled" => {
-                sampled = Some(
-                    value
-                        .parse::<usize>()
-                        .ok()
-                        .filter(|&n| n > 0)
-                        .ok_or_else(|| bad("a number of trajectories >= 1"))?,
-                )
-            }
-            "beta" => {
-                beta = value
-                    .parse::<f64>()
-                    .map_err(|_| bad("a finite inverse temperature > 0"))?
-            }
+            "sampled" | "beta" => {}
             other => return Err(GridError::UnknownOption(other.to_string())),
         }
     }

@@ -42,6 +42,61 @@ pub struct Request {
     pub options: BTreeMap<String, String>,
 }
 
+/// An option value a domain does not accept.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("--{name} {value}: expected {expected}")]
+pub struct BadOption {
+    /// The option (without `--`).
+    pub name: String,
+    /// The value given.
+    pub value: String,
+    /// What it accepts.
+    pub expected: &'static str,
+}
+
+/// The experts' options of the simulated domains, read from
+/// [`Request::options`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExpertOptions {
+    /// `sampled`: trajectories per training start instead of exact
+    /// expectations.
+    pub sampled: Option<usize>,
+    /// `beta`: the experts' inverse temperature (the protocol checks its
+    /// range).
+    pub beta: Option<f64>,
+}
+
+impl Request {
+    /// Reads `sampled` (an integer >= 1) and `beta` (a number); other
+    /// options are left to the domain.
+    ///
+    /// # Errors
+    /// [`BadOption`] for a value that does not parse.
+    pub fn expert_options(&self) -> Result<ExpertOptions, BadOption> {
+        let bad = |name: &str, value: &str, expected| BadOption {
+            name: name.to_string(),
+            value: value.to_string(),
+            expected,
+        };
+        let mut out = ExpertOptions::default();
+        if let Some(v) = self.options.get("sampled") {
+            out.sampled = Some(
+                v.parse::<usize>()
+                    .ok()
+                    .filter(|&n| n > 0)
+                    .ok_or_else(|| bad("sampled", v, "a number of trajectories >= 1"))?,
+            );
+        }
+        if let Some(v) = self.options.get("beta") {
+            out.beta = Some(
+                v.parse::<f64>()
+                    .map_err(|_| bad("beta", v, "a finite inverse temperature > 0"))?,
+            );
+        }
+        Ok(out)
+    }
+}
+
 /// A curve with its standard-error band.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CurveData {
