@@ -32,6 +32,16 @@ pub enum CliError {
     /// As [`CliError::Model`].
     #[error(transparent)]
     Expect(#[from] feature_expect::ExpectError),
+    /// A result holds a NaN or an infinity (nothing is written): exit code 2.
+    #[error("the result `{quantity}` is not finite (entry {index} is {value}); nothing was written: scale the reward or weights down")]
+    NonFinite {
+        /// The output array or value.
+        quantity: String,
+        /// Its first non-finite entry.
+        index: usize,
+        /// That entry.
+        value: f64,
+    },
     /// A built-in domain could not be built: exit code 1 (it is not the
     /// user's input).
     #[error("building the domain: {0}")]

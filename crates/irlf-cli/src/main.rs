@@ -11,7 +11,7 @@ use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
-use irlf_cli::npz::{npz_bytes, write_atomic, Npz, Out};
+use irlf_cli::npz::{check_finite, npz_bytes, write_atomic, Npz, Out};
 use irlf_cli::{CliError, Result};
 use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, Transition};
 use serde_json::json;
@@ -271,6 +271,7 @@ fn run(cli: Cli) -> Result<()> {
                 Out::f64s("state_action_visitation", &[visitation.len()], &visitation),
                 Out::f64s("feature_expectations", &[mu.len()], &mu),
             ]);
+            check_finite(&arrays)?;
             write_atomic(&out, &npz_bytes(&arrays))?;
             let v = value(&w, &mu);
             emit(
@@ -377,6 +378,7 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(wf) = &fit.weights_failure {
                 arrays.push(Out::f64s("weights_failure", &[wf.len()], wf));
             }
+            check_finite(&arrays)?;
             write_atomic(&out, &npz_bytes(&arrays))?;
             let summary = json!({
                 "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
@@ -424,6 +426,10 @@ fn run(cli: Cli) -> Result<()> {
             let occ = ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], 1.0)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let v = value(&w, &mu);
+            check_finite(&[
+                Out::f64s("value", &[1], &[v]),
+                Out::f64s("feature_expectations", &[mu.len()], &mu),
+            ])?;
             emit(
                 json,
                 json!({"value": v, "feature_expectations": mu, "horizon": pi.horizon()}),
@@ -501,6 +507,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut arrays = bundle_arrays(&m);
             arrays.push(Out::f64s("w_d", &[w_d.len()], &w_d));
             arrays.push(Out::f64s("w_f", &[w_f.len()], &w_f));
+            check_finite(&arrays)?;
             write_atomic(&out, &npz_bytes(&arrays))?;
             emit(
                 json,

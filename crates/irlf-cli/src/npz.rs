@@ -332,6 +332,8 @@ pub struct Out {
     descr: &'static str,
     shape: Vec<usize>,
     bytes: Vec<u8>,
+    /// The first entry that is NaN or infinite (float arrays).
+    non_finite: Option<(usize, f64)>,
 }
 
 impl Out {
@@ -341,13 +343,18 @@ impl Out {
     /// If `shape` does not hold `data.len()` values (a caller bug).
     #[track_caller]
     pub fn f64s(name: &str, shape: &[usize], data: &[f64]) -> Self {
-        Out::little_endian(
+        let mut out = Out::little_endian(
             name,
             "<f8",
             shape,
             data.len(),
             data.iter().flat_map(|x| x.to_le_bytes()),
-        )
+        );
+        out.non_finite = data
+            .iter()
+            .position(|x| !x.is_finite())
+            .map(|i| (i, data[i]));
+        out
     }
 
     /// An int64 array of `shape`.
@@ -388,6 +395,7 @@ impl Out {
             descr,
             shape: shape.to_vec(),
             bytes: bytes.collect(),
+            non_finite: None,
         }
     }
 
@@ -398,6 +406,7 @@ impl Out {
             descr,
             shape: shape.to_vec(),
             bytes,
+            non_finite: None,
         }
     }
 
@@ -429,6 +438,25 @@ impl Out {
         out.extend_from_slice(header.as_bytes());
         out.extend_from_slice(&self.bytes);
         out
+    }
+}
+
+/// [`CliError::NonFinite`] for the first output array holding a NaN or an
+/// infinity: no command writes a non-finite result.
+///
+/// # Errors
+/// As above.
+pub fn check_finite(arrays: &[Out]) -> Result<()> {
+    match arrays
+        .iter()
+        .find_map(|a| a.non_finite.map(|(i, v)| (a, i, v)))
+    {
+        Some((a, index, value)) => Err(CliError::NonFinite {
+            quantity: a.name.clone(),
+            index,
+            value,
+        }),
+        None => Ok(()),
     }
 }
 

@@ -532,3 +532,42 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_reward_too_large_to_plan_with_exits_2_and_writes_nothing() {
+    // A finite weight of 6e307 on a feature that is 1 in state 1: three steps
+    // of it overflow f64, which used to come out as NaN with exit 0.
+    let d = dir().join("overflow");
+    std::fs::create_dir_all(&d).unwrap();
+    let mdp = d.join("m.npz");
+    std::fs::write(&mdp, npz_bytes(&arrays())).unwrap();
+    let w = d.join("w.json");
+    std::fs::write(&w, "[6e307]").unwrap();
+    let out = d.join("plan.npz");
+    let (code, _, e) = irlf(&[
+        "plan",
+        mdp.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--horizon",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("too large in magnitude to plan with"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(!out.exists());
+    // One step of it still plans, with finite results.
+    let (code, _, e) = irlf(&[
+        "plan",
+        mdp.to_str().unwrap(),
+        "--weights",
+        w.to_str().unwrap(),
+        "--horizon",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{e}");
+}

@@ -9,7 +9,9 @@ pub(crate) const BLOCK: usize = 64;
 
 /// In place over one state's row of `Q(s, .)`: writes `pi(a|s) = exp(Q - V)`
 /// and returns `V(s) = log sum_a exp Q(s, a)`, subtracting the row maximum
-/// first. A row whose maximum is `-inf` gets `V = -inf` and a uniform policy.
+/// first. A row whose maximum is `-inf` gets `V = -inf` and a uniform policy;
+/// one whose maximum is `+inf` gets `V = +inf` and its `+inf` entries share
+/// the mass.
 #[inline]
 pub fn softmax_in_place(row: &mut [f64]) -> f64 {
     let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -17,6 +19,14 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
         let u = 1.0 / row.len() as f64;
         row.fill(u);
         return f64::NEG_INFINITY;
+    }
+    if m == f64::INFINITY {
+        // The limit of the softmax: the `+inf` entries share the mass.
+        let k = row.iter().filter(|&&q| q == f64::INFINITY).count() as f64;
+        for q in row.iter_mut() {
+            *q = if *q == f64::INFINITY { 1.0 / k } else { 0.0 };
+        }
+        return f64::INFINITY;
     }
     let mut sum = 0.0;
     for q in row.iter_mut() {

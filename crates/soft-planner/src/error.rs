@@ -45,6 +45,17 @@ pub enum PlannerError {
         /// Row sum.
         sum: f64,
     },
+    /// A soft value left the range of `f64`: the reward is too large in
+    /// magnitude to plan with (its sum over the horizon overflows).
+    #[error("the soft value at step {step} (from 0; for a stationary policy, the sweep), state {state} is {value}: the reward is too large in magnitude to plan with (its sum over the horizon overflows f64); scale it down")]
+    ValueOverflow {
+        /// Step (time-indexed) or sweep (stationary), from 0.
+        step: usize,
+        /// The first state whose value is not finite.
+        state: usize,
+        /// The value (`inf`, `-inf` or NaN).
+        value: f64,
+    },
     /// The model or the reward is malformed.
     #[error(transparent)]
     Model(#[from] mdp_core::MdpError),

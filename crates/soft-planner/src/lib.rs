@@ -112,7 +112,9 @@ impl SoftPlanner {
     ///
     /// # Errors
     /// [`PlannerError`] for an invalid spec; [`mdp_core::MdpError::Length`] or
-    /// [`mdp_core::MdpError::NotFinite`] for a reward that does not fit the model.
+    /// [`mdp_core::MdpError::NotFinite`] for a reward that does not fit the model;
+    /// [`PlannerError::ValueOverflow`] for a finite reward too large to plan
+    /// with (a soft value beyond `f64`).
     pub fn plan_into<D: Dynamics + ?Sized>(
         &self,
         dynamics: &D,
@@ -148,6 +150,7 @@ impl SoftPlanner {
                         v_next,
                     };
                     backup::soft_backup(&args, v_out, pi, self.par, self.isa);
+                    check_finite(&v_out[..s_n], t)?;
                 }
                 out.sweeps = h;
                 out.residual = 0.0;
@@ -181,6 +184,7 @@ impl SoftPlanner {
                         self.par,
                         self.isa,
                     );
+                    check_finite(&out.scratch, k)?;
                     residual = sup_diff(&out.scratch, &out.values);
                     std::mem::swap(&mut out.values, &mut out.scratch);
                     done = k + 1;
@@ -194,6 +198,21 @@ impl SoftPlanner {
         }
         Ok(())
     }
+}
+
+/// [`PlannerError::ValueOverflow`] for the first value of `v` that is not
+/// finite (a reward whose sum over the horizon overflows `f64`).
+fn check_finite(v: &[f64], step: usize) -> Result<()> {
+    // One pass, negligible beside the step's exponentials.
+    if v.iter().all(|x| x.is_finite()) {
+        return Ok(());
+    }
+    let state = v.iter().position(|x| !x.is_finite()).unwrap_or(0);
+    Err(PlannerError::ValueOverflow {
+        step,
+        state,
+        value: v[state],
+    })
 }
 
 fn sup_diff(a: &[f64], b: &[f64]) -> f64 {

@@ -409,3 +409,38 @@ fn plan_specs_read_as_written() {
         "stationary from 15 sweeps, gamma = 0.95, applied for h = 15 steps"
     );
 }
+
+#[test]
+fn a_reward_too_large_to_plan_with_is_an_error_not_nan() {
+    // 6e307 per step is finite, but three steps of it overflow f64: the
+    // planner names the step and state instead of returning NaN.
+    let t = stay_switch();
+    let r = Reward::per_state(vec![6e307, 0.0]);
+    for spec in [PlanSpec::time_indexed(3), PlanSpec::stationary(3, 1.0, 3)] {
+        let err = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap_err();
+        match err {
+            PlannerError::ValueOverflow { state, value, .. } => {
+                assert_eq!(value, f64::INFINITY, "{spec:?}");
+                assert!(state < 2);
+            }
+            other => panic!("{spec:?}: {other}"),
+        }
+    }
+    // One step of it still plans: V = 6e307 + log 2, finite.
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(1), Par::Seq)
+        .plan(&t, &r)
+        .unwrap();
+    assert!(pi.start_values().iter().all(|v| v.is_finite()));
+    assert!(pi.probs().iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn softmax_of_a_row_with_infinite_entries_is_their_limit() {
+    let mut row = [1.0, f64::INFINITY, 3.0, f64::INFINITY];
+    let v = soft_planner::softmax_in_place(&mut row);
+    assert_eq!(v, f64::INFINITY);
+    assert_eq!(row, [0.0, 0.5, 0.0, 0.5]);
+    let mut row = [f64::NEG_INFINITY; 3];
+    assert_eq!(soft_planner::softmax_in_place(&mut row), f64::NEG_INFINITY);
+    assert!(row.iter().all(|&p| (p - 1.0 / 3.0).abs() < 1e-15));
+}
