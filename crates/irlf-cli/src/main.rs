@@ -153,10 +153,7 @@ fn main() {
         Ok(()) => {}
         Err(e) => {
             if json {
-                println!(
-                    "{}",
-                    json!({"error": e.to_string(), "exit_code": e.exit_code()})
-                );
+                say(&json!({"error": e.to_string(), "exit_code": e.exit_code()}).to_string());
             }
             eprintln!("irlf: error: {e}");
             std::process::exit(e.exit_code());
@@ -166,9 +163,24 @@ fn main() {
 
 fn emit(json: bool, value: serde_json::Value, text: String) {
     if json {
-        println!("{value}");
+        say(&value.to_string());
     } else {
-        println!("{text}");
+        say(&text);
+    }
+}
+
+/// Prints a line on stdout. A reader that has gone away (`irlf inspect x |
+/// head -0`) ends the process quietly with status 0, as for other command
+/// line tools; any other failure to write is exit code 1.
+fn say(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = writeln!(out, "{line}").and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("irlf: error: writing to stdout: {e}");
+        std::process::exit(1);
     }
 }
 
@@ -276,7 +288,7 @@ fn run(cli: Cli) -> Result<()> {
             let v = value(&w, &mu);
             emit(
                 json,
-                json!({"out": out, "value": v, "feature_expectations": mu}),
+                json!({"out": out.to_string_lossy(), "value": v, "feature_expectations": mu}),
                 format!("wrote {} (value w . mu = {v})", out.display()),
             );
         }
@@ -400,7 +412,7 @@ fn run(cli: Cli) -> Result<()> {
             let last = fit.history.last().expect("at least one iteration");
             emit(
                 json,
-                json!({"out": out, "summary": summary_path, "iterations": fit.history.len(), "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
+                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
                 format!(
                     "wrote {} and {} after {} iterations ({:?}; feature mismatch {:.3e})",
                     out.display(),
@@ -511,7 +523,7 @@ fn run(cli: Cli) -> Result<()> {
             write_atomic(&out, &npz_bytes(&arrays))?;
             emit(
                 json,
-                json!({"out": out, "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions()}),
+                json!({"out": out.to_string_lossy(), "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions()}),
                 format!(
                     "wrote {} ({name}: {} states, {} actions, with w_d and w_f)",
                     out.display(),

@@ -571,3 +571,42 @@ fn a_reward_too_large_to_plan_with_exits_2_and_writes_nothing() {
     ]);
     assert_eq!(code, 0, "{e}");
 }
+
+#[test]
+fn a_closed_pipe_and_a_non_utf8_path_end_quietly() {
+    use std::os::unix::ffi::OsStrExt;
+    use std::process::Stdio;
+    let d = dir().join("pipe");
+    std::fs::create_dir_all(&d).unwrap();
+    let mdp = d.join("m.npz");
+    std::fs::write(&mdp, npz_bytes(&arrays())).unwrap();
+    // The reader goes away before the command prints (`irlf inspect m | head -0`).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_irlf"))
+        .args(["inspect", mdp.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    // An output path that is not UTF-8 is written and printed lossily.
+    let name = std::ffi::OsStr::from_bytes(b"bad-\xff-name.npz");
+    let path = d.join(name);
+    let out = Command::new(env!("CARGO_BIN_EXE_irlf"))
+        .arg("export")
+        .arg("factory")
+        .arg("--out")
+        .arg(&path)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(path.exists());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["out"].as_str().unwrap().contains("bad-\u{FFFD}-name.npz"));
+}
