@@ -282,6 +282,9 @@ pub fn ground_truth(
     }
     let config = LearnConfig {
         learning_rate: s.learning_rate,
+        optimizer: irl_maxent::Optimizer::Fixed,
+        dual_tolerance: 0.0,
+        max_planner_calls: None,
         max_iterations: s.ground_truth_iterations,
         tolerance: 0.0,
         initial_weights: InitialWeights::Zeros,

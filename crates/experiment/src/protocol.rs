@@ -483,6 +483,9 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
             let f = demos(&pi_f, &train_f, &mut rng)?;
             let learn = LearnConfig {
                 learning_rate: protocol.learning_rate,
+                optimizer: irl_maxent::Optimizer::Fixed,
+                dual_tolerance: 0.0,
+                max_planner_calls: None,
                 max_iterations: protocol.iterations,
                 tolerance: 0.0,
                 initial_weights: protocol.initial_weights.clone(),

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use soft_planner::PlanSpec;
 
 use crate::error::{IrlError, Result};
+use crate::optim::Optimizer;
 
 /// Where the reward weights start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -71,14 +72,34 @@ impl InitialWeights {
 
 /// Configuration of the gradient loop on `w^D` (eq. 19), shared by MCE IRL
 /// and IRLF.
+///
+/// A run stops at the first of: the feature mismatch (max-norm) below
+/// `tolerance`, the dual's relative change below `dual_tolerance`, the
+/// planner-call budget spent, `max_iterations` iterates; the reason is
+/// [`crate::Fit::stop`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnConfig {
-    /// Step size `alpha` of `w <- w - alpha (mu_pi - mu~)`.
+    /// Step size `alpha` of the fixed step `w <- w - alpha (mu_pi - mu~)`
+    /// (Adam has its own step; L-BFGS finds its step by line search).
     pub learning_rate: f64,
-    /// Number of planning iterations at most.
+    /// How the weights move: the paper's fixed step (the default), Adam or
+    /// L-BFGS.
+    #[serde(default)]
+    pub optimizer: Optimizer,
+    /// Number of iterates at most (each a planned policy in the history;
+    /// with L-BFGS an iterate may cost several planner calls).
     pub max_iterations: usize,
-    /// Stop when `max_k |mu_pi,k - mu~_k| < tolerance` (0 never stops early).
+    /// Stop when the feature mismatch `max_k |mu_pi,k - mu~_k|` (max-norm)
+    /// is below this (0 never stops early).
     pub tolerance: f64,
+    /// Stop when the dual's change between iterates, relative to its
+    /// magnitude, `|g_{i-1} - g_i| / |g_{i-1}|`, is at most this (0 never
+    /// stops early).
+    #[serde(default)]
+    pub dual_tolerance: f64,
+    /// Stop before a planner call beyond this many (`None`: no budget).
+    #[serde(default)]
+    pub max_planner_calls: Option<usize>,
     /// Starting weights.
     pub initial_weights: InitialWeights,
     /// The planner: horizon, discount (also used to discount the model's and
@@ -91,13 +112,17 @@ pub struct LearnConfig {
 }
 
 impl LearnConfig {
-    /// Defaults for horizon `h`: step 0.1, 100 iterations, tolerance 1e-6,
-    /// zero start, exact time-indexed undiscounted planning.
+    /// Defaults for horizon `h`: the fixed step 0.1, 100 iterations,
+    /// tolerance 1e-6, no dual tolerance or planner budget, zero start,
+    /// exact time-indexed undiscounted planning.
     pub fn new(horizon: usize) -> Self {
         LearnConfig {
             learning_rate: 0.1,
+            optimizer: Optimizer::Fixed,
             max_iterations: 100,
             tolerance: 1e-6,
+            dual_tolerance: 0.0,
+            max_planner_calls: None,
             initial_weights: InitialWeights::Zeros,
             plan: PlanSpec::time_indexed(horizon),
             par: Par::Rayon,
@@ -131,6 +156,21 @@ impl LearnConfig {
                 expected: "finite and non-negative",
             });
         }
+        if !(self.dual_tolerance.is_finite() && self.dual_tolerance >= 0.0) {
+            return Err(IrlError::InvalidConfig {
+                name: "dual_tolerance",
+                value: self.dual_tolerance.to_string(),
+                expected: "finite and non-negative",
+            });
+        }
+        if self.max_planner_calls == Some(0) {
+            return Err(IrlError::InvalidConfig {
+                name: "max_planner_calls",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        self.optimizer.check()?;
         if self.forward_chunks == 0 {
             return Err(IrlError::InvalidConfig {
                 name: "forward_chunks",

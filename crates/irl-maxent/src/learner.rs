@@ -7,8 +7,9 @@ use soft_planner::Policy;
 
 use crate::config::LearnConfig;
 use crate::demos::Demonstrations;
-use crate::error::Result;
+use crate::error::{IrlError, Result};
 use crate::evaluator::Evaluator;
+use crate::optim::{accept, backtrack, AdamState, Lbfgs, LbfgsMemory, Optimizer};
 
 /// What one iteration saw: the weights it planned with and the statistics of
 /// the resulting policy.
@@ -34,6 +35,11 @@ pub struct IterationRecord {
     /// Mean log-likelihood of the successful demonstrations under the policy
     /// (when trajectories are known).
     pub log_likelihood: Option<f64>,
+    /// Planner calls made so far, this iterate's included (equal to
+    /// `iteration + 1` except with L-BFGS, whose line search plans at every
+    /// trial point).
+    #[serde(default)]
+    pub planner_calls: usize,
 }
 
 /// What an [`Observer`] is shown at each iteration, before the weights move.
@@ -75,13 +81,41 @@ impl Observer for NoObserver {
 /// Why a run stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum StopReason {
-    /// The feature mismatch fell below the tolerance.
+    /// The feature mismatch (max-norm) fell below the tolerance.
     Converged {
         /// The mismatch reached.
         mismatch: f64,
     },
+    /// The dual's relative change between iterates fell to the dual
+    /// tolerance.
+    DualStalled {
+        /// `|g_{i-1} - g_i| / |g_{i-1}|` at the last iterate.
+        relative_change: f64,
+    },
+    /// The planner-call budget ran out.
+    PlannerBudget,
     /// The iteration budget ran out.
     MaxIterations,
+    /// L-BFGS's line search found no acceptable step within its trials
+    /// (at the last iterate the dual cannot decrease measurably along the
+    /// direction); the run returns the last accepted iterate.
+    LineSearchFailed,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Converged { mismatch } => {
+                write!(f, "converged (feature mismatch {mismatch:.3e})")
+            }
+            StopReason::DualStalled { relative_change } => {
+                write!(f, "dual stalled (relative change {relative_change:.3e})")
+            }
+            StopReason::PlannerBudget => f.write_str("planner-call budget spent"),
+            StopReason::MaxIterations => f.write_str("iteration budget spent"),
+            StopReason::LineSearchFailed => f.write_str("line search found no decrease"),
+        }
+    }
 }
 
 /// The result of a run.
@@ -122,20 +156,175 @@ pub trait Auxiliary {
     fn update(&mut self, mu_pi: &[f64]);
 }
 
+/// The dual, its gradient and the expectations at one point: one planner
+/// call and one forward pass.
+struct Point {
+    w: Vec<f64>,
+    wf: Option<Vec<f64>>,
+    grad: Vec<f64>,
+    gradient_norm: f64,
+    feature_mismatch: f64,
+    dual: f64,
+    mu: Vec<f64>,
+    mu_failure: Option<Vec<f64>>,
+    extra_mu: Vec<Vec<f64>>,
+}
+
+/// The loop's model, data and workspace, and the count of planner calls.
+struct Objective<'a, 'm, D: Dynamics + ?Sized> {
+    ev: Evaluator<'m, D>,
+    features: &'a Features,
+    demos: &'a Demonstrations,
+    extra_starts: &'a [StartDistribution],
+    calls: usize,
+}
+
+impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
+    /// Plans with `w . phi^D (+ w^F . phi^F)`, pushes `P_D` (`P_F`, the
+    /// extra starts) in one pass and evaluates the dual and its gradient.
+    fn evaluate(&mut self, w: &[f64], aux: Option<&dyn Auxiliary>) -> Result<Point> {
+        let features = self.features;
+        let wf = aux.map(|x| x.weights().to_vec());
+        self.calls += 1;
+        {
+            let mut terms: Vec<(&Features, &[f64])> = vec![(features, w)];
+            if let (Some(x), Some(wf)) = (aux, wf.as_deref()) {
+                terms.push((x.features(), wf));
+            }
+            self.ev.plan(&terms)?;
+        }
+        let mut starts: Vec<&StartDistribution> = vec![self.demos.start()];
+        if let Some(x) = aux {
+            starts.push(x.start());
+        }
+        let first_extra = starts.len();
+        starts.extend(self.extra_starts.iter());
+        let mut maps = vec![features];
+        if let Some(x) = aux {
+            maps.push(x.features());
+        }
+        self.ev.push(&starts, &maps)?;
+        let mut mu_all = self.ev.expectations(features)?;
+        let mu_failure = match aux {
+            Some(x) if std::ptr::eq(x.features(), features) => Some(mu_all[1].clone()),
+            Some(x) => Some(self.ev.expectations(x.features())?.swap_remove(1)),
+            None => None,
+        };
+        let extra_mu = mu_all.split_off(first_extra);
+        let mu = mu_all.swap_remove(0);
+        let grad: Vec<f64> = mu
+            .iter()
+            .zip(self.demos.mu_tilde())
+            .map(|(m, t)| m - t)
+            .collect();
+        let gradient_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+        let feature_mismatch = grad.iter().fold(0.0f64, |a, g| a.max(g.abs()));
+        let dual = self
+            .ev
+            .policy()
+            .expected_start_value(self.demos.start().probs())
+            - feature_expect::value(w, self.demos.mu_tilde())
+            + aux.map_or(0.0, |x| x.dual_term());
+        Ok(Point {
+            w: w.to_vec(),
+            wf,
+            grad,
+            gradient_norm,
+            feature_mismatch,
+            dual,
+            mu,
+            mu_failure,
+            extra_mu,
+        })
+    }
+
+    /// Records `point` (the last one evaluated, so the evaluator's policy is
+    /// its policy) as iterate `iteration` and shows it to `observer`.
+    fn record<O: Observer + ?Sized>(
+        &self,
+        iteration: usize,
+        point: &Point,
+        aux: Option<&dyn Auxiliary>,
+        observer: &mut O,
+    ) -> Result<IterationRecord> {
+        let policy = self.ev.policy();
+        let log_likelihood = match self.demos.dataset() {
+            Some(d) => Some(policy.log_likelihood(d)?),
+            None => None,
+        };
+        let record = IterationRecord {
+            iteration,
+            weights: point.w.clone(),
+            weights_failure: point.wf.clone(),
+            lambda: aux.map(|x| x.lambda()),
+            gradient_norm: point.gradient_norm,
+            feature_mismatch: point.feature_mismatch,
+            dual: point.dual,
+            log_likelihood,
+            planner_calls: self.calls,
+        };
+        observer.observe(&IterationView {
+            record: &record,
+            policy,
+            mu_pi: &point.mu,
+            mu_pi_failure: point.mu_failure.as_deref(),
+            extra_mu: &point.extra_mu,
+        });
+        Ok(record)
+    }
+
+    /// The tests every optimizer makes after an iterate, in order: the
+    /// feature mismatch, the dual's relative change, the planner budget, the
+    /// iteration budget.
+    fn stop_after(
+        &self,
+        config: &LearnConfig,
+        history: &[IterationRecord],
+        point: &Point,
+    ) -> Option<StopReason> {
+        if point.feature_mismatch < config.tolerance {
+            return Some(StopReason::Converged {
+                mismatch: point.feature_mismatch,
+            });
+        }
+        if config.dual_tolerance > 0.0 && history.len() >= 2 {
+            let prev = history[history.len() - 2].dual;
+            let relative_change = (prev - point.dual).abs() / prev.abs().max(f64::MIN_POSITIVE);
+            if relative_change <= config.dual_tolerance {
+                return Some(StopReason::DualStalled { relative_change });
+            }
+        }
+        if config.max_planner_calls.is_some_and(|b| self.calls >= b) {
+            return Some(StopReason::PlannerBudget);
+        }
+        if history.len() >= config.max_iterations {
+            return Some(StopReason::MaxIterations);
+        }
+        None
+    }
+}
+
 /// The loop: plan with `w^D . phi^D (+ w^F . phi^F)`, push `P_D` (`P_F`, the
-/// extra starts) in one pass, record, observe, stop or step
-/// `w^D <- w^D - alpha (mu_pi|D - mu~D)` and update the auxiliary.
-/// The last iteration does not step, so the returned weights are those of
-/// the returned policy.
+/// extra starts) in one pass, record, observe, stop or move `w^D` by the
+/// configured [`Optimizer`] and update the auxiliary.
+/// The last iterate does not move, so the returned weights are those of the
+/// returned policy.
+///
+/// With the fixed step, `w^D <- w^D - alpha (mu_pi|D - mu~D)` (eq. 19 and
+/// 36); with Adam, Adam's step on the same gradient; both make one planner
+/// call per iterate. L-BFGS (MCE IRL only) takes the quasi-Newton direction
+/// and backtracks along it until the dual decreases enough, one planner call
+/// per trial; only accepted points become iterates.
 ///
 /// # Errors
-/// Invalid config or any mismatch between model, features and data.
+/// Invalid config (L-BFGS with an auxiliary among them) or any mismatch
+/// between model, features and data.
 pub fn run<D, O>(
     dynamics: &D,
     features: &Features,
     config: &LearnConfig,
     demos: &Demonstrations,
-    mut aux: Option<&mut dyn Auxiliary>,
+    aux: Option<&mut dyn Auxiliary>,
     extra_starts: &[StartDistribution],
     observer: &mut O,
 ) -> Result<Fit>
@@ -161,94 +350,166 @@ where
             .into());
         }
     }
-    let mut w = config.initial_weights.materialise(features)?;
-    let mut ev = Evaluator::new(dynamics, config.plan, config.par, config.forward_chunks);
-    let mut history = Vec::with_capacity(config.max_iterations);
-    let mut stop = StopReason::MaxIterations;
-    let mut grad = vec![0.0; w.len()];
-
-    for it in 0..config.max_iterations {
-        let wf = aux.as_deref().map(|x| x.weights().to_vec());
-        {
-            let mut terms: Vec<(&Features, &[f64])> = vec![(features, &w)];
-            if let (Some(x), Some(wf)) = (aux.as_deref(), wf.as_deref()) {
-                terms.push((x.features(), wf));
+    let w = config.initial_weights.materialise(features)?;
+    let mut obj = Objective {
+        ev: Evaluator::new(dynamics, config.plan, config.par, config.forward_chunks),
+        features,
+        demos,
+        extra_starts,
+        calls: 0,
+    };
+    let mut history = Vec::with_capacity(config.max_iterations.min(1 << 16));
+    let stop = match config.optimizer {
+        Optimizer::Fixed | Optimizer::Adam(_) => {
+            first_order(&mut obj, config, w, aux, observer, &mut history)?
+        }
+        Optimizer::Lbfgs(params) => {
+            if aux.is_some() {
+                return Err(IrlError::InvalidConfig {
+                    name: "optimizer",
+                    value: "lbfgs".into(),
+                    expected: "fixed or adam when failed demonstrations are given \
+                               (w^F and lambda change the objective every iteration)",
+                });
             }
-            ev.plan(&terms)?;
+            lbfgs(&mut obj, config, params, w, observer, &mut history)?
         }
-        let mut starts: Vec<&StartDistribution> = vec![demos.start()];
-        if let Some(x) = aux.as_deref() {
-            starts.push(x.start());
-        }
-        let first_extra = starts.len();
-        starts.extend(extra_starts.iter());
-        let mut maps = vec![features];
-        if let Some(x) = aux.as_deref() {
-            maps.push(x.features());
-        }
-        ev.push(&starts, &maps)?;
-        let mut mu_all = ev.expectations(features)?;
-        let mu_failure = match aux.as_deref() {
-            Some(x) if std::ptr::eq(x.features(), features) => Some(mu_all[1].clone()),
-            Some(x) => Some(ev.expectations(x.features())?.swap_remove(1)),
-            None => None,
-        };
-        let extra_mu = mu_all.split_off(first_extra);
-        let mu = &mu_all[0];
-
-        for ((g, m), t) in grad.iter_mut().zip(mu).zip(demos.mu_tilde()) {
-            *g = m - t;
-        }
-        let gradient_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-        let feature_mismatch = grad.iter().fold(0.0f64, |a, g| a.max(g.abs()));
-        let policy = ev.policy();
-        let dual = policy.expected_start_value(demos.start().probs())
-            - feature_expect::value(&w, demos.mu_tilde())
-            + aux.as_deref().map_or(0.0, |x| x.dual_term());
-        let log_likelihood = match demos.dataset() {
-            Some(d) => Some(policy.log_likelihood(d)?),
-            None => None,
-        };
-        let record = IterationRecord {
-            iteration: it,
-            weights: w.clone(),
-            weights_failure: wf,
-            lambda: aux.as_deref().map(|x| x.lambda()),
-            gradient_norm,
-            feature_mismatch,
-            dual,
-            log_likelihood,
-        };
-        observer.observe(&IterationView {
-            record: &record,
-            policy,
-            mu_pi: mu,
-            mu_pi_failure: mu_failure.as_deref(),
-            extra_mu: &extra_mu,
-        });
-        history.push(record);
-        if feature_mismatch < config.tolerance {
-            stop = StopReason::Converged {
-                mismatch: feature_mismatch,
-            };
-            break;
-        }
-        if it + 1 == config.max_iterations {
-            break;
-        }
-        for (wk, g) in w.iter_mut().zip(&grad) {
-            *wk -= config.learning_rate * g;
-        }
-        if let (Some(x), Some(mf)) = (aux.as_deref_mut(), mu_failure.as_deref()) {
-            x.update(mf);
-        }
-    }
-    let last = history.last().expect("at least one iteration ran");
+    };
+    let last = history.last().expect("at least one iterate is recorded");
     Ok(Fit {
         weights: last.weights.clone(),
         weights_failure: last.weights_failure.clone(),
-        policy: ev.into_policy(),
+        policy: obj.ev.into_policy(),
         history,
         stop,
     })
+}
+
+/// The fixed step and Adam: one planner call per iterate; the auxiliary
+/// moves after `w^D`.
+fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
+    obj: &mut Objective<'_, '_, D>,
+    config: &LearnConfig,
+    mut w: Vec<f64>,
+    mut aux: Option<&mut dyn Auxiliary>,
+    observer: &mut O,
+    history: &mut Vec<IterationRecord>,
+) -> Result<StopReason> {
+    let mut adam = match config.optimizer {
+        Optimizer::Adam(p) => Some(AdamState::new(p, w.len())),
+        _ => None,
+    };
+    for it in 0.. {
+        let point = obj.evaluate(&w, aux.as_deref())?;
+        history.push(obj.record(it, &point, aux.as_deref(), observer)?);
+        if let Some(stop) = obj.stop_after(config, history, &point) {
+            return Ok(stop);
+        }
+        match adam.as_mut() {
+            Some(a) => a.step(&mut w, &point.grad),
+            None => {
+                for (wk, g) in w.iter_mut().zip(&point.grad) {
+                    *wk -= config.learning_rate * g;
+                }
+            }
+        }
+        if let (Some(x), Some(mf)) = (aux.as_deref_mut(), point.mu_failure.as_deref()) {
+            x.update(mf);
+        }
+    }
+    unreachable!("the loop returns when a budget runs out")
+}
+
+/// Whether a failed planner call is a step too long for the reward's scale
+/// (the soft values overflow), which the line search answers by a shorter
+/// step rather than an error.
+fn is_overflow(e: &IrlError) -> bool {
+    matches!(
+        e,
+        IrlError::Planner(soft_planner::PlannerError::ValueOverflow { .. })
+    )
+}
+
+/// L-BFGS with a backtracking line search on the MCE IRL dual.
+fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
+    obj: &mut Objective<'_, '_, D>,
+    config: &LearnConfig,
+    params: Lbfgs,
+    w: Vec<f64>,
+    observer: &mut O,
+    history: &mut Vec<IterationRecord>,
+) -> Result<StopReason> {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut memory = LbfgsMemory::new(params.memory);
+    let mut point = obj.evaluate(&w, None)?;
+    history.push(obj.record(0, &point, None, observer)?);
+    if let Some(stop) = obj.stop_after(config, history, &point) {
+        return Ok(stop);
+    }
+    for it in 1.. {
+        let mut d = memory.direction(&point.grad);
+        let mut slope0 = dot(&point.grad, &d);
+        if slope0.is_nan() || slope0 >= 0.0 {
+            // Not a descent direction (rounding in H): restart from the
+            // gradient.
+            memory.clear();
+            d = memory.direction(&point.grad);
+            slope0 = dot(&point.grad, &d);
+        }
+        // The first step has no curvature to scale it: at most unit length.
+        let mut alpha = if history.len() == 1 {
+            (1.0 / point.gradient_norm).min(1.0)
+        } else {
+            1.0
+        };
+        let mut accepted = None;
+        let mut rejected = false;
+        let mut out_of_budget = false;
+        for _ in 0..params.max_line_search {
+            if config.max_planner_calls.is_some_and(|b| obj.calls >= b) {
+                out_of_budget = true;
+                break;
+            }
+            let trial: Vec<f64> = point.w.iter().zip(&d).map(|(x, d)| x + alpha * d).collect();
+            let (f, slope, candidate) = match obj.evaluate(&trial, None) {
+                Ok(p) => (p.dual, dot(&p.grad, &d), Some(p)),
+                Err(e) if is_overflow(&e) => (f64::INFINITY, f64::NAN, None),
+                Err(e) => return Err(e),
+            };
+            if accept(point.dual, slope0, alpha, params.armijo, f, slope) {
+                accepted = candidate;
+                break;
+            }
+            rejected = true;
+            alpha = backtrack(point.dual, slope0, alpha, f);
+        }
+        let Some(next) = accepted else {
+            // The evaluator holds a refused trial's policy: plan the last
+            // iterate again so the returned policy is its policy (one more
+            // planner call, counted).
+            if rejected {
+                let w = point.w.clone();
+                obj.evaluate(&w, None)?;
+            }
+            return Ok(if out_of_budget {
+                StopReason::PlannerBudget
+            } else {
+                StopReason::LineSearchFailed
+            });
+        };
+        let s = next.w.iter().zip(&point.w).map(|(a, b)| a - b).collect();
+        let y = next
+            .grad
+            .iter()
+            .zip(&point.grad)
+            .map(|(a, b)| a - b)
+            .collect();
+        memory.push(s, y);
+        point = next;
+        history.push(obj.record(it, &point, None, observer)?);
+        if let Some(stop) = obj.stop_after(config, history, &point) {
+            return Ok(stop);
+        }
+    }
+    unreachable!("the loop returns when a budget runs out")
 }

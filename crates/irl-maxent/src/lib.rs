@@ -53,6 +53,7 @@ mod demos;
 mod error;
 mod evaluator;
 mod learner;
+mod optim;
 
 pub use config::{InitialWeights, LearnConfig};
 pub use demos::Demonstrations;
@@ -61,6 +62,7 @@ pub use evaluator::Evaluator;
 pub use learner::{
     run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
 };
+pub use optim::{Adam, Lbfgs, Optimizer};
 
 use mdp_core::{Dynamics, Features, StartDistribution};
 

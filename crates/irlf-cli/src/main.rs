@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use feature_expect::{feature_expectations, value, ForwardPass};
-use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl};
+use irl_maxent::{
+    Adam, Demonstrations, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl, Optimizer,
+};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
 use irlf_cli::npz::{check_finite, npz_bytes, write_atomic, Npz, Out};
@@ -38,6 +40,17 @@ struct Cli {
 enum Algo {
     Maxent,
     Irlf,
+}
+
+/// How `w^D` moves (`--optimizer`).
+#[derive(Clone, Copy, ValueEnum)]
+enum OptimizerArg {
+    /// The paper's fixed step `--step`.
+    Fixed,
+    /// Adam with step `--step`, betas 0.9 / 0.999.
+    Adam,
+    /// L-BFGS with a line search (MCE IRL only; ignores `--step`).
+    Lbfgs,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -86,6 +99,10 @@ enum Command {
         horizon: usize,
         #[arg(long, default_value_t = 100)]
         iterations: usize,
+        /// How w^D moves: the paper's fixed step, Adam, or L-BFGS (MCE IRL only).
+        #[arg(long, value_enum, default_value_t = OptimizerArg::Fixed)]
+        optimizer: OptimizerArg,
+        /// Step size of the fixed step and of Adam.
         #[arg(long, default_value_t = 0.1)]
         step: f64,
         #[arg(long, default_value_t = 1.0 / 0.9)]
@@ -95,9 +112,15 @@ enum Command {
         lambda_decay: Option<f64>,
         #[arg(long)]
         lambda_min: Option<f64>,
-        /// Stop when the feature mismatch is below this.
+        /// Stop when the feature mismatch (max-norm) is below this.
         #[arg(long, default_value_t = 1e-6)]
         tolerance: f64,
+        /// Stop when the dual's relative change between iterates is at most this.
+        #[arg(long, default_value_t = 0.0)]
+        dual_tolerance: f64,
+        /// Stop before planning more than this many times.
+        #[arg(long)]
+        max_planner_calls: Option<usize>,
         /// Random initial weights (uniform on [-0.1, 0.1]) from this seed; zeros if absent.
         #[arg(long)]
         seed: Option<u64>,
@@ -299,11 +322,14 @@ fn run(cli: Cli) -> Result<()> {
             algo,
             horizon,
             iterations,
+            optimizer,
             step,
             lambda,
             lambda_decay,
             lambda_min,
             tolerance,
+            dual_tolerance,
+            max_planner_calls,
             seed,
             storage,
             out,
@@ -332,16 +358,28 @@ fn run(cli: Cli) -> Result<()> {
                     "--failure is only used by --algo irlf".into(),
                 ));
             }
+            let optimizer = match optimizer {
+                OptimizerArg::Fixed => Optimizer::Fixed,
+                OptimizerArg::Adam => Optimizer::Adam(Adam {
+                    step,
+                    ..Adam::default()
+                }),
+                OptimizerArg::Lbfgs => Optimizer::Lbfgs(Lbfgs::default()),
+            };
             let learn = LearnConfig {
                 learning_rate: step,
+                optimizer,
                 max_iterations: iterations,
                 tolerance,
+                dual_tolerance,
+                max_planner_calls,
                 initial_weights: match seed {
                     Some(seed) => InitialWeights::Random { seed, scale: 0.1 },
                     None => InitialWeights::Zeros,
                 },
                 ..LearnConfig::new(horizon)
             };
+            let learn_optimizer = learn.optimizer;
             let bar = progress(cli.quiet, iterations as u64);
             let mut observer = |_: &IterationView<'_>| bar.inc(1);
             let fit = match (algo, &f) {
@@ -394,8 +432,10 @@ fn run(cli: Cli) -> Result<()> {
             write_atomic(&out, &npz_bytes(&arrays))?;
             let summary = json!({
                 "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
+                "optimizer": learn_optimizer.to_string(),
                 "stop": format!("{:?}", fit.stop),
                 "iterations": fit.history.len(),
+                "planner_calls": fit.history.last().map_or(0, |r| r.planner_calls),
                 "weights": fit.weights,
                 "weights_failure": fit.weights_failure,
                 "mu_tilde_success": d.mu_tilde(),
@@ -412,12 +452,13 @@ fn run(cli: Cli) -> Result<()> {
             let last = fit.history.last().expect("at least one iteration");
             emit(
                 json,
-                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
+                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "planner_calls": last.planner_calls, "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
                 format!(
-                    "wrote {} and {} after {} iterations ({:?}; feature mismatch {:.3e})",
+                    "wrote {} and {} after {} iterations and {} planner calls ({}; feature mismatch {:.3e})",
                     out.display(),
                     summary_path.display(),
                     fit.history.len(),
+                    last.planner_calls,
                     fit.stop,
                     last.feature_mismatch
                 ),

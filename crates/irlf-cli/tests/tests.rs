@@ -397,6 +397,61 @@ fn commands_end_to_end() {
             .unwrap();
     assert_eq!(summary["history"].as_array().unwrap().len(), 5);
 
+    // The optimizers: each runs and reports its planner calls; L-BFGS with
+    // failed demonstrations is refused.
+    for (opt, name) in [
+        ("fixed", "fixed step"),
+        ("adam", "Adam"),
+        ("lbfgs", "L-BFGS"),
+    ] {
+        let (code, out_s, e) = irlf(&[
+            "learn",
+            mdp_path.to_str().unwrap(),
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "15",
+            "--iterations",
+            "8",
+            "--optimizer",
+            opt,
+            "--out",
+            learned.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{opt}: {e}");
+        assert!(out_s.contains("planner calls"), "{out_s}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(learned.with_extension("json")).unwrap())
+                .unwrap();
+        assert!(summary["optimizer"].as_str().unwrap().starts_with(name));
+        let history = summary["history"].as_array().unwrap();
+        let calls = summary["planner_calls"].as_u64().unwrap() as usize;
+        assert_eq!(history.last().unwrap()["planner_calls"], calls);
+        assert!(calls >= history.len());
+        if opt != "lbfgs" {
+            assert_eq!(calls, history.len());
+        }
+    }
+    let (code, _, e) = irlf(&[
+        "learn",
+        mdp_path.to_str().unwrap(),
+        "--success",
+        demos.to_str().unwrap(),
+        "--failure",
+        demos.to_str().unwrap(),
+        "--algo",
+        "irlf",
+        "--optimizer",
+        "lbfgs",
+        "--horizon",
+        "15",
+        "--out",
+        learned.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("optimizer = lbfgs"), "{e}");
+
     // Bad demonstrations and usage: exit code 2 with the reason.
     let bad = d.join("bad.jsonl");
     for (text, want) in [

@@ -105,6 +105,59 @@ fn without_failures_or_with_infinite_lambda_it_is_mce_irl_exactly() {
 }
 
 #[test]
+fn with_adam_on_w_d_and_no_failures_it_is_mce_irl_with_adam_exactly() {
+    let s = setup(2);
+    let (t, phi) = (s.mdp.transition(), s.mdp.features());
+    let mut c = config(s.h, Lambda::Fixed(f64::INFINITY));
+    c.learn.optimizer = irl_maxent::Optimizer::Adam(irl_maxent::Adam {
+        step: 0.05,
+        ..Default::default()
+    });
+    let mce = MaxEntIrl::new(c.learn.clone()).fit(t, phi, &s.d).unwrap();
+    let empty = Irlf::new(c.clone()).fit(t, phi, &s.d, None).unwrap();
+    let inf = Irlf::new(c.clone())
+        .fit(t, phi, &s.d, Some(Failures::new(phi, &s.f)))
+        .unwrap();
+    assert_eq!(mce.history, empty.history);
+    assert_eq!(inf.history.len(), mce.history.len());
+    for (a, b) in inf.history.iter().zip(&mce.history) {
+        assert_eq!(a.weights, b.weights, "iteration {}", a.iteration);
+        assert_eq!(a.dual, b.dual);
+    }
+    assert_eq!(inf.policy, mce.policy);
+    // Adam moved w^D differently from the fixed step.
+    let fixed = MaxEntIrl::new(config(s.h, Lambda::Fixed(1.0)).learn)
+        .fit(t, phi, &s.d)
+        .unwrap();
+    assert_ne!(fixed.weights, mce.weights);
+    // With finite lambda, w^F is still eq. (38) of the previous policy.
+    c.lambda = Lambda::Fixed(2.0);
+    let mut mu_f = Vec::new();
+    let mut obs = |v: &IterationView<'_>| mu_f.push(v.mu_pi_failure.unwrap().to_vec());
+    let fit = Irlf::new(c)
+        .fit_with(t, phi, &s.d, Some(Failures::new(phi, &s.f)), &[], &mut obs)
+        .unwrap();
+    for (i, r) in fit.history.iter().enumerate().skip(1) {
+        let want = closed_form_failure_weights(&mu_f[i - 1], s.f.mu_tilde(), 2.0);
+        assert_eq!(r.weights_failure.as_ref().unwrap(), &want);
+    }
+}
+
+#[test]
+fn lbfgs_with_failures_is_refused_and_without_them_runs() {
+    let s = setup(2);
+    let (t, phi) = (s.mdp.transition(), s.mdp.features());
+    let mut c = config(s.h, Lambda::Fixed(1.0));
+    c.learn.optimizer = irl_maxent::Optimizer::Lbfgs(Default::default());
+    match Irlf::new(c.clone()).fit(t, phi, &s.d, Some(Failures::new(phi, &s.f))) {
+        Err(IrlError::InvalidConfig { name, .. }) => assert_eq!(name, "optimizer"),
+        other => panic!("{other:?}"),
+    }
+    let fit = Irlf::new(c).fit(t, phi, &s.d, None).unwrap();
+    assert!(fit.history.len() > 1);
+}
+
+#[test]
 fn dual_gradients_equal_finite_differences_when_starts_agree() {
     // With P_D = P_F the dual L*(w^D, w^F) is exact; check eq. (36) and (37)
     // by central differences, with phi^F = phi^D and with a different phi^F.
