@@ -28,6 +28,9 @@
 //! `factored.speedup_over_csr` divides the CSR's fastest times by the
 //! factored model's.
 //!
+//! `--models convergence` (not part of `all`: it runs minutes of fits)
+//! compares the optimizers instead; see [`crate::convergence`].
+//!
 //! What a second thread can gain on this host at all is measured beside the
 //! kernels (`host.start`, `host.end`): the paired speed-up of the stream read
 //! (the ceiling for a memory-bound pass) and of a compute probe that touches
@@ -86,12 +89,24 @@ pub fn run(args: &[String]) -> Result<()> {
         let report = factored_phase(&phase, &opts, &stream)?;
         return write_json(std::path::Path::new(&out), &report);
     }
+    if models == "convergence" {
+        let report = crate::convergence::run(quick, seed)?;
+        let path = match out {
+            Some(p) => std::path::PathBuf::from(p),
+            None => project_root().join("target/bench/convergence.json"),
+        };
+        write_json(&path, &report)?;
+        println!("wrote {}", path.display());
+        return Ok(());
+    }
     let (with_main, with_uniform, with_factored) = match models.as_str() {
         "all" => (true, true, true),
         "both" => (true, true, false),
         "main" => (true, false, false),
         "factored" => (false, false, true),
-        other => anyhow::bail!("--models takes all, both, main or factored, not {other:?}"),
+        other => anyhow::bail!(
+            "--models takes all, both, main, factored or convergence, not {other:?}"
+        ),
     };
 
     let n_states = if quick { 50_000 } else { 837_808 };

@@ -1,14 +1,17 @@
 //! Project automation for irlf-rs, run as `cargo xtask <command>`.
 //!
 //! - `cargo xtask reproduce [DOMAIN] [--quick|--full] ...`: the reproduction suite.
-//! - `cargo xtask bench [--quick] [--models all|both|main|factored] [--repeats N] [--learner-runs N] [--out FILE]`:
+//! - `cargo xtask bench [--quick] [--models all|both|main|factored|convergence] [--repeats N] [--learner-runs N] [--out FILE]`:
 //!   the paper-scale core benchmark and the factored navigation-sized model,
-//!   written to `target/bench/core.json` and printed as a table.
+//!   written to `target/bench/core.json` and printed as a table; with
+//!   `--models convergence`, the optimizers' planner calls to a converged
+//!   reward, written to `target/bench/convergence.json`.
 //! - `cargo xtask tidy`: repository checks (the crate stack is strict, every
 //!   source file opens with a `//!` doc comment).
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
+mod convergence;
 mod figures;
 mod reproduce;
 mod tidy;
@@ -51,10 +54,11 @@ commands:
             [--beta B]
                      run the reproduction suite (default: quick, every domain: grid, factory,
                      socialnav); --preset: grid; --sampled, --beta: grid and factory; --variant: factory
-  bench [--quick] [--models all|both|main|factored] [--repeats N] [--learner-runs N] [--out FILE]
+  bench [--quick] [--models all|both|main|factored|convergence] [--repeats N] [--learner-runs N] [--out FILE]
                      paper-scale core benchmark (837,808 states x 9 actions; both = with the
                      uniform-successor model) and the factored navigation-sized model against
-                     its CSR (factored; all = everything, the default)
+                     its CSR (factored; all = these, the default); convergence = planner calls
+                     to a converged reward for the fixed step, Adam and L-BFGS
   tidy               repository checks: crate stack, file docs";
 
 /// The workspace root.

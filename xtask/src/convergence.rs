@@ -1,0 +1,256 @@
+//! `cargo xtask bench --models convergence`: planner calls and seconds to a
+//! converged reward for each optimizer of `irl-maxent`.
+//!
+//! Three models, each with exact expert feature expectations (so the dual's
+//! optimum has mismatch 0 and every optimizer can reach it):
+//!
+//! - `grid`: the gridworld's contrasting scenario, D's expert (`reach_avoid`)
+//!   from 50 start states drawn uniformly without replacement (seeded),
+//!   h = 15, to a feature mismatch of 1e-6;
+//! - `factory`: the Factory (canonical), D's expert (`W_D`) from 50 start
+//!   states, h = 15, to 1e-6;
+//! - `paper_scale`: the core benchmark's synthetic model (837,808 states x 9
+//!   actions, successors within +-1024 states, 1,401 sparse binary state
+//!   features), its expert weights, uniform start, h = 15, to 1e-4
+//!   (`--quick`: 50,000 states).
+//!
+//! Each optimizer runs with its defaults: the fixed step at the paper's 0.08,
+//! Adam at step 0.1 (betas 0.9 / 0.999), L-BFGS with memory 10. Every run
+//! has the same planner-call budget (20,000 on the simulated domains, 300
+//! at paper scale; `--quick` 2,000 and 100); a run that spends it has not
+//! converged, and the ratio of L-BFGS's calls to the fixed step's is then an
+//! upper bound (`lbfgs_over_fixed_calls_at_most`). The mismatch is the
+//! max-norm `max_k |mu_pi,k - mu~_k|`. Results go to
+//! `target/bench/convergence.json` as
+//! `<model>.<fixed|adam|lbfgs>.{planner_calls, seconds, final_mismatch, converged}`.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use feature_expect::{feature_expectations, ForwardPass};
+use irl_maxent::{Adam, Demonstrations, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
+use mdp_core::{Dynamics, Features, Par, StartDistribution, SyntheticMdp};
+use rand::seq::index::sample;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde_json::{json, Value};
+use soft_planner::{PlanSpec, SoftPlanner};
+
+/// The horizon of every model.
+const HORIZON: usize = 15;
+/// The paper's step for the simulated domains, used for the fixed step.
+const FIXED_STEP: f64 = experiment::Protocol::AUTHORS_LEARNING_RATE;
+/// D's start states on the simulated domains.
+const N_STARTS: usize = 50;
+
+/// Runs the comparison and returns the report (also printed as a table).
+pub fn run(quick: bool, seed: u64) -> Result<Value> {
+    let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
+    let mut report = serde_json::Map::new();
+
+    let grid = domains_grid::Grid::default().build()?;
+    let w = domains_grid::weights("reach_avoid", grid.features().n_features() / 4)?;
+    let start = random_starts(grid.n_states(), seed)?;
+    report.insert(
+        "grid".into(),
+        compare(
+            "grid",
+            grid.transition(),
+            grid.features(),
+            &w,
+            start,
+            1e-6,
+            budget_small,
+        )?,
+    );
+
+    let factory = domains_factory::build(Default::default())?;
+    let start = random_starts(factory.n_states(), seed)?;
+    report.insert(
+        "factory".into(),
+        compare(
+            "factory",
+            factory.transition(),
+            factory.features(),
+            &domains_factory::W_D,
+            start,
+            1e-6,
+            budget_small,
+        )?,
+    );
+
+    let n_states = if quick { 50_000 } else { 837_808 };
+    eprintln!("building the paper-scale model ({n_states} states)");
+    let big = SyntheticMdp {
+        n_states,
+        successor_window: Some(1024),
+        ..SyntheticMdp::paper_scale(seed)
+    }
+    .build()?;
+    let k = big.features().n_features();
+    // The core benchmark's expert weights.
+    let w: Vec<f64> = (0..k)
+        .map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 2.0)
+        .collect();
+    report.insert(
+        "paper_scale".into(),
+        compare(
+            "paper_scale",
+            big.transition(),
+            big.features(),
+            &w,
+            StartDistribution::uniform(n_states),
+            1e-4,
+            budget_large,
+        )?,
+    );
+    report.insert(
+        "settings".into(),
+        json!({
+            "horizon": HORIZON,
+            "fixed_step": FIXED_STEP,
+            "adam": format!("{}", Optimizer::Adam(Adam::default())),
+            "lbfgs": format!("{}", Optimizer::Lbfgs(Lbfgs::default())),
+            "mismatch": "max-norm",
+            "seed": seed,
+            "quick": quick,
+            "threads": rayon::current_num_threads(),
+        }),
+    );
+    let report = Value::Object(report);
+    print_table(&report);
+    Ok(report)
+}
+
+/// A start distribution uniform over `N_STARTS` distinct seeded states.
+fn random_starts(n_states: usize, seed: u64) -> Result<StartDistribution> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let states: Vec<u32> = sample(&mut rng, n_states, N_STARTS.min(n_states))
+        .into_iter()
+        .map(|s| s as u32)
+        .collect();
+    Ok(StartDistribution::from_states(&states, n_states)?)
+}
+
+/// Every optimizer on one model from the expert `w_star`'s exact
+/// expectations, to `target` within `budget` planner calls.
+fn compare<D: Dynamics + Sync>(
+    name: &str,
+    dynamics: &D,
+    phi: &Features,
+    w_star: &[f64],
+    start: StartDistribution,
+    target: f64,
+    budget: usize,
+) -> Result<Value> {
+    let spec = PlanSpec::time_indexed(HORIZON);
+    let expert = SoftPlanner::new(spec, Par::Rayon).plan(dynamics, &phi.reward(w_star))?;
+    let occ = ForwardPass::new(Par::Rayon).occupancy(dynamics, &expert, &[&start], 1.0)?;
+    let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
+    drop(expert);
+    drop(occ);
+    let demos = Demonstrations::from_expectations(mu, start, phi)?;
+    let mut out = serde_json::Map::new();
+    out.insert(
+        "model".into(),
+        json!({
+            "n_states": dynamics.n_states(),
+            "n_actions": dynamics.n_actions(),
+            "n_features": phi.n_features(),
+        }),
+    );
+    out.insert("target_mismatch".into(), json!(target));
+    out.insert("budget_planner_calls".into(), json!(budget));
+    for optimizer in [
+        Optimizer::Fixed,
+        Optimizer::Adam(Adam::default()),
+        Optimizer::Lbfgs(Lbfgs::default()),
+    ] {
+        let config = LearnConfig {
+            learning_rate: FIXED_STEP,
+            optimizer,
+            max_iterations: budget,
+            tolerance: target,
+            max_planner_calls: Some(budget),
+            ..LearnConfig::new(HORIZON)
+        };
+        let t0 = Instant::now();
+        let fit = MaxEntIrl::new(config).fit(dynamics, phi, &demos)?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let last = fit.history.last().expect("at least one iterate");
+        let converged = matches!(fit.stop, StopReason::Converged { .. });
+        eprintln!(
+            "{name} {}: {} planner calls, {seconds:.1} s, mismatch {:.3e} ({})",
+            optimizer.name(),
+            last.planner_calls,
+            last.feature_mismatch,
+            fit.stop
+        );
+        out.insert(
+            optimizer.name().into(),
+            json!({
+                "planner_calls": last.planner_calls,
+                "iterates": fit.history.len(),
+                "seconds": seconds,
+                "final_mismatch": last.feature_mismatch,
+                "converged": converged,
+                "stop": fit.stop.to_string(),
+            }),
+        );
+    }
+    let calls = |o: &str| out[o]["planner_calls"].as_f64().unwrap_or(f64::NAN);
+    let ratio = calls("lbfgs") / calls("fixed");
+    // With an unconverged fixed step its calls are only the budget, so the
+    // ratio is an upper bound of the true one.
+    let key = if out["fixed"]["converged"] == json!(true) {
+        "lbfgs_over_fixed_calls"
+    } else {
+        "lbfgs_over_fixed_calls_at_most"
+    };
+    if out["lbfgs"]["converged"] == json!(true) {
+        out.insert(key.into(), json!(ratio));
+    }
+    Ok(Value::Object(out))
+}
+
+fn print_table(report: &Value) {
+    println!(
+        "\nTime to a converged reward (max-norm feature mismatch; h = {HORIZON}; fixed step {FIXED_STEP})\n"
+    );
+    println!(
+        "| model | target | optimizer | planner calls | seconds | final mismatch | converged |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for model in ["grid", "factory", "paper_scale"] {
+        let m = &report[model];
+        for o in ["fixed", "adam", "lbfgs"] {
+            let r = &m[o];
+            println!(
+                "| {model} ({} states) | {:e} | {o} | {} | {:.2} | {:.2e} | {} |",
+                m["model"]["n_states"],
+                m["target_mismatch"].as_f64().unwrap_or(f64::NAN),
+                r["planner_calls"],
+                r["seconds"].as_f64().unwrap_or(f64::NAN),
+                r["final_mismatch"].as_f64().unwrap_or(f64::NAN),
+                if r["converged"] == json!(true) {
+                    "yes".to_string()
+                } else {
+                    format!("no (budget {})", m["budget_planner_calls"])
+                }
+            );
+        }
+    }
+    println!();
+    for model in ["grid", "factory", "paper_scale"] {
+        let m = &report[model];
+        if let Some(r) = m["lbfgs_over_fixed_calls"].as_f64() {
+            println!("{model}: L-BFGS needs {r:.4} of the fixed step's planner calls");
+        } else if let Some(r) = m["lbfgs_over_fixed_calls_at_most"].as_f64() {
+            println!(
+                "{model}: L-BFGS needs at most {r:.4} of the fixed step's planner calls (the fixed step did not converge within its budget)"
+            );
+        } else {
+            println!("{model}: L-BFGS did not converge within its budget");
+        }
+    }
+}
