@@ -10,7 +10,26 @@
 //!
 //! where `V_1` comes from soft value iteration with `R = w . phi` (eq. 18)
 //! and `mu_pi|D` from a forward pass from `P_D` (eq. 6). [`MaxEntIrl`]
-//! descends it: `w <- w - alpha (mu_pi|D - mu~D)`.
+//! descends it, by default with the paper's fixed step
+//! `w <- w - alpha (mu_pi|D - mu~D)`.
+//!
+//! The dual is convex and smooth, so [`LearnConfig::optimizer`] offers two
+//! faster ways to the same optimum ([`Optimizer`]):
+//!
+//! - [`Optimizer::Lbfgs`]: limited-memory BFGS with a backtracking line
+//!   search on `g(w)` (every trial point is a planner call, counted in
+//!   [`IterationRecord::planner_calls`]). The choice for MCE IRL when a
+//!   converged reward is what you want: on the gridworld it reaches a
+//!   mismatch of 1e-6 in about 80 planner calls, where the paper's step has
+//!   not after 20,000 (`cargo xtask bench --models convergence`).
+//! - [`Optimizer::Adam`]: Adam's step on the same gradient, one planner call
+//!   per iteration; also for IRLF's `w^D`, whose objective moves with `w^F`
+//!   and `lambda` every iteration (L-BFGS is refused there).
+//! - [`Optimizer::Fixed`]: the paper's rule, which every reproduction uses.
+//!
+//! A run stops at the first of: the feature mismatch (max-norm) below
+//! `tolerance`, the dual's relative change at most `dual_tolerance`, the
+//! planner-call budget, the iteration budget ([`StopReason`]).
 //!
 //! Fourth in the stack (`mdp-core` ← `soft-planner` ← `feature-expect` ←
 //! **`irl-maxent`** ← `irlf`). The loop ([`run`]) is shared with IRLF, which
@@ -19,8 +38,8 @@
 //! sees the current policy, so experiments evaluate test values without
 //! planning again) are the same for both.
 //!
-//! Main types: [`MaxEntIrl`], [`LearnConfig`], [`Demonstrations`], [`Fit`],
-//! [`Evaluator`].
+//! Main types: [`MaxEntIrl`], [`LearnConfig`], [`Optimizer`],
+//! [`Demonstrations`], [`Fit`], [`Evaluator`].
 //!
 //! ## Example
 //! ```
@@ -43,8 +62,15 @@
 //! let mut config = LearnConfig::new(5);
 //! config.learning_rate = 0.5;
 //! config.max_iterations = 300;
-//! let fit = MaxEntIrl::new(config).fit(t, phi, &demos)?;
+//! let fit = MaxEntIrl::new(config.clone()).fit(t, phi, &demos)?;
 //! assert!(fit.history.last().unwrap().feature_mismatch < 1e-4);
+//!
+//! // L-BFGS to a much tighter mismatch, in a fraction of the planner calls.
+//! config.optimizer = irl_maxent::Optimizer::Lbfgs(Default::default());
+//! config.tolerance = 1e-9;
+//! let fast = MaxEntIrl::new(config).fit(t, phi, &demos)?;
+//! assert!(matches!(fast.stop, irl_maxent::StopReason::Converged { .. }));
+//! assert!(fast.history.last().unwrap().planner_calls < 100);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -32,6 +32,11 @@
 //! from `phi^D` (section 3). Without failed demonstrations, or with
 //! `lambda = inf`, the iterates are exactly MCE IRL's.
 //!
+//! The `w^D` step is the configured [`irl_maxent::Optimizer`]: the fixed step
+//! of eq. (36) (the paper's, and the default) or Adam, with `w^F` always
+//! eq. (38); L-BFGS is refused ([`IrlError::InvalidConfig`]), since `w^F` and
+//! `lambda` change the objective between its line-search trials.
+//!
 //! ## Example
 //! ```
 //! use irl_maxent::{Demonstrations, LearnConfig};
