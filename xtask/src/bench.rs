@@ -104,9 +104,9 @@ pub fn run(args: &[String]) -> Result<()> {
         "both" => (true, true, false),
         "main" => (true, false, false),
         "factored" => (false, false, true),
-        other => anyhow::bail!(
-            "--models takes all, both, main, factored or convergence, not {other:?}"
-        ),
+        other => {
+            anyhow::bail!("--models takes all, both, main, factored or convergence, not {other:?}")
+        }
     };
 
     let n_states = if quick { 50_000 } else { 837_808 };

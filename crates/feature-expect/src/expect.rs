@@ -1,7 +1,7 @@
 //! Feature expectations `mu = sum_{s,a} D(s, a) phi(s, a)` and policy values
 //! `V = w . mu`.
 
-use mdp_core::{Features, Par, Support};
+use mdp_core::{checked_len, try_zeros, Features, Par, Support};
 use rayon::prelude::*;
 
 use crate::error::{ExpectError, Result};
@@ -33,13 +33,19 @@ pub fn feature_expectations(
     let k_n = features.n_features();
     let d = occ.as_slice();
     let per = s_n.div_ceil(PARTS).max(1);
-    let part = |p: usize| {
-        let mut acc = vec![0.0; k_n * m_n];
+    // One block of partial sums per part, allocated at once and checked (a
+    // feature count too large for memory is an error, not an abort).
+    let block = checked_len("the feature expectations", &[k_n, m_n])?;
+    let mut partials = try_zeros(
+        checked_len("the feature expectations' partial sums", &[PARTS, block])?,
+        "the feature expectations' partial sums",
+    )?;
+    let part = |(p, acc): (usize, &mut [f64])| {
         let mut w = vec![0.0; m_n];
         for s in p * per..((p + 1) * per).min(s_n) {
             match features.support() {
                 Support::State if per_state => {
-                    add_row(features, s, &d[s * m_n..(s + 1) * m_n], &mut acc, m_n);
+                    add_row(features, s, &d[s * m_n..(s + 1) * m_n], acc, m_n);
                 }
                 Support::State => {
                     w.fill(0.0);
@@ -49,24 +55,25 @@ pub fn feature_expectations(
                             *x += y;
                         }
                     }
-                    add_row(features, s, &w, &mut acc, m_n);
+                    add_row(features, s, &w, acc, m_n);
                 }
                 Support::StateAction => {
                     for a in 0..a_n {
                         let r = s * a_n + a;
-                        add_row(features, r, &d[r * m_n..(r + 1) * m_n], &mut acc, m_n);
+                        add_row(features, r, &d[r * m_n..(r + 1) * m_n], acc, m_n);
                     }
                 }
             }
         }
-        acc
     };
-    let partials: Vec<Vec<f64>> = match par {
-        Par::Seq => (0..PARTS).map(part).collect(),
-        Par::Rayon => (0..PARTS).into_par_iter().map(part).collect(),
-    };
+    if block > 0 {
+        match par {
+            Par::Seq => partials.chunks_mut(block).enumerate().for_each(part),
+            Par::Rayon => partials.par_chunks_mut(block).enumerate().for_each(part),
+        }
+    }
     let mut mu = vec![vec![0.0; k_n]; m_n];
-    for p in &partials {
+    for p in partials.chunks(block.max(1)) {
         for k in 0..k_n {
             for m in 0..m_n {
                 mu[m][k] += p[k * m_n + m];

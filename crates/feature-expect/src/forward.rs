@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use mdp_core::{resize_buffer, Dynamics, Par, StartDistribution};
+use mdp_core::{checked_len, try_resize_buffer, Dynamics, Par, StartDistribution};
 use rayon::prelude::*;
 use soft_planner::Policy;
 
@@ -285,16 +285,22 @@ impl ForwardPass {
         out.n_states = s_n;
         out.n_actions = a_n;
         out.n_dists = m_n;
-        resize_buffer(&mut out.data, s_n * occ_row);
+        let occ_len = checked_len("the occupancy", &[s_n, occ_row])?;
+        try_resize_buffer(&mut out.data, occ_len, "the occupancy")?;
         out.data.fill(0.0);
-        resize_buffer(&mut self.cur, s_n * m_n);
+        try_resize_buffer(&mut self.cur, s_n * m_n, "the forward pass's distribution")?;
         for (m, p) in starts.iter().enumerate() {
             for (s, &x) in p.probs().iter().enumerate() {
                 self.cur[s * m_n + m] = x;
             }
         }
-        resize_buffer(&mut self.bufs, chunks * s_n * m_n);
-        resize_buffer(&mut self.mass, chunks * BLOCK * a_n * m_n);
+        let bufs = checked_len("the forward pass's scatter buffers", &[chunks, s_n, m_n])?;
+        try_resize_buffer(&mut self.bufs, bufs, "the forward pass's scatter buffers")?;
+        let mass = checked_len(
+            "the forward pass's mass scratch",
+            &[chunks, BLOCK, a_n, m_n],
+        )?;
+        try_resize_buffer(&mut self.mass, mass, "the forward pass's mass scratch")?;
 
         let bounds = chunk_bounds(dynamics, chunks);
         // One (visitation, scatter buffer, mass scratch) triple per chunk,

@@ -49,7 +49,7 @@ impl InitialWeights {
     pub fn materialise(&self, features: &Features) -> Result<Vec<f64>> {
         let k = features.n_features();
         let w = match self {
-            InitialWeights::Zeros => vec![0.0; k],
+            InitialWeights::Zeros => mdp_core::try_zeros(k, "the initial weights")?,
             InitialWeights::Explicit(w) => w.clone(),
             InitialWeights::Random { seed, scale } => {
                 if !(scale.is_finite() && *scale >= 0.0) {
@@ -60,9 +60,11 @@ impl InitialWeights {
                     });
                 }
                 let mut rng = ChaCha8Rng::seed_from_u64(*seed);
-                (0..k)
-                    .map(|_| rng.random_range(-1.0..=1.0) * scale)
-                    .collect()
+                let mut w = mdp_core::try_zeros(k, "the initial weights")?;
+                for x in &mut w {
+                    *x = rng.random_range(-1.0..=1.0) * scale;
+                }
+                w
             }
         };
         features.check_weights("initial weights", &w)?;

@@ -6,7 +6,7 @@ use std::path::Path;
 use mdp_core::{Dataset, Features, Mdp, StartDistribution, Support, Trajectory, Transition};
 
 use crate::error::{CliError, Result};
-use crate::npz::{read_npy_f64, Npz, Out};
+use crate::npz::{read_file, read_npy_f64, read_text, Limits, Npz, Out};
 
 fn to_usize(npz: &Npz, name: &str, data: Vec<i64>) -> Result<Vec<usize>> {
     match data.iter().position(|&x| x < 0) {
@@ -28,13 +28,15 @@ fn to_u32(npz: &Npz, name: &str, data: Vec<i64>) -> Result<Vec<u32>> {
     }
 }
 
-/// Reads and validates an MDP bundle from bytes (`path` names it in errors).
+/// Reads and validates an MDP bundle from bytes (`path` names it in errors),
+/// its arrays decoded within `limits`.
 ///
 /// # Errors
-/// [`CliError::Input`] for a missing array, a wrong dtype or shape, or any
-/// validation error of the model ([`CliError::Model`]).
-pub fn bundle_from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Mdp> {
-    let mut npz = Npz::from_bytes(bytes, path)?;
+/// [`CliError::Input`] for a missing array, a wrong dtype or shape, an
+/// array beyond the limits, or any validation error of the model
+/// ([`CliError::Model`]).
+pub fn bundle_from_bytes(bytes: Vec<u8>, path: &Path, limits: &Limits) -> Result<Mdp> {
+    let mut npz = Npz::from_bytes(bytes, path, limits)?;
     let s_n = npz.scalar("n_states")?;
     let a_n = npz.scalar("n_actions")?;
     if s_n < 1 || a_n < 1 {
@@ -46,6 +48,7 @@ pub fn bundle_from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Mdp> {
     let (s_n, a_n) = (s_n as usize, a_n as usize);
     let rows = s_n
         .checked_mul(a_n)
+        .filter(|&r| r < usize::MAX)
         .ok_or_else(|| CliError::input(path, "n_states * n_actions overflows"))?;
 
     let indptr = npz.ints("transition_indptr")?;
@@ -142,33 +145,31 @@ fn support_of(path: &Path, rows: usize, s_n: usize, a_n: usize) -> Result<Suppor
     }
 }
 
-/// Reads a bundle file.
+/// Reads a bundle file (as [`read_file`]: a regular file within the limits).
 ///
 /// # Errors
-/// As [`bundle_from_bytes`], or [`CliError::Io`].
-pub fn read_bundle(path: &Path) -> Result<Mdp> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
-    bundle_from_bytes(bytes, path)
+/// As [`bundle_from_bytes`].
+pub fn read_bundle(path: &Path, limits: &Limits) -> Result<Mdp> {
+    bundle_from_bytes(read_file(path, limits)?, path, limits)
 }
 
 /// The arrays of a bundle for `mdp` (features as CSR if sparse, dense otherwise).
-pub fn bundle_arrays(mdp: &Mdp) -> Vec<Out> {
+pub fn bundle_arrays(mdp: &Mdp) -> Vec<Out<'_>> {
     let t = mdp.transition();
     let phi = mdp.features();
     let rows = t.n_states() * t.n_actions();
     let mut out = vec![
-        Out::i64s("n_states", &[], &[t.n_states() as i64]),
-        Out::i64s("n_actions", &[], &[t.n_actions() as i64]),
-        Out::i64s(
+        Out::i64s_owned("n_states", &[], vec![t.n_states() as i64]),
+        Out::i64s_owned("n_actions", &[], vec![t.n_actions() as i64]),
+        Out::i64s_owned(
             "transition_indptr",
             &[rows + 1],
-            &t.indptr().iter().map(|&x| x as i64).collect::<Vec<_>>(),
+            t.indptr().iter().map(|&x| x as i64).collect(),
         ),
-        Out::i32s(
+        Out::i32s_owned(
             "transition_indices",
             &[t.nnz()],
-            &t.indices().iter().map(|&x| x as i32).collect::<Vec<_>>(),
+            t.indices().iter().map(|&x| x as i32).collect(),
         ),
         Out::f64s("transition_data", &[t.nnz()], t.values()),
     ];
@@ -178,18 +179,22 @@ pub fn bundle_arrays(mdp: &Mdp) -> Vec<Out> {
             for r in 0..phi.rows() {
                 phi.for_each_in_row(r, |_, x| vals.push(x));
             }
-            out.push(Out::i64s("n_features", &[], &[phi.n_features() as i64]));
-            out.push(Out::i64s(
+            out.push(Out::i64s_owned(
+                "n_features",
+                &[],
+                vec![phi.n_features() as i64],
+            ));
+            out.push(Out::i64s_owned(
                 "features_indptr",
                 &[ip.len()],
-                &ip.iter().map(|&x| x as i64).collect::<Vec<_>>(),
+                ip.iter().map(|&x| x as i64).collect(),
             ));
-            out.push(Out::i32s(
+            out.push(Out::i32s_owned(
                 "features_indices",
                 &[ix.len()],
-                &ix.iter().map(|&x| x as i32).collect::<Vec<_>>(),
+                ix.iter().map(|&x| x as i32).collect(),
             ));
-            out.push(Out::f64s("features_data", &[vals.len()], &vals));
+            out.push(Out::f64s_owned("features_data", &[vals.len()], vals));
         }
         None => {
             let m = phi.as_faer().expect("a dense map");
@@ -199,10 +204,10 @@ pub fn bundle_arrays(mdp: &Mdp) -> Vec<Out> {
                     dense.push(m[(r, k)]);
                 }
             }
-            out.push(Out::f64s(
+            out.push(Out::f64s_owned(
                 "features",
                 &[phi.rows(), phi.n_features()],
-                &dense,
+                dense,
             ));
         }
     }
@@ -217,14 +222,13 @@ fn is_json(path: &Path) -> bool {
 ///
 /// # Errors
 /// [`CliError::Input`] for another shape or type, non-finite or wrong length.
-pub fn read_weights(path: &Path, features: &Features) -> Result<Vec<f64>> {
+pub fn read_weights(path: &Path, features: &Features, limits: &Limits) -> Result<Vec<f64>> {
     let w = if is_json(path) {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
+        let text = read_text(path, limits)?;
         serde_json::from_str::<Vec<f64>>(&text)
             .map_err(|e| CliError::input(path, format!("expected a JSON list of numbers: {e}")))?
     } else {
-        let a = read_npy_f64(path)?;
+        let a = read_npy_f64(path, limits)?;
         if a.shape.len() != 1 {
             return Err(CliError::input(
                 path,
@@ -244,10 +248,9 @@ pub fn read_weights(path: &Path, features: &Features) -> Result<Vec<f64>> {
 ///
 /// # Errors
 /// [`CliError::Input`] naming the problem.
-pub fn read_start(path: &Path, n_states: usize) -> Result<StartDistribution> {
+pub fn read_start(path: &Path, n_states: usize, limits: &Limits) -> Result<StartDistribution> {
     let r = if is_json(path) {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
+        let text = read_text(path, limits)?;
         let states = serde_json::from_str::<Vec<u64>>(&text).map_err(|e| {
             CliError::input(path, format!("expected a JSON list of state indices: {e}"))
         })?;
@@ -257,7 +260,7 @@ pub fn read_start(path: &Path, n_states: usize) -> Result<StartDistribution> {
             .collect();
         StartDistribution::from_states(&states, n_states)
     } else {
-        let a = read_npy_f64(path)?;
+        let a = read_npy_f64(path, limits)?;
         if a.shape.len() != 1 {
             return Err(CliError::input(
                 path,
@@ -281,7 +284,12 @@ struct JsonTrajectory {
 ///
 /// # Errors
 /// [`CliError::Input`] naming the line or trajectory and what is wrong.
-pub fn read_demos(path: &Path, n_states: usize, n_actions: usize) -> Result<Dataset> {
+pub fn read_demos(
+    path: &Path,
+    n_states: usize,
+    n_actions: usize,
+    limits: &Limits,
+) -> Result<Dataset> {
     let check = |v: Vec<i64>, what: &str, line: usize| -> Result<Vec<u32>> {
         match v.iter().position(|&x| x < 0 || x > u32::MAX as i64) {
             Some(i) => Err(CliError::input(
@@ -296,7 +304,7 @@ pub fn read_demos(path: &Path, n_states: usize, n_actions: usize) -> Result<Data
     };
     let mut trajs = Vec::new();
     if path.extension().is_some_and(|e| e == "npz") {
-        let mut npz = Npz::open(path)?;
+        let mut npz = Npz::open(path, limits)?;
         let s = npz.ints("states")?;
         let s = npz.require("states", s)?;
         let a = npz.ints("actions")?;
@@ -311,6 +319,12 @@ pub fn read_demos(path: &Path, n_states: usize, n_actions: usize) -> Result<Data
             ));
         }
         let h = s.shape[1];
+        if h == 0 {
+            return Err(CliError::input(
+                path,
+                format!("`states` has shape {:?}: trajectories of no steps", s.shape),
+            ));
+        }
         for i in 0..s.shape[0] {
             trajs.push(Trajectory::new(
                 check(s.data[i * h..(i + 1) * h].to_vec(), "states", i)?,
@@ -318,8 +332,7 @@ pub fn read_demos(path: &Path, n_states: usize, n_actions: usize) -> Result<Data
             ));
         }
     } else {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::input(path, format!("cannot read the file: {e}")))?;
+        let text = read_text(path, limits)?;
         for (i, line) in text
             .lines()
             .enumerate()

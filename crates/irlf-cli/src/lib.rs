@@ -20,7 +20,7 @@
 //! use irlf_cli::{bundle, npz};
 //! let mdp = domains_factory::build(Default::default())?;
 //! let bytes = npz::npz_bytes(&bundle::bundle_arrays(&mdp));
-//! let back = bundle::bundle_from_bytes(bytes, std::path::Path::new("factory.npz"))?;
+//! let back = bundle::bundle_from_bytes(bytes, std::path::Path::new("factory.npz"), &npz::Limits::default())?;
 //! assert_eq!(back, mdp);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

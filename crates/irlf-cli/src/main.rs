@@ -13,7 +13,7 @@ use irl_maxent::{
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
-use irlf_cli::npz::{check_finite, npz_bytes, write_atomic, Npz, Out};
+use irlf_cli::npz::{check_finite, check_outputs, write_outputs, Limits, Npz, Out, Output};
 use irlf_cli::{CliError, Result};
 use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, Transition};
 use serde_json::json;
@@ -32,6 +32,11 @@ struct Cli {
     /// No progress bar.
     #[arg(long, global = true)]
     quiet: bool,
+    /// The most bytes an input file may hold, and an .npz archive's arrays
+    /// decode to (default 4 GiB, or the environment variable
+    /// IRLF_MAX_DECODED_BYTES).
+    #[arg(long, global = true)]
+    max_decoded_bytes: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -83,6 +88,10 @@ enum Command {
         /// Start distribution (.npy (S,) or JSON list of states); uniform if absent.
         #[arg(long)]
         start: Option<PathBuf>,
+        /// Leave the policy out of the result (visitation and feature
+        /// expectations only; the policy is the largest array by far).
+        #[arg(long)]
+        no_policy: bool,
         #[arg(long)]
         out: PathBuf,
     },
@@ -209,14 +218,17 @@ fn say(line: &str) {
 
 /// The policy array and its horizon (a stationary policy is applied for
 /// `horizon` steps).
-fn policy_arrays(p: &Policy) -> [Out; 2] {
+fn policy_arrays(p: &Policy) -> [Out<'_>; 2] {
     let (s, a) = (p.n_states(), p.n_actions());
     let policy = if p.is_stationary() {
         Out::f64s("policy", &[s, a], p.probs())
     } else {
         Out::f64s("policy", &[p.horizon(), s, a], p.probs())
     };
-    [policy, Out::i64s("horizon", &[], &[p.horizon() as i64])]
+    [
+        policy,
+        Out::i64s_owned("horizon", &[], vec![p.horizon() as i64]),
+    ]
 }
 
 /// How the transition is stored for the run (shared by `plan`, `learn` and
@@ -255,11 +267,37 @@ impl<'a> Model<'a> {
     }
 }
 
+/// The longest horizon a command accepts, from a flag or a policy file: a
+/// horizon-h pass costs h sweeps over the model, and a stationary policy's
+/// horizon costs no memory, so only this bound keeps `evaluate` from running
+/// for ever on a file that claims 10^15 steps.
+const MAX_HORIZON: usize = 1_000_000;
+
+fn check_horizon(h: usize, source: &str) -> Result<()> {
+    if h > MAX_HORIZON {
+        return Err(CliError::Usage(format!(
+            "{source}: horizon {h} is above the limit of {MAX_HORIZON} steps"
+        )));
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
     let json = cli.json;
+    let limits = match cli.max_decoded_bytes {
+        Some(0) => {
+            return Err(CliError::Usage(
+                "--max-decoded-bytes must be positive".into(),
+            ))
+        }
+        Some(b) => Limits {
+            max_decoded_bytes: b,
+        },
+        None => Limits::from_env()?,
+    };
     match cli.command {
         Command::Inspect { mdp } => {
-            let m = read_bundle(&mdp)?;
+            let m = read_bundle(&mdp, &limits)?;
             let t = m.transition();
             let phi = m.features();
             let bytes = t.memory_bytes() + phi.memory_bytes();
@@ -281,11 +319,16 @@ fn run(cli: Cli) -> Result<()> {
             stationary,
             storage,
             start,
+            no_policy,
             out,
         } => {
-            let m = read_bundle(&mdp)?;
+            check_horizon(horizon, "--horizon")?;
+            let mut inputs = vec![mdp.as_path(), weights.as_path()];
+            inputs.extend(start.as_deref());
+            check_outputs(&[&out], &inputs)?;
+            let m = read_bundle(&mdp, &limits)?;
             let model = Model::new(m.transition(), &storage)?;
-            let w = read_weights(&weights, m.features())?;
+            let w = read_weights(&weights, m.features(), &limits)?;
             let spec = if stationary {
                 PlanSpec::stationary(horizon, discount, horizon)
             } else {
@@ -294,20 +337,24 @@ fn run(cli: Cli) -> Result<()> {
             let pi =
                 SoftPlanner::new(spec, Par::Rayon).plan(model.get(), &m.features().reward(&w))?;
             let start = match start {
-                Some(p) => read_start(&p, m.n_states())?,
+                Some(p) => read_start(&p, m.n_states(), &limits)?,
                 None => StartDistribution::uniform(m.n_states()),
             };
             let occ =
                 ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], discount)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
-            let mut arrays: Vec<Out> = policy_arrays(&pi).into_iter().collect();
+            let mut arrays: Vec<Out> = if no_policy {
+                Vec::new()
+            } else {
+                policy_arrays(&pi).into_iter().collect()
+            };
             arrays.extend([
                 Out::f64s("state_action_visitation", &[visitation.len()], &visitation),
                 Out::f64s("feature_expectations", &[mu.len()], &mu),
             ]);
             check_finite(&arrays)?;
-            write_atomic(&out, &npz_bytes(&arrays))?;
+            write_outputs(vec![(&out, Output::Npz(&arrays))])?;
             let v = value(&w, &mu);
             emit(
                 json,
@@ -334,15 +381,32 @@ fn run(cli: Cli) -> Result<()> {
             storage,
             out,
         } => {
-            let m = read_bundle(&mdp)?;
+            check_horizon(horizon, "--horizon")?;
+            // The summary goes beside the result as OUT.json.
+            let summary_path = out.with_extension("json");
+            if summary_path == out {
+                return Err(CliError::Usage(format!(
+                    "--out {} would be overwritten by its own summary (OUT.json); give the result another extension, such as .npz",
+                    out.to_string_lossy()
+                )));
+            }
+            let mut inputs = vec![mdp.as_path(), success.as_path()];
+            inputs.extend(failure.as_deref());
+            check_outputs(&[&out, &summary_path], &inputs)?;
+            let m = read_bundle(&mdp, &limits)?;
             let model = Model::new(m.transition(), &storage)?;
             let (s_n, a_n) = (m.n_states(), m.n_actions());
             let phi = m.features();
-            let d =
-                Demonstrations::from_dataset(read_demos(&success, s_n, a_n)?, phi, s_n, a_n, 1.0)?;
+            let d = Demonstrations::from_dataset(
+                read_demos(&success, s_n, a_n, &limits)?,
+                phi,
+                s_n,
+                a_n,
+                1.0,
+            )?;
             let f = match &failure {
                 Some(p) => Some(Demonstrations::from_dataset(
-                    read_demos(p, s_n, a_n)?,
+                    read_demos(p, s_n, a_n, &limits)?,
                     phi,
                     s_n,
                     a_n,
@@ -429,7 +493,6 @@ fn run(cli: Cli) -> Result<()> {
                 arrays.push(Out::f64s("weights_failure", &[wf.len()], wf));
             }
             check_finite(&arrays)?;
-            write_atomic(&out, &npz_bytes(&arrays))?;
             let summary = json!({
                 "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
                 "optimizer": learn_optimizer.to_string(),
@@ -442,13 +505,11 @@ fn run(cli: Cli) -> Result<()> {
                 "mu_policy_success": mu,
                 "history": fit.history,
             });
-            let summary_path = out.with_extension("json");
-            write_atomic(
-                &summary_path,
-                serde_json::to_string_pretty(&summary)
-                    .expect("serialisable")
-                    .as_bytes(),
-            )?;
+            let summary = serde_json::to_string_pretty(&summary).expect("serialisable");
+            write_outputs(vec![
+                (&out, Output::Npz(&arrays)),
+                (&summary_path, Output::Bytes(summary.as_bytes())),
+            ])?;
             let last = fit.history.last().expect("at least one iteration");
             emit(
                 json,
@@ -471,10 +532,10 @@ fn run(cli: Cli) -> Result<()> {
             start,
             storage,
         } => {
-            let m = read_bundle(&mdp)?;
-            let w = read_weights(&weights, m.features())?;
-            let pi = read_policy(&policy, &m)?;
-            let start = read_start(&start, m.n_states())?;
+            let m = read_bundle(&mdp, &limits)?;
+            let w = read_weights(&weights, m.features(), &limits)?;
+            let pi = read_policy(&policy, &m, &limits)?;
+            let start = read_start(&start, m.n_states(), &limits)?;
             let model = Model::new(m.transition(), &storage)?;
             let occ = ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], 1.0)?;
             let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
@@ -561,7 +622,7 @@ fn run(cli: Cli) -> Result<()> {
             arrays.push(Out::f64s("w_d", &[w_d.len()], &w_d));
             arrays.push(Out::f64s("w_f", &[w_f.len()], &w_f));
             check_finite(&arrays)?;
-            write_atomic(&out, &npz_bytes(&arrays))?;
+            write_outputs(vec![(&out, Output::Npz(&arrays))])?;
             emit(
                 json,
                 json!({"out": out.to_string_lossy(), "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions()}),
@@ -591,8 +652,8 @@ fn progress(quiet: bool, n: u64) -> indicatif::ProgressBar {
     bar
 }
 
-fn read_policy(path: &Path, m: &Mdp) -> Result<Policy> {
-    let mut npz = Npz::open(path)?;
+fn read_policy(path: &Path, m: &Mdp, limits: &Limits) -> Result<Policy> {
+    let mut npz = Npz::open(path, limits)?;
     let p = npz.f64s("policy")?;
     let p = npz.require("policy", p)?;
     let (s_n, a_n) = (m.n_states(), m.n_actions());
@@ -622,6 +683,12 @@ fn read_policy(path: &Path, m: &Mdp) -> Result<Policy> {
     } else {
         h
     };
+    if h > MAX_HORIZON {
+        return Err(CliError::input(
+            path,
+            format!("`horizon` = {h} is above the limit of {MAX_HORIZON} steps"),
+        ));
+    }
     Policy::from_probs(s_n, a_n, h, stationary, p.data)
         .map_err(|e| CliError::input(path, e.to_string()))
 }

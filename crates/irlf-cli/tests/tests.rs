@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use irlf_cli::bundle::{bundle_arrays, bundle_from_bytes};
-use irlf_cli::npz::{npz_bytes, Npz, Out};
+use irlf_cli::npz::{npz_bytes, Limits, Npz, Out};
 use mdp_core::SyntheticMdp;
 use proptest::prelude::*;
 
@@ -33,7 +33,7 @@ fn irlf(args: &[&str]) -> (i32, String, String) {
 
 /// A valid 2-state, 2-action bundle: rows (0,0) -> 0, (0,1) -> {0: .2, 1: .8},
 /// (1,0) -> 1, (1,1) -> {0: .5, 1: .5}; one dense feature "in state 1".
-fn arrays() -> Vec<Out> {
+fn arrays() -> Vec<Out<'static>> {
     vec![
         Out::i64s("n_states", &[], &[2]),
         Out::i64s("n_actions", &[], &[2]),
@@ -44,7 +44,7 @@ fn arrays() -> Vec<Out> {
     ]
 }
 
-fn replace(mut a: Vec<Out>, name: &str, with: Option<Out>) -> Vec<Out> {
+fn replace<'a>(mut a: Vec<Out<'a>>, name: &str, with: Option<Out<'a>>) -> Vec<Out<'a>> {
     let i = a.iter().position(|o| o_name(o) == name).unwrap();
     match with {
         Some(o) => a[i] = o,
@@ -58,12 +58,12 @@ fn replace(mut a: Vec<Out>, name: &str, with: Option<Out>) -> Vec<Out> {
 fn o_name(o: &Out) -> String {
     // The name is the file name inside the archive; recover it from the encoding.
     let bytes = npz_bytes(std::slice::from_ref(o));
-    let npz = Npz::from_bytes(bytes, Path::new("x")).unwrap();
+    let npz = Npz::from_bytes(bytes, Path::new("x"), &Limits::default()).unwrap();
     npz.names()[0].clone()
 }
 
 fn load(a: &[Out]) -> Result<mdp_core::Mdp, irlf_cli::CliError> {
-    bundle_from_bytes(npz_bytes(a), Path::new("bad.npz"))
+    bundle_from_bytes(npz_bytes(a), Path::new("bad.npz"), &Limits::default())
 }
 
 fn err(a: &[Out]) -> String {
@@ -226,7 +226,12 @@ fn every_bad_input_is_a_clear_error() {
 fn truncated_and_flipped_files_are_errors() {
     let bytes = npz_bytes(&arrays());
     for cut in [0, 10, bytes.len() / 3, bytes.len() / 2, bytes.len() - 5] {
-        let e = bundle_from_bytes(bytes[..cut].to_vec(), Path::new("cut.npz")).unwrap_err();
+        let e = bundle_from_bytes(
+            bytes[..cut].to_vec(),
+            Path::new("cut.npz"),
+            &Limits::default(),
+        )
+        .unwrap_err();
         assert_eq!(e.exit_code(), 2, "{e}");
     }
     // A flipped byte inside an array's data is caught by the zip CRC-32.
@@ -234,7 +239,7 @@ fn truncated_and_flipped_files_are_errors() {
     let pos = bytes.windows(8).position(|w| w == needle).unwrap();
     let mut flipped = bytes.clone();
     flipped[pos + 3] ^= 0x10;
-    let e = bundle_from_bytes(flipped, Path::new("flip.npz")).unwrap_err();
+    let e = bundle_from_bytes(flipped, Path::new("flip.npz"), &Limits::default()).unwrap_err();
     assert!(e.to_string().contains("transition_data"), "{e}");
 }
 
@@ -295,7 +300,7 @@ fn commands_end_to_end() {
     assert_eq!(code, 0, "{e}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert!((v["value"].as_f64().unwrap() - 9.194).abs() < 5e-4);
-    let mut npz = Npz::open(&plan).unwrap();
+    let mut npz = Npz::open(&plan, &Limits::default()).unwrap();
     assert_eq!(
         npz.f64s("policy").unwrap().unwrap().shape,
         vec![15, 512, 10]
@@ -334,7 +339,7 @@ fn commands_end_to_end() {
     let (value, value_c) = (v["value"].as_f64().unwrap(), vc["value"].as_f64().unwrap());
     assert!((value - value_c).abs() < 1e-5, "{value} vs {value_c}");
     let exact = npz.f64s("policy").unwrap().unwrap().data;
-    let rounded = Npz::open(&plan_c)
+    let rounded = Npz::open(&plan_c, &Limits::default())
         .unwrap()
         .f64s("policy")
         .unwrap()
@@ -389,7 +394,7 @@ fn commands_end_to_end() {
         "--quiet",
     ]);
     assert_eq!(code, 0, "{e}");
-    let mut npz = Npz::open(&learned).unwrap();
+    let mut npz = Npz::open(&learned, &Limits::default()).unwrap();
     assert_eq!(npz.f64s("weights").unwrap().unwrap().shape, vec![5]);
     assert_eq!(npz.f64s("weights_failure").unwrap().unwrap().shape, vec![5]);
     let summary: serde_json::Value =
@@ -547,8 +552,8 @@ fn demonstrations_from_npz_and_jsonl_agree() {
     );
     let jsonl = d.join("d.jsonl");
     std::fs::write(&jsonl, "{\"states\": [0, 1, 1], \"actions\": [1, 0, 0]}\n{\"states\": [1, 0, 0], \"actions\": [1, 1, 1]}\n").unwrap();
-    let a = irlf_cli::bundle::read_demos(&npz, 2, 2).unwrap();
-    let b = irlf_cli::bundle::read_demos(&jsonl, 2, 2).unwrap();
+    let a = irlf_cli::bundle::read_demos(&npz, 2, 2, &Limits::default()).unwrap();
+    let b = irlf_cli::bundle::read_demos(&jsonl, 2, 2, &Limits::default()).unwrap();
     assert_eq!(a, b);
     assert_eq!(a.len(), 2);
     write(
@@ -558,7 +563,7 @@ fn demonstrations_from_npz_and_jsonl_agree() {
             Out::i32s("actions", &[3, 2], &[1, 0, 0, 1, 1, 1]),
         ],
     );
-    let e = irlf_cli::bundle::read_demos(&npz, 2, 2).unwrap_err();
+    let e = irlf_cli::bundle::read_demos(&npz, 2, 2, &Limits::default()).unwrap_err();
     assert!(e.to_string().contains("must both have shape (N, h)"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -570,7 +575,8 @@ proptest! {
     /// original (a flip in a field the reader ignores) or is an error.
     #[test]
     fn mutated_bundles_load_as_the_original_or_fail(cut in 0usize..2000, flips in proptest::collection::vec((0usize..100_000, 1u8..=255), 0..4)) {
-        let original = bundle_arrays(&SyntheticMdp::small(6, 2, 3, 1).build().unwrap());
+        let mdp = SyntheticMdp::small(6, 2, 3, 1).build().unwrap();
+        let original = bundle_arrays(&mdp);
         let bytes = npz_bytes(&original);
         let model = load(&original).unwrap();
         let mut b = bytes.clone();
@@ -581,7 +587,7 @@ proptest! {
         if !flips.is_empty() || cut < b.len() {
             b.truncate(b.len().min(if flips.is_empty() { cut } else { b.len() }));
         }
-        match bundle_from_bytes(b, Path::new("m.npz")) {
+        match bundle_from_bytes(b, Path::new("m.npz"), &Limits::default()) {
             Ok(m) => prop_assert_eq!(m, model),
             Err(e) => prop_assert_eq!(e.exit_code(), 2),
         }

@@ -5,6 +5,8 @@ use std::hash::{BuildHasher, Hasher};
 use std::io::Write;
 use std::path::Path;
 
+use crate::error::{MdpError, Result};
+
 /// Makes `v` exactly `n` long for reuse as a workspace: unchanged when it
 /// already is (its contents are kept, to be overwritten by the caller),
 /// otherwise cleared and refilled with zeros.
@@ -13,6 +15,56 @@ pub fn resize_buffer(v: &mut Vec<f64>, n: usize) {
         v.clear();
         v.resize(n, 0.0);
     }
+}
+
+/// The number of elements of a buffer of shape `dims`, checked: a product
+/// that overflows `usize` is [`MdpError::TooLarge`] naming `what` and the
+/// dimensions.
+///
+/// # Errors
+/// [`MdpError::TooLarge`].
+pub fn checked_len(what: &'static str, dims: &[usize]) -> Result<usize> {
+    dims.iter()
+        .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+        .ok_or_else(|| MdpError::TooLarge {
+            what,
+            size: format!("{} values (overflows usize)", shape_text(dims)),
+        })
+}
+
+fn shape_text(dims: &[usize]) -> String {
+    dims.iter()
+        .map(|d| d.to_string())
+        .collect::<Vec<_>>()
+        .join(" x ")
+}
+
+/// As [`resize_buffer`], but a length the allocator cannot provide is
+/// [`MdpError::TooLarge`] naming `what`, not an abort.
+///
+/// # Errors
+/// [`MdpError::TooLarge`].
+pub fn try_resize_buffer(v: &mut Vec<f64>, n: usize, what: &'static str) -> Result<()> {
+    if v.len() != n {
+        v.clear();
+        v.try_reserve_exact(n).map_err(|_| MdpError::TooLarge {
+            what,
+            size: format!("{n} f64 values ({} bytes)", (n as u128) * 8),
+        })?;
+        v.resize(n, 0.0);
+    }
+    Ok(())
+}
+
+/// A vector of `n` zeros, or [`MdpError::TooLarge`] naming `what` when the
+/// allocator cannot provide it.
+///
+/// # Errors
+/// [`MdpError::TooLarge`].
+pub fn try_zeros(n: usize, what: &'static str) -> Result<Vec<f64>> {
+    let mut v = Vec::new();
+    try_resize_buffer(&mut v, n, what)?;
+    Ok(v)
 }
 
 /// Writes `bytes` to `path` atomically: into a new temporary file in the
@@ -25,38 +77,106 @@ pub fn resize_buffer(v: &mut Vec<f64>, n: usize) {
 /// # Errors
 /// The I/O error of creating, writing, syncing or renaming.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_string());
-    for _ in 0..16 {
-        let tmp = dir.join(format!(".{name}.{:016x}.tmp", random_tag()));
-        let mut file = match std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-        {
-            Ok(f) => f,
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(e),
-        };
-        let result = file
-            .write_all(bytes)
-            .and_then(|()| file.sync_all())
-            .and_then(|()| std::fs::rename(&tmp, path));
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(bytes)?;
+    file.sync()?;
+    file.commit()
+}
+
+/// A file written in place of `path` all at once: its bytes go to a new
+/// temporary file in the same directory, created exclusively (an existing
+/// file or a planted symbolic link under that name is never opened) under a
+/// name no other process can predict; [`AtomicFile::commit`] renames it over
+/// `path`. Dropped without a commit, the temporary is removed and `path` is
+/// untouched. It is `Write + Seek`, so an archive can be streamed into it.
+#[derive(Debug)]
+pub struct AtomicFile {
+    file: std::fs::File,
+    tmp: std::path::PathBuf,
+    target: std::path::PathBuf,
+    committed: bool,
+}
+
+impl AtomicFile {
+    /// Creates the temporary for `path`.
+    ///
+    /// # Errors
+    /// The I/O error of creating it (a missing or unwritable directory).
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".to_string());
+        for _ in 0..16 {
+            let tmp = dir.join(format!(".{name}.{:016x}.tmp", random_tag()));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&tmp)
+            {
+                Ok(file) => {
+                    return Ok(AtomicFile {
+                        file,
+                        tmp,
+                        target: path.to_path_buf(),
+                        committed: false,
+                    })
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(e),
+            }
         }
-        return result;
+        Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            format!("no unused temporary name next to {}", path.display()),
+        ))
     }
-    Err(std::io::Error::new(
-        std::io::ErrorKind::AlreadyExists,
-        format!("no unused temporary name next to {}", path.display()),
-    ))
+
+    /// Flushes the bytes to the disk.
+    ///
+    /// # Errors
+    /// The I/O error of syncing.
+    pub fn sync(&mut self) -> std::io::Result<()> {
+        self.file.sync_all()
+    }
+
+    /// Renames the temporary over the target.
+    ///
+    /// # Errors
+    /// The I/O error of renaming (the temporary is then removed).
+    pub fn commit(mut self) -> std::io::Result<()> {
+        std::fs::rename(&self.tmp, &self.target)?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl std::io::Seek for AtomicFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(pos)
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// 64 bits no other process can predict: `RandomState` is seeded from the

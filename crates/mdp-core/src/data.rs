@@ -153,7 +153,7 @@ impl Dataset {
                 value: discount,
             });
         }
-        let mut mu = vec![0.0; features.n_features()];
+        let mut mu = crate::try_zeros(features.n_features(), "the empirical feature expectations")?;
         let n = self.trajectories.len() as f64;
         for t in &self.trajectories {
             let mut g = 1.0 / n;

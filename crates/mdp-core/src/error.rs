@@ -323,6 +323,16 @@ pub enum MdpError {
         /// Actions the factor was given.
         n_actions: usize,
     },
+    /// A buffer a request needs is larger than `usize` can count or than
+    /// the allocator can provide (a horizon, a state count or a feature
+    /// count too large for memory).
+    #[error("{what} needs {size}, more than this machine can allocate; reduce the horizon, the number of states or the number of features")]
+    TooLarge {
+        /// The buffer.
+        what: &'static str,
+        /// Its size as requested (`h x S x A = 100000000000 x 3125 x 5 values`, or `2^64 bytes or more`).
+        size: String,
+    },
     /// A model file could not be read or written.
     #[error("i/o error on {path}: {source}")]
     Io {

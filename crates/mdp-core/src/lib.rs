@@ -76,7 +76,9 @@ mod par;
 mod synthetic;
 mod transition;
 
-pub use buffers::{resize_buffer, write_atomic};
+pub use buffers::{
+    checked_len, resize_buffer, try_resize_buffer, try_zeros, write_atomic, AtomicFile,
+};
 pub use compact::CompactTransition;
 pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
 pub use dynamics::{BackupInput, Dynamics};

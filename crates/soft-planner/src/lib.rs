@@ -58,7 +58,7 @@ pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use spec::{PlanMode, PlanSpec, Sweeps};
 
-use mdp_core::{resize_buffer, Dynamics, Par, Reward};
+use mdp_core::{checked_len, try_resize_buffer, Dynamics, Par, Reward};
 
 /// Soft value iteration for a [`PlanSpec`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,7 +114,8 @@ impl SoftPlanner {
     /// [`PlannerError`] for an invalid spec; [`mdp_core::MdpError::Length`] or
     /// [`mdp_core::MdpError::NotFinite`] for a reward that does not fit the model;
     /// [`PlannerError::ValueOverflow`] for a finite reward too large to plan
-    /// with (a soft value beyond `f64`).
+    /// with (a soft value beyond `f64`); [`mdp_core::MdpError::TooLarge`] for
+    /// a horizon whose policy cannot be allocated (`h x S x A` values).
     pub fn plan_into<D: Dynamics + ?Sized>(
         &self,
         dynamics: &D,
@@ -126,15 +127,17 @@ impl SoftPlanner {
         reward.check_model(s_n, a_n)?;
         let h = self.spec.horizon;
         let gamma = self.spec.discount;
-        let sa = s_n * a_n;
+        let sa = checked_len("the policy", &[s_n, a_n])?;
         out.n_states = s_n;
         out.n_actions = a_n;
         out.horizon = h;
         match self.spec.mode {
             PlanMode::TimeIndexed => {
                 out.stationary = false;
-                resize_buffer(&mut out.probs, h * sa);
-                resize_buffer(&mut out.values, h * s_n);
+                let probs = checked_len("the time-indexed policy", &[h, s_n, a_n])?;
+                let values = checked_len("the soft values", &[h, s_n])?;
+                try_resize_buffer(&mut out.probs, probs, "the time-indexed policy")?;
+                try_resize_buffer(&mut out.values, values, "the soft values")?;
                 // Backward from t = h (index h - 1), where V_{h+1} = 0.
                 for t in (0..h).rev() {
                     let (now, later) = out.values.split_at_mut((t + 1) * s_n);
@@ -157,9 +160,9 @@ impl SoftPlanner {
             }
             PlanMode::Stationary(sweeps) => {
                 out.stationary = true;
-                resize_buffer(&mut out.probs, sa);
-                resize_buffer(&mut out.values, s_n);
-                resize_buffer(&mut out.scratch, s_n);
+                try_resize_buffer(&mut out.probs, sa, "the stationary policy")?;
+                try_resize_buffer(&mut out.values, s_n, "the soft values")?;
+                try_resize_buffer(&mut out.scratch, s_n, "the soft values")?;
                 let (max, tol) = match sweeps {
                     Sweeps::Fixed(n) => (n, None),
                     Sweeps::Tolerance { tol, max_sweeps } => (max_sweeps, Some(tol)),

@@ -85,7 +85,7 @@ impl Policy {
             return Err(PlannerError::InvalidHorizon { horizon });
         }
         let steps = if stationary { 1 } else { horizon };
-        let expected = steps * n_states * n_actions;
+        let expected = mdp_core::checked_len("the policy", &[steps, n_states, n_actions])?;
         if probs.len() != expected || n_actions == 0 {
             return Err(MdpError::Length {
                 what: "policy probabilities",
@@ -110,7 +110,10 @@ impl Policy {
             horizon,
             stationary,
             probs,
-            values: vec![0.0; steps * n_states],
+            values: mdp_core::try_zeros(
+                mdp_core::checked_len("the soft values", &[steps, n_states])?,
+                "the soft values",
+            )?,
             scratch: Vec::new(),
             sweep_work: Vec::new(),
             sweeps: 0,
