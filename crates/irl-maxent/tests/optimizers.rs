@@ -259,3 +259,39 @@ fn bad_optimizer_settings_are_errors() {
         }
     }
 }
+
+#[test]
+fn a_feature_count_too_large_for_memory_is_an_error_not_an_abort() {
+    use mdp_core::{Features, Support};
+    // Sparse features declaring 2^40 and 2^62 columns with one entry: the
+    // map itself is small, the weights and expectations cannot be.
+    let c = &cases()[0];
+    for k in [1usize << 40, 1 << 62] {
+        let n = c.mdp.n_states();
+        let mut indptr = vec![0usize; n + 1];
+        for p in indptr.iter_mut().skip(1) {
+            *p = 1;
+        }
+        let phi = Features::sparse(Support::State, k, indptr, vec![0], vec![1.0]).unwrap();
+        let e = irl_maxent::InitialWeights::Zeros
+            .materialise(&phi)
+            .unwrap_err();
+        assert!(
+            matches!(e, IrlError::Model(mdp_core::MdpError::TooLarge { .. })),
+            "{k}: {e:?}"
+        );
+        let data = mdp_core::Dataset::new(
+            vec![mdp_core::Trajectory::new(vec![0, 1], vec![0, 0])],
+            n,
+            c.mdp.n_actions(),
+        )
+        .unwrap();
+        let e = data
+            .feature_expectations(&phi, n, c.mdp.n_actions(), 1.0)
+            .unwrap_err();
+        assert!(
+            matches!(e, mdp_core::MdpError::TooLarge { .. }),
+            "{k}: {e:?}"
+        );
+    }
+}

@@ -671,3 +671,421 @@ fn a_closed_pipe_and_a_non_utf8_path_end_quietly() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["out"].as_str().unwrap().contains("bad-\u{FFFD}-name.npz"));
 }
+
+/// A `.npz` whose entries are deflate-compressed (numpy.savez_compressed).
+fn deflated_npz(entries: &[(&str, Vec<u8>)]) -> Vec<u8> {
+    use std::io::Write;
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options = zip::write::FileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .large_file(true);
+    for (name, bytes) in entries {
+        zip.start_file(format!("{name}.npy"), options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap().into_inner()
+}
+
+/// Overwrites every occurrence of `from` in `b` with `to`, as 8-byte and as
+/// 4-byte little-endian integers (an entry's size fields: zip64 and classic).
+fn patch_size(b: &mut [u8], from: u64, to: u64) -> usize {
+    let mut n = 0;
+    let pairs: [(Vec<u8>, Vec<u8>); 2] = [
+        (from.to_le_bytes().to_vec(), to.to_le_bytes().to_vec()),
+        (
+            (from as u32).to_le_bytes().to_vec(),
+            (to as u32).to_le_bytes().to_vec(),
+        ),
+    ];
+    for (f, t) in pairs {
+        let w = f.len();
+        for i in 0..b.len().saturating_sub(w) {
+            if b[i..i + w] == f[..] {
+                b[i..i + w].copy_from_slice(&t);
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn a_decompression_bomb_stops_at_the_decoded_size_limit() {
+    let d = dir().join("bomb");
+    std::fs::create_dir_all(&d).unwrap();
+    // 64 MiB of zeros as transition_data: about 64 KiB compressed.
+    let n = 8 << 20;
+    let big = Out::f64s_owned("transition_data", &[n], vec![0.0; n]).npy();
+    let declared = big.len() as u64;
+    let mut entries: Vec<(&str, Vec<u8>)> = arrays()
+        .iter()
+        .filter(|o| o_name(o) != "transition_data")
+        .map(|o| (Box::leak(o_name(o).into_boxed_str()) as &str, o.npy()))
+        .collect();
+    entries.push(("transition_data", big));
+    let bytes = deflated_npz(&entries);
+    assert!(bytes.len() < 1 << 20, "{} bytes", bytes.len());
+    let honest = d.join("honest.npz");
+    std::fs::write(&honest, &bytes).unwrap();
+    // A lying entry: it declares 4 KiB and still inflates to 64 MiB.
+    let mut lying = bytes.clone();
+    assert!(patch_size(&mut lying, declared, 4096) >= 2);
+    let liar = d.join("lying.npz");
+    std::fs::write(&liar, &lying).unwrap();
+
+    for (path, limit) in [(&honest, "1000000"), (&liar, "1000000")] {
+        let (code, _, e) = irlf(&[
+            "inspect",
+            path.to_str().unwrap(),
+            "--max-decoded-bytes",
+            limit,
+        ]);
+        assert_eq!(code, 2, "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+        assert!(e.contains("decoded-size limit of 1000000 bytes"), "{e}");
+    }
+    // The environment variable sets the same limit; a bad value is usage.
+    let out = Command::new(env!("CARGO_BIN_EXE_irlf"))
+        .args(["inspect", honest.to_str().unwrap()])
+        .env("IRLF_MAX_DECODED_BYTES", "1000000")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("IRLF_MAX_DECODED_BYTES"));
+    let out = Command::new(env!("CARGO_BIN_EXE_irlf"))
+        .args(["inspect", honest.to_str().unwrap()])
+        .env("IRLF_MAX_DECODED_BYTES", "lots")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    // In the library: the limit is checked while reading, so a declared
+    // size of 4 KiB does not let 64 MiB through.
+    let limits = Limits {
+        max_decoded_bytes: 1_000_000,
+    };
+    let e = bundle_from_bytes(lying, Path::new("lying.npz"), &limits).unwrap_err();
+    assert_eq!(e.exit_code(), 2, "{e}");
+    // Under the default limit the honest bomb decodes (it is a valid,
+    // if unnormalised, array) and fails only on the model's validation.
+    let (code, _, e) = irlf(&["inspect", honest.to_str().unwrap()]);
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("must be 1-D of the same length"), "{e}");
+}
+
+#[test]
+fn sizes_from_flags_and_files_are_checked_before_use() {
+    let d = dir().join("sizes");
+    std::fs::create_dir_all(&d).unwrap();
+    let mdp = d.join("m.npz");
+    std::fs::write(&mdp, npz_bytes(&arrays())).unwrap();
+    let w = d.join("w.json");
+    std::fs::write(&w, "[0.5]").unwrap();
+    let out = d.join("o.npz");
+    let m = mdp.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    // A non-regular file is refused, never read until memory runs out.
+    for path in ["/dev/zero", "/dev/null", d.to_str().unwrap()] {
+        let (code, _, e) = irlf(&["inspect", path]);
+        assert_eq!(code, 2, "{path}: {e}");
+        assert!(e.contains("is not a regular file"), "{e}");
+    }
+    // Horizons from flags.
+    for h in ["100000000000", "4611686018427387904"] {
+        let (code, _, e) = irlf(&[
+            "plan",
+            m,
+            "--weights",
+            w.to_str().unwrap(),
+            "--horizon",
+            h,
+            "--out",
+            o,
+        ]);
+        assert_eq!(code, 2, "{e}");
+        assert!(e.contains("above the limit of 1000000 steps"), "{e}");
+    }
+    // A huge iteration budget allocates nothing up front.
+    let demos = d.join("d.jsonl");
+    std::fs::write(&demos, "{\"states\": [0, 1], \"actions\": [1, 0]}\n").unwrap();
+    let (code, _, e) = irlf(&[
+        "learn",
+        m,
+        "--success",
+        demos.to_str().unwrap(),
+        "--horizon",
+        "2",
+        "--iterations",
+        "1000000000000",
+        "--max-planner-calls",
+        "3",
+        "--out",
+        o,
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    // Sparse features declaring 10^12 or 2^62 features.
+    for k in [1_000_000_000_000i64, 1 << 62] {
+        let a = replace(arrays(), "features", None);
+        let mut a: Vec<Out> = a;
+        a.push(Out::i64s_owned("n_features", &[], vec![k]));
+        a.push(Out::i64s("features_indptr", &[3], &[0, 0, 1]));
+        a.push(Out::i32s("features_indices", &[1], &[0]));
+        a.push(Out::f64s("features_data", &[1], &[1.0]));
+        let big = d.join("big_k.npz");
+        std::fs::write(&big, npz_bytes(&a)).unwrap();
+        let (code, _, e) = irlf(&[
+            "learn",
+            big.to_str().unwrap(),
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--out",
+            o,
+        ]);
+        assert_eq!(code, 2, "n_features {k}: {e}");
+        assert!(e.contains("more than this machine can allocate"), "{e}");
+    }
+    // Demonstrations of shape (2^40, 0) and (5, 0).
+    for n in [1i64 << 40, 5] {
+        let demos_npz = d.join("d.npz");
+        let shape = [n as usize, 0];
+        std::fs::write(
+            &demos_npz,
+            npz_bytes(&[
+                Out::i64s("states", &shape, &[]),
+                Out::i64s("actions", &shape, &[]),
+            ]),
+        )
+        .unwrap();
+        let (code, _, e) = irlf(&[
+            "learn",
+            m,
+            "--success",
+            demos_npz.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--out",
+            o,
+        ]);
+        assert_eq!(code, 2, "{e}");
+        assert!(
+            e.contains("declares a dimension of 1099511627776") || e.contains("no steps"),
+            "{e}"
+        );
+    }
+    // A stationary policy file claiming a horizon of 10^15.
+    let policy = d.join("pi.npz");
+    std::fs::write(
+        &policy,
+        npz_bytes(&[
+            Out::f64s("policy", &[2, 2], &[0.5; 4]),
+            Out::i64s("horizon", &[], &[1_000_000_000_000_000]),
+        ]),
+    )
+    .unwrap();
+    let start = d.join("s.json");
+    std::fs::write(&start, "[0]").unwrap();
+    let (code, _, e) = irlf(&[
+        "evaluate",
+        m,
+        "--weights",
+        w.to_str().unwrap(),
+        "--policy",
+        policy.to_str().unwrap(),
+        "--start",
+        start.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("above the limit of 1000000 steps"), "{e}");
+}
+
+#[test]
+fn outputs_never_replace_inputs_and_appear_all_or_none() {
+    let d = dir().join("outputs");
+    std::fs::create_dir_all(&d).unwrap();
+    let mdp = d.join("m.npz");
+    let original = npz_bytes(&arrays());
+    std::fs::write(&mdp, &original).unwrap();
+    let w = d.join("w.json");
+    std::fs::write(&w, "[0.5]").unwrap();
+    let demos = d.join("d.jsonl");
+    std::fs::write(&demos, "{\"states\": [0, 1], \"actions\": [1, 0]}\n").unwrap();
+    let link = d.join("link.npz");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&mdp, &link).unwrap();
+    let m = mdp.to_str().unwrap();
+    let spelled = format!("{}/./m.npz", d.to_str().unwrap());
+    // plan --out naming the bundle, directly, spelled otherwise, or through a link.
+    for out in [
+        m,
+        spelled.as_str(),
+        link.to_str().unwrap(),
+        w.to_str().unwrap(),
+    ] {
+        let (code, _, e) = irlf(&[
+            "plan",
+            m,
+            "--weights",
+            w.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--out",
+            out,
+        ]);
+        assert_eq!(code, 2, "{out}: {e}");
+        assert!(e.contains("(the same file)"), "{e}");
+    }
+    assert_eq!(std::fs::read(&mdp).unwrap(), original);
+    assert_eq!(std::fs::read_to_string(&w).unwrap(), "[0.5]");
+    // learn --out naming the demonstrations, or a .json whose summary would be itself.
+    let learn = |out: &str| {
+        irlf(&[
+            "learn",
+            m,
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--iterations",
+            "2",
+            "--out",
+            out,
+            "--quiet",
+        ])
+    };
+    let (code, _, e) = learn(demos.to_str().unwrap());
+    assert_eq!(code, 2, "{e}");
+    let json_out = d.join("res.json");
+    let (code, _, e) = learn(json_out.to_str().unwrap());
+    assert_eq!(code, 2, "{e}");
+    assert!(e.contains("would be overwritten by its own summary"), "{e}");
+    assert!(!json_out.exists());
+    // The summary beside the result is an input (the demonstrations are
+    // d.jsonl; a result d.npz would write d.json, which is fine, but a
+    // result named after the weights file w.npz would replace w.json).
+    let (code, _, e) = irlf(&[
+        "learn",
+        m,
+        "--success",
+        w.to_str().unwrap(),
+        "--horizon",
+        "2",
+        "--out",
+        d.join("w.npz").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert_eq!(std::fs::read_to_string(&w).unwrap(), "[0.5]");
+    // All or none: the summary cannot be renamed into place (a directory
+    // holds its name), so the result does not appear either.
+    let res = d.join("res.npz");
+    let _ = std::fs::remove_file(&res);
+    std::fs::create_dir_all(d.join("res.json")).unwrap();
+    let (code, _, e) = learn(res.to_str().unwrap());
+    assert_eq!(code, 1, "{e}");
+    assert!(!res.exists(), "the first output stayed");
+    std::fs::remove_dir(d.join("res.json")).unwrap();
+    let (code, _, e) = learn(res.to_str().unwrap());
+    assert_eq!(code, 0, "{e}");
+    assert!(res.exists() && d.join("res.json").is_file());
+    // No temporary is left behind by any of the above.
+    let stray: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(stray.is_empty(), "{stray:?}");
+    // plan --no-policy leaves the policy out.
+    let out = d.join("p.npz");
+    let (code, _, e) = irlf(&[
+        "plan",
+        m,
+        "--weights",
+        w.to_str().unwrap(),
+        "--horizon",
+        "2",
+        "--no-policy",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let npz = Npz::open(&out, &Limits::default()).unwrap();
+    assert!(!npz.has("policy") && npz.has("state_action_visitation"));
+}
+
+/// A size worth trying: small, near a power of two, or anywhere below 2^63.
+fn hostile_size() -> impl Strategy<Value = i64> {
+    prop_oneof![
+        0i64..4,
+        (1u32..63, -2i64..=2).prop_map(|(p, d)| (1i64 << p).saturating_add(d).max(0)),
+        0i64..i64::MAX,
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Any size field of a bundle or of demonstrations set to a hostile
+    /// value: `learn` exits 0 or 2 (never 101, a panic, or 134, an abort).
+    #[test]
+    fn mutated_size_fields_exit_0_or_2(field in 0usize..7, size in hostile_size()) {
+        let d = dir().join("size-fields");
+        std::fs::create_dir_all(&d).unwrap();
+        let u = size as usize;
+        // A sparse-feature bundle of the 2-state model, one size replaced.
+        let mut a = replace(arrays(), "features", None);
+        let n_features = if field == 2 { size } else { 1 };
+        a.push(Out::i64s_owned("n_features", &[], vec![n_features]));
+        a.push(Out::i64s("features_indptr", &[3], &[0, 0, 1]));
+        a.push(Out::i32s("features_indices", &[1], &[0]));
+        a.push(Out::f64s("features_data", &[1], &[1.0]));
+        // The original values under a hostile shape.
+        let le = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let le_i = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let a = match field {
+            0 => replace(a, "n_states", Some(Out::i64s_owned("n_states", &[], vec![size]))),
+            1 => replace(a, "n_actions", Some(Out::i64s_owned("n_actions", &[], vec![size]))),
+            3 => {
+                let bytes = le(&[1.0, 0.2, 0.8, 1.0, 0.5, 0.5]);
+                replace(a, "transition_data", Some(Out::raw("transition_data", "<f8", &[u], bytes)))
+            }
+            4 => {
+                let bytes = le_i(&[0, 1, 3, 4, 6]);
+                replace(a, "transition_indptr", Some(Out::raw("transition_indptr", "<i8", &[u, 1], bytes)))
+            }
+            _ => a,
+        };
+        let mdp = d.join("m.npz");
+        std::fs::write(&mdp, npz_bytes(&a)).unwrap();
+        // Demonstrations of shape (size, 2) or (2, size) with too few bytes.
+        let demos = d.join("d.npz");
+        let shape = match field {
+            5 => [u, 2],
+            6 => [2, u],
+            _ => [1, 2],
+        };
+        std::fs::write(
+            &demos,
+            npz_bytes(&[
+                Out::raw("states", "<i8", &shape, le_i(&[0, 1])),
+                Out::raw("actions", "<i8", &shape, le_i(&[1, 0])),
+            ]),
+        )
+        .unwrap();
+        let (code, _, e) = irlf(&[
+            "learn",
+            mdp.to_str().unwrap(),
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--iterations",
+            "2",
+            "--out",
+            d.join("o.npz").to_str().unwrap(),
+            "--quiet",
+        ]);
+        prop_assert!(code == 0 || code == 2, "field {} size {}: exit {} {}", field, size, code, e);
+        prop_assert!(!e.contains("panicked"), "{}", e);
+    }
+}

@@ -444,3 +444,27 @@ fn softmax_of_a_row_with_infinite_entries_is_their_limit() {
     assert_eq!(soft_planner::softmax_in_place(&mut row), f64::NEG_INFINITY);
     assert!(row.iter().all(|&p| (p - 1.0 / 3.0).abs() < 1e-15));
 }
+
+#[test]
+fn a_horizon_too_large_for_memory_is_an_error_not_an_abort() {
+    let mdp = SyntheticMdp::small(4, 2, 2, 1).build().unwrap();
+    let reward = mdp.features().reward(&[0.1, -0.2]);
+    // 2^62 x 4 x 2 overflows usize; 2^44 x 4 x 2 values are 2^50 bytes.
+    for h in [1usize << 62, 1 << 44] {
+        let e = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
+            .plan(mdp.transition(), &reward)
+            .unwrap_err();
+        match e {
+            PlannerError::Model(mdp_core::MdpError::TooLarge { what, .. }) => {
+                assert_eq!(what, "the time-indexed policy", "{h}")
+            }
+            other => panic!("{h}: {other:?}"),
+        }
+    }
+    // A policy read back with such a horizon: the same.
+    let e = soft_planner::Policy::from_probs(4, 2, 1 << 62, false, vec![0.5; 8]).unwrap_err();
+    assert!(
+        matches!(e, PlannerError::Model(mdp_core::MdpError::TooLarge { .. })),
+        "{e:?}"
+    );
+}
