@@ -6,7 +6,7 @@ use std::path::Path;
 use mdp_core::{Dataset, Features, Mdp, StartDistribution, Support, Trajectory, Transition};
 
 use crate::error::{CliError, Result};
-use crate::npz::{read_file, read_npy_f64, read_text, Limits, Npz, Out};
+use crate::npz::{read_npy_f64, read_text, Limits, Npz, Out};
 
 fn to_usize(npz: &Npz, name: &str, data: Vec<i64>) -> Result<Vec<usize>> {
     match data.iter().position(|&x| x < 0) {
@@ -36,7 +36,11 @@ fn to_u32(npz: &Npz, name: &str, data: Vec<i64>) -> Result<Vec<u32>> {
 /// array beyond the limits, or any validation error of the model
 /// ([`CliError::Model`]).
 pub fn bundle_from_bytes(bytes: Vec<u8>, path: &Path, limits: &Limits) -> Result<Mdp> {
-    let mut npz = Npz::from_bytes(bytes, path, limits)?;
+    bundle_from_npz(Npz::from_bytes(bytes, path, limits)?)
+}
+
+fn bundle_from_npz(mut npz: Npz) -> Result<Mdp> {
+    let path = &npz.path().to_path_buf();
     let s_n = npz.scalar("n_states")?;
     let a_n = npz.scalar("n_actions")?;
     if s_n < 1 || a_n < 1 {
@@ -150,7 +154,7 @@ fn support_of(path: &Path, rows: usize, s_n: usize, a_n: usize) -> Result<Suppor
 /// # Errors
 /// As [`bundle_from_bytes`].
 pub fn read_bundle(path: &Path, limits: &Limits) -> Result<Mdp> {
-    bundle_from_bytes(read_file(path, limits)?, path, limits)
+    bundle_from_npz(Npz::open(path, limits)?)
 }
 
 /// The arrays of a bundle for `mdp` (features as CSR if sparse, dense otherwise).

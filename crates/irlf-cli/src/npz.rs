@@ -103,6 +103,49 @@ pub fn read_file(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
     Ok(v)
 }
 
+/// Opens an input file: refused if it is not a regular file or holds more
+/// than the limit.
+fn open_regular(path: &Path, limits: &Limits) -> Result<std::fs::File> {
+    let bad = |m: String| CliError::input(path, m);
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    let meta = file
+        .metadata()
+        .map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    if !meta.is_file() {
+        return Err(bad(
+            "is not a regular file (a device, a pipe or a directory); give a file".into(),
+        ));
+    }
+    if meta.len() > limits.max_decoded_bytes {
+        return Err(bad(limits.exceeded(format!("holds {} bytes,", meta.len()))));
+    }
+    Ok(file)
+}
+
+/// Where an archive's bytes come from.
+enum Source {
+    Memory(Cursor<Vec<u8>>),
+    File(std::io::BufReader<std::fs::File>),
+}
+
+impl Read for Source {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        match self {
+            Source::Memory(c) => c.read(buf),
+            Source::File(f) => f.read(buf),
+        }
+    }
+}
+
+impl std::io::Seek for Source {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        match self {
+            Source::Memory(c) => c.seek(pos),
+            Source::File(f) => f.seek(pos),
+        }
+    }
+}
+
 /// Reads a whole input text file, as [`read_file`], and checks it is UTF-8.
 ///
 /// # Errors
@@ -131,7 +174,7 @@ pub struct Array<T> {
 /// An `.npz` archive held in memory.
 pub struct Npz {
     path: PathBuf,
-    archive: NpzArchive<Cursor<Vec<u8>>>,
+    archive: NpzArchive<Source>,
     limits: Limits,
     /// Bytes the entries read so far decoded to.
     decoded: u64,
@@ -152,14 +195,16 @@ fn shape_string(shape: &[usize]) -> String {
 }
 
 impl Npz {
-    /// Reads `path` (as [`read_file`]).
+    /// Opens `path`, reading its entries from the file as they are asked
+    /// for (the archive is never held in memory whole).
     ///
     /// # Errors
     /// [`CliError::Input`] if it cannot be read, is not a regular file, is
     /// over the limit or is not a zip archive (truncated, corrupted, another
     /// format).
     pub fn open(path: &Path, limits: &Limits) -> Result<Self> {
-        Npz::from_bytes(read_file(path, limits)?, path, limits)
+        let file = open_regular(path, limits)?;
+        Npz::from_source(Source::File(std::io::BufReader::new(file)), path, limits)
     }
 
     /// Parses `bytes`; `path` names the source in errors; its entries are
@@ -168,7 +213,11 @@ impl Npz {
     /// # Errors
     /// [`CliError::Input`] if the bytes are not a zip archive.
     pub fn from_bytes(bytes: Vec<u8>, path: &Path, limits: &Limits) -> Result<Self> {
-        let archive = NpzArchive::new(Cursor::new(bytes)).map_err(|e| {
+        Npz::from_source(Source::Memory(Cursor::new(bytes)), path, limits)
+    }
+
+    fn from_source(source: Source, path: &Path, limits: &Limits) -> Result<Self> {
+        let archive = NpzArchive::new(source).map_err(|e| {
             CliError::input(
                 path,
                 format!("not a readable .npz archive ({e}); is the file truncated or corrupted?"),
