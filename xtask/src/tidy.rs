@@ -24,6 +24,7 @@ const LEVELS: &[(&str, usize)] = &[
     ("domains-factory", 6),
     ("domains-socialnav", 6),
     ("irlf-cli", 7),
+    ("irlf-py", 7),
 ];
 
 fn level(name: &str) -> Option<usize> {

@@ -62,6 +62,13 @@ pub struct IterationView<'a> {
 pub trait Observer {
     /// Sees one iteration.
     fn observe(&mut self, view: &IterationView<'_>);
+
+    /// Asked after each [`Observer::observe`]: `true` ends the run there
+    /// ([`StopReason::Interrupted`]; a Ctrl-C in a Python session, a
+    /// callback that asks to stop). Never, by default.
+    fn interrupted(&mut self) -> bool {
+        false
+    }
 }
 
 impl<F: FnMut(&IterationView<'_>) + ?Sized> Observer for F {
@@ -96,6 +103,8 @@ pub enum StopReason {
     PlannerBudget,
     /// The iteration budget ran out.
     MaxIterations,
+    /// The observer asked to stop ([`Observer::interrupted`]).
+    Interrupted,
     /// L-BFGS's line search found no acceptable step within its trials
     /// (at the last iterate the dual cannot decrease measurably along the
     /// direction); the run returns the last accepted iterate.
@@ -114,6 +123,7 @@ impl std::fmt::Display for StopReason {
             StopReason::PlannerBudget => f.write_str("planner-call budget spent"),
             StopReason::MaxIterations => f.write_str("iteration budget spent"),
             StopReason::LineSearchFailed => f.write_str("line search found no decrease"),
+            StopReason::Interrupted => f.write_str("interrupted"),
         }
     }
 }
@@ -273,6 +283,20 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         Ok(record)
     }
 
+    /// [`Objective::stop_after`], after asking the observer.
+    fn stop_or_interrupt<O: Observer + ?Sized>(
+        &self,
+        config: &LearnConfig,
+        history: &[IterationRecord],
+        point: &Point,
+        observer: &mut O,
+    ) -> Option<StopReason> {
+        if observer.interrupted() {
+            return Some(StopReason::Interrupted);
+        }
+        self.stop_after(config, history, point)
+    }
+
     /// The tests every optimizer makes after an iterate, in order: the
     /// feature mismatch, the dual's relative change, the planner budget, the
     /// iteration budget.
@@ -402,7 +426,7 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     for it in 0.. {
         let point = obj.evaluate(&w, aux.as_deref())?;
         history.push(obj.record(it, &point, aux.as_deref(), observer)?);
-        if let Some(stop) = obj.stop_after(config, history, &point) {
+        if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
             return Ok(stop);
         }
         match adam.as_mut() {
@@ -443,7 +467,7 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     let mut memory = LbfgsMemory::new(params.memory);
     let mut point = obj.evaluate(&w, None)?;
     history.push(obj.record(0, &point, None, observer)?);
-    if let Some(stop) = obj.stop_after(config, history, &point) {
+    if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
         return Ok(stop);
     }
     for it in 1.. {
@@ -507,7 +531,7 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
         memory.push(s, y);
         point = next;
         history.push(obj.record(it, &point, None, observer)?);
-        if let Some(stop) = obj.stop_after(config, history, &point) {
+        if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
             return Ok(stop);
         }
     }

@@ -295,3 +295,39 @@ fn a_feature_count_too_large_for_memory_is_an_error_not_an_abort() {
         );
     }
 }
+
+#[test]
+fn an_observer_can_interrupt_a_run_between_iterations() {
+    struct StopAfter(usize, usize);
+    impl irl_maxent::Observer for StopAfter {
+        fn observe(&mut self, _: &irl_maxent::IterationView<'_>) {
+            self.0 += 1;
+        }
+        fn interrupted(&mut self) -> bool {
+            self.0 >= self.1
+        }
+    }
+    let c = &cases()[0];
+    for o in [Optimizer::Fixed, Optimizer::Lbfgs(Lbfgs::default())] {
+        let config = LearnConfig {
+            optimizer: o,
+            max_iterations: 100,
+            tolerance: 0.0,
+            par: Par::Seq,
+            ..LearnConfig::new(c.h)
+        };
+        let mut obs = StopAfter(0, 3);
+        let f = MaxEntIrl::new(config)
+            .fit_with(
+                c.mdp.transition(),
+                c.mdp.features(),
+                &c.demos,
+                &[],
+                &mut obs,
+            )
+            .unwrap();
+        assert_eq!(f.stop, StopReason::Interrupted);
+        assert_eq!(f.history.len(), 3);
+        assert_eq!(f.policy.probs(), plan(c, &f.weights).probs());
+    }
+}

@@ -189,6 +189,13 @@ impl Policy {
         }
     }
 
+    /// Every soft value, step-major: `h x S` values (`S` for a stationary
+    /// policy).
+    pub fn values(&self) -> &[f64] {
+        let steps = if self.stationary { 1 } else { self.horizon };
+        &self.values[..steps * self.n_states]
+    }
+
     /// `sum_s p(s) V_1(s)`: the log-partition term of the MCE IRL dual.
     pub fn expected_start_value(&self, p: &[f64]) -> f64 {
         self.start_values()

@@ -1,0 +1,365 @@
+"""MCE IRL and inverse reinforcement learning from failure (IRLF), in Rust.
+
+Shiarlis, Messias & Whiteson, *Inverse Reinforcement Learning from Failure*
+(AAMAS 2016). The algorithms are the Rust crates of irlf-rs; this package
+converts NumPy and SciPy inputs, releases the GIL while Rust computes, and
+raises :class:`irlf.Error` (a ``ValueError``) for anything malformed.
+
+Conventions (as in the Rust crates): a transition is a CSR matrix of shape
+``(S*A, S)`` with rows ``s*A + a``; features are ``(S, K)`` (per state) or
+``(S*A, K)`` (per state-action); a time-indexed policy of horizon ``h``
+counts ``h`` state-action pairs, ``probs[t, s, a] = pi_t(a | s)``.
+
+>>> import irlf, numpy as np
+>>> model, w_d, w_f = irlf.builtin("factory")
+>>> pol = model.plan(w_d, horizon=15)
+>>> pol.probs.shape
+(15, 512, 10)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _irlf
+from ._irlf import ConfigError, Error, ModelError, Policy
+
+__all__ = [
+    "Annealed",
+    "ConfigError",
+    "Demonstrations",
+    "Error",
+    "IRLF",
+    "MaxEntIRL",
+    "Model",
+    "ModelError",
+    "Policy",
+    "builtin",
+]
+
+
+def _index_array(x: Any, name: str, ndim: int) -> np.ndarray:
+    """``x`` as C-contiguous int64, converting exactly (any signed or
+    unsigned integer type) and refusing anything else by name."""
+    a = np.asarray(x)
+    if a.dtype.kind not in "iu":
+        if a.size == 0 and a.dtype.kind == "f":
+            a = a.astype(np.int64)
+        else:
+            raise Error(f"{name}: expected an integer array, got dtype {a.dtype}")
+    if a.dtype == np.uint64 and a.size and int(a.max()) > np.iinfo(np.int64).max:
+        raise Error(f"{name}: a value above 2^63 is not a valid index")
+    if a.ndim != ndim:
+        raise Error(f"{name}: expected {ndim} dimension(s), got shape {a.shape}")
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def _float_array(x: Any, name: str, ndim: Optional[int] = None) -> np.ndarray:
+    """``x`` as C-contiguous float64: floats up to 64 bits and integers that
+    convert exactly; anything else (complex, objects, strings) is refused."""
+    a = np.asarray(x)
+    if a.dtype.kind == "f" and a.dtype.itemsize <= 8:
+        pass
+    elif a.dtype.kind in "iub":
+        b = a.astype(np.float64)
+        if a.dtype.kind != "b" and not np.array_equal(b.astype(a.dtype), a):
+            raise Error(f"{name}: integers too large to convert to float64 exactly")
+        a = b
+    else:
+        raise Error(f"{name}: expected a float array, got dtype {a.dtype}")
+    if ndim is not None and a.ndim != ndim:
+        raise Error(f"{name}: expected {ndim} dimension(s), got shape {a.shape}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _is_sparse(x: Any) -> bool:
+    return hasattr(x, "tocsr") and hasattr(x, "nnz")
+
+
+def _csr_parts(x: Any, name: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray, Tuple[int, int]]:
+    """indptr, indices, data and shape of a SciPy sparse matrix or array, in
+    canonical CSR form (sorted indices, no duplicates; the input is not
+    modified)."""
+    csr = x.tocsr()
+    if csr is x:
+        csr = csr.copy()
+    csr.sum_duplicates()
+    csr.sort_indices()
+    return (
+        _index_array(csr.indptr, f"{name}.indptr", 1),
+        _index_array(csr.indices, f"{name}.indices", 1),
+        _float_array(csr.data, f"{name}.data", 1),
+        tuple(int(d) for d in csr.shape),
+    )
+
+
+def _dense_to_csr(a: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rows, cols = np.nonzero(a)
+    indptr = np.zeros(a.shape[0] + 1, dtype=np.int64)
+    np.add.at(indptr, rows + 1, 1)
+    return np.cumsum(indptr), cols.astype(np.int64), np.ascontiguousarray(a[rows, cols])
+
+
+class Model:
+    """An MDP: a validated sparse transition and a feature map.
+
+    ``transition`` is a SciPy sparse matrix (CSR, CSC, COO, or a sparse
+    array) or a dense array of shape ``(S*A, S)`` (rows ``s*A + a``), or a
+    dense ``(S, A, S)``; ``features`` a dense ``(S, K)`` / ``(S*A, K)`` array
+    or a SciPy sparse matrix of that shape. Every row must sum to one
+    (within 1e-9): a violation is an :class:`irlf.ModelError` naming the
+    state, the action and the sum.
+    """
+
+    def __init__(self, transition: Any, features: Any, n_actions: Optional[int] = None):
+        if _is_sparse(transition):
+            indptr, indices, data, shape = _csr_parts(transition, "transition")
+            if n_actions is None:
+                raise Error("n_actions is needed with a (S*A, S) transition")
+        else:
+            t = _float_array(transition, "transition")
+            if t.ndim == 3:
+                if n_actions is not None and n_actions != t.shape[1]:
+                    raise Error(f"n_actions = {n_actions} but the transition has shape {t.shape}")
+                n_actions = t.shape[1]
+                t = t.reshape(t.shape[0] * t.shape[1], t.shape[2])
+            elif t.ndim != 2 or n_actions is None:
+                raise Error(
+                    f"transition: expected (S*A, S) with n_actions, or (S, A, S); got shape {t.shape}"
+                )
+            indptr, indices, data = _dense_to_csr(t)
+            shape = t.shape
+        if n_actions is None or int(n_actions) < 1:
+            raise Error(f"n_actions must be a positive integer, got {n_actions!r}")
+        n_actions = int(n_actions)
+        rows, n_states = shape
+        if rows != n_states * n_actions:
+            raise Error(
+                f"transition has shape {shape}; with {n_actions} actions it must be "
+                f"({n_states * n_actions}, {n_states}) (rows s*A + a)"
+            )
+        if _is_sparse(features):
+            fp, fi, fd, fshape = _csr_parts(features, "features")
+            self._native = _irlf.Model(
+                n_states, n_actions, indptr, indices, data,
+                features_csr=(fp, fi, fd), n_features=fshape[1],
+            )
+        else:
+            f = _float_array(features, "features", 2)
+            self._native = _irlf.Model(n_states, n_actions, indptr, indices, data, features_dense=f)
+
+    @classmethod
+    def _wrap(cls, native: Any) -> "Model":
+        m = cls.__new__(cls)
+        m._native = native
+        return m
+
+    @classmethod
+    def from_bundle(cls, path: str) -> "Model":
+        """A model from an ``.npz`` bundle of the ``irlf`` command
+        (``docs/file-formats.md``)."""
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            s, a = int(z["n_states"]), int(z["n_actions"])
+            ip = _index_array(z["transition_indptr"], "transition_indptr", 1)
+            ix = _index_array(z["transition_indices"], "transition_indices", 1)
+            d = _float_array(z["transition_data"], "transition_data", 1)
+            if "features" in names:
+                f = _float_array(z["features"], "features", 2)
+                native = _irlf.Model(s, a, ip, ix, d, features_dense=f)
+            else:
+                native = _irlf.Model(
+                    s, a, ip, ix, d,
+                    features_csr=(
+                        _index_array(z["features_indptr"], "features_indptr", 1),
+                        _index_array(z["features_indices"], "features_indices", 1),
+                        _float_array(z["features_data"], "features_data", 1),
+                    ),
+                    n_features=int(z["n_features"]),
+                )
+        return cls._wrap(native)
+
+    @property
+    def n_states(self) -> int:
+        return self._native.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self._native.n_actions
+
+    @property
+    def n_features(self) -> int:
+        return self._native.n_features
+
+    @property
+    def nnz(self) -> int:
+        return self._native.nnz
+
+    def __repr__(self) -> str:
+        return (
+            f"irlf.Model({self.n_states} states, {self.n_actions} actions, "
+            f"{self.n_features} {self._native.support} features, {self.nnz} transitions)"
+        )
+
+    def plan(self, weights: Any, horizon: int = 15, discount: float = 1.0,
+             stationary: bool = False) -> Policy:
+        """Soft value iteration for ``R = weights . phi`` (eq. 18): a
+        time-indexed policy of ``horizon`` steps, or a stationary one from
+        ``horizon`` discounted sweeps."""
+        return self._native.plan(_float_array(weights, "weights", 1), int(horizon),
+                                 float(discount), bool(stationary))
+
+    def _starts(self, start: Any) -> Tuple[np.ndarray, bool]:
+        p = _float_array(start, "start")
+        if p.ndim == 1:
+            return p.reshape(1, -1), True
+        if p.ndim == 2:
+            return p, False
+        raise Error(f"start: expected (S,) or (M, S), got shape {p.shape}")
+
+    def feature_expectations(self, policy: Policy, start: Any) -> np.ndarray:
+        """``mu`` (eq. 6) of ``policy`` from ``start`` (``(S,)`` summing to
+        one: ``(K,)``; or several, ``(M, S)``: ``(M, K)``)."""
+        p, one = self._starts(start)
+        mu = self._native.feature_expectations(policy, p)
+        return mu[0] if one else mu
+
+    def visitation(self, policy: Policy, start: Any) -> np.ndarray:
+        """State-action visitation ``sum_t P(s_t = s, a_t = a)``, ``(S*A,)``
+        (or ``(M, S*A)`` from several starts)."""
+        p, one = self._starts(start)
+        d = self._native.visitation(policy, p)
+        return d[0] if one else d
+
+
+def builtin(name: str, scenario: Optional[str] = None) -> Tuple[Model, np.ndarray, np.ndarray]:
+    """A built-in domain with its ground-truth weights: ``("grid",
+    "contrasting" | "overlapping" | "complementary")`` (section 4.1) or
+    ``"factory"`` (section 4.2). Returns ``(model, w_d, w_f)``."""
+    native, w_d, w_f = _irlf.builtin(name, scenario)
+    return Model._wrap(native), w_d, w_f
+
+
+class Demonstrations:
+    """Demonstrations: empirical feature expectations ``mu~`` and a start
+    distribution, given directly or computed from trajectories."""
+
+    def __init__(self, feature_expectations: Any, start: Any):
+        self._mu = _float_array(feature_expectations, "feature_expectations", 1)
+        self._start = _float_array(start, "start", 1)
+        self._native = None
+
+    @classmethod
+    def from_trajectories(cls, model: Model, states: Any, actions: Any,
+                          discount: float = 1.0) -> "Demonstrations":
+        """From integer ``states`` and ``actions`` of shape ``(N, T)`` (or
+        lists of equal-length lists): ``mu~`` by eq. (5), the start
+        distribution of the first states."""
+        d = cls.__new__(cls)
+        d._native = _irlf.Demonstrations.from_trajectories(
+            model._native, _index_array(states, "states", 2),
+            _index_array(actions, "actions", 2), float(discount))
+        d._mu = d._native.feature_expectations
+        d._start = d._native.start
+        return d
+
+    @property
+    def feature_expectations(self) -> np.ndarray:
+        return self._mu
+
+    @property
+    def start(self) -> np.ndarray:
+        return self._start
+
+    def _for(self, model: Model) -> Any:
+        if self._native is not None:
+            return self._native
+        return _irlf.Demonstrations.from_expectations(model._native, self._mu, self._start)
+
+
+@dataclass(frozen=True)
+class Annealed:
+    """``lambda`` annealed: from ``initial``, times ``decay`` per iteration,
+    never below ``min`` (Algorithm 1)."""
+
+    initial: float
+    decay: float
+    min: float
+
+
+Callback = Callable[[Dict[str, Any]], Optional[bool]]
+
+
+class _Learner:
+    def __init__(self, horizon: int = 15, learning_rate: float = 0.08, max_iter: int = 60,
+                 tol: float = 0.0, optimizer: str = "fixed", discount: float = 1.0,
+                 dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
+                 adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
+                 callback: Optional[Callback] = None):
+        self.horizon = horizon
+        self.learning_rate = learning_rate
+        self.max_iter = max_iter
+        self.tol = tol
+        self.optimizer = optimizer
+        self.discount = discount
+        self.dual_tol = dual_tol
+        self.max_planner_calls = max_planner_calls
+        self.adam = adam
+        self.callback = callback
+
+    def _fit(self, model: Model, demos: Demonstrations, failures: Optional[Demonstrations],
+             lam: Tuple[float, float, float]) -> Any:
+        if not isinstance(model, Model):
+            raise Error(f"model: expected an irlf.Model, got {type(model).__name__}")
+        out = _irlf.fit(
+            model._native, demos._for(model),
+            None if failures is None else failures._for(model),
+            int(self.horizon), float(self.learning_rate), int(self.max_iter), float(self.tol),
+            float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
+            tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
+        )
+        self.weights_ = out["weights"]
+        self.history_ = out["history"]
+        self.stop_ = out["stop"]
+        self.policy_ = out["policy"]
+        self.n_iter_ = len(self.history_["iteration"])
+        return out
+
+
+class MaxEntIRL(_Learner):
+    """Maximum causal entropy IRL (eqs. 13-19): ``fit(model, demos)`` learns
+    ``weights_``; ``history_`` holds one entry per iteration (arrays
+    ``feature_mismatch``, ``gradient_norm``, ``dual``, ``planner_calls``,
+    ``weights``). ``optimizer``: ``"fixed"`` (the paper's step
+    ``learning_rate``), ``"adam"`` or ``"lbfgs"``. ``callback(info)`` is
+    called after every iteration; returning ``False`` stops the fit."""
+
+    def fit(self, model: Model, demos: Demonstrations) -> "MaxEntIRL":
+        self._fit(model, demos, None, (float("inf"), 1.0, float("inf")))
+        return self
+
+
+class IRLF(_Learner):
+    """IRL from failure (Algorithm 1): ``fit(model, demos, failures)``
+    learns ``weights_`` (``w^D``) and ``weights_failure_`` (``w^F``, eq. 38)
+    with ``lam`` fixed or :class:`Annealed`."""
+
+    def __init__(self, *args: Any, lam: Union[float, Annealed] = 1 / 0.9, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self.lam = lam
+
+    def fit(self, model: Model, demos: Demonstrations,
+            failures: Demonstrations) -> "IRLF":
+        lam = self.lam
+        if isinstance(lam, Annealed):
+            spec = (float(lam.initial), float(lam.decay), float(lam.min))
+            if spec[1] == 1.0:
+                spec = (spec[0], 1.0, spec[0])
+        else:
+            spec = (float(lam), 1.0, float(lam))
+        out = self._fit(model, demos, failures, spec)
+        self.weights_failure_ = out["weights_failure"]
+        return self

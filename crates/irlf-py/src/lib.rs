@@ -1,0 +1,734 @@
+//! # irlf-py
+//!
+//! The native part of the Python package `irlf` (`import irlf`), at the top
+//! of the crate stack beside `irlf-cli`. It holds no algorithm code: it
+//! converts NumPy arrays to the Rust crates' types and back, checks
+//! arguments, releases the GIL while Rust computes and turns every Rust error
+//! into a Python exception (`irlf.Error`, a `ValueError`, and its
+//! subclasses). The Pythonic API (`irlf.Model`, `irlf.MaxEntIRL`,
+//! `irlf.IRLF`, SciPy input, dtype conversion) is the pure-Python layer in
+//! `python/irlf/__init__.py`, over this module (`irlf._irlf`).
+//!
+//! Main types: [`PyModel`] (`_irlf.Model`, an `mdp_core::Mdp`), [`PyPolicy`]
+//! (`_irlf.Policy`, whose `probs` and `values` are NumPy arrays over the
+//! policy's own memory, read-only, never copied), [`PyDemos`]
+//! (`_irlf.Demonstrations`) and [`fit`] (MCE IRL and IRLF).
+//!
+//! ## Example (Python)
+//! ```text
+//! import irlf, numpy as np, scipy.sparse as sp
+//! model = irlf.Model(P, F, n_actions=A)        # P: CSR (S*A, S); F: (S, K)
+//! pol = model.plan(w, horizon=15)
+//! mu = model.feature_expectations(pol, start)
+//! fit = irlf.MaxEntIRL(horizon=15).fit(model, irlf.Demonstrations(mu, start))
+//! ```
+// One use of unsafe: NumPy arrays that borrow a policy's buffers (see
+// `borrowed`).
+#![allow(unsafe_code)]
+
+use irl_maxent::{
+    Adam, Demonstrations, InitialWeights, IrlError, IterationView, Lbfgs, LearnConfig, MaxEntIrl,
+    Observer, Optimizer,
+};
+use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use mdp_core::{Dataset, Features, Mdp, Par, StartDistribution, Support, Trajectory, Transition};
+use numpy::ndarray::{ArrayView1, ArrayView2, ArrayView3};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use soft_planner::{PlanSpec, PlannerError, Policy, SoftPlanner};
+
+create_exception!(
+    _irlf,
+    Error,
+    PyValueError,
+    "Base class of every irlf error (a ValueError)."
+);
+create_exception!(
+    _irlf,
+    ModelError,
+    Error,
+    "A model, feature map, policy or data set that is malformed or does not fit the others."
+);
+create_exception!(
+    _irlf,
+    ConfigError,
+    Error,
+    "A learner or planner setting out of its range."
+);
+
+fn model_error(e: impl std::fmt::Display) -> PyErr {
+    ModelError::new_err(e.to_string())
+}
+
+fn irl_error(e: IrlError) -> PyErr {
+    match &e {
+        IrlError::InvalidConfig { .. }
+        | IrlError::Planner(
+            PlannerError::InvalidHorizon { .. }
+            | PlannerError::InvalidDiscount { .. }
+            | PlannerError::InvalidSweeps { .. },
+        ) => ConfigError::new_err(e.to_string()),
+        _ => ModelError::new_err(e.to_string()),
+    }
+}
+
+fn planner_error(e: PlannerError) -> PyErr {
+    irl_error(IrlError::Planner(e))
+}
+
+/// A contiguous view of `a`, or an error naming `what`.
+fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArray1<'_, T>, what: &str) -> PyResult<&'a [T]> {
+    a.as_slice()
+        .map_err(|_| Error::new_err(format!("{what}: the array must be C-contiguous")))
+}
+
+/// Indices from int64 values: each in `0..=max`, or an error naming `what`
+/// and the entry.
+fn indices<T: TryFrom<i64>>(v: &[i64], what: &str, max: i64) -> PyResult<Vec<T>> {
+    v.iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            if x < 0 || x > max {
+                return Err(ModelError::new_err(format!(
+                    "{what}[{i}] = {x} is not a valid index"
+                )));
+            }
+            T::try_from(x)
+                .map_err(|_| ModelError::new_err(format!("{what}[{i}] = {x} is too large")))
+        })
+        .collect()
+}
+
+/// A model: a validated CSR transition (rows `s*A + a`) and a feature map.
+#[pyclass(frozen, module = "irlf._irlf", name = "Model")]
+pub struct PyModel {
+    mdp: Mdp,
+}
+
+#[pymethods]
+impl PyModel {
+    /// A model from CSR arrays (int64 `indptr`, `indices`; float64 `data`)
+    /// and features, dense (`features_dense`, shape `(rows, K)`) or CSR
+    /// (`features_csr = (indptr, indices, data)` with `n_features`); `rows`
+    /// is `S` (per state) or `S*A` (per state-action).
+    #[new]
+    #[pyo3(signature = (n_states, n_actions, indptr, indices, data, features_dense=None, features_csr=None, n_features=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n_states: usize,
+        n_actions: usize,
+        indptr: PyReadonlyArray1<'_, i64>,
+        indices: PyReadonlyArray1<'_, i64>,
+        data: PyReadonlyArray1<'_, f64>,
+        features_dense: Option<PyReadonlyArray2<'_, f64>>,
+        features_csr: Option<(
+            PyReadonlyArray1<'_, i64>,
+            PyReadonlyArray1<'_, i64>,
+            PyReadonlyArray1<'_, f64>,
+        )>,
+        n_features: usize,
+    ) -> PyResult<Self> {
+        let ip = indices_usize(slice(&indptr, "transition.indptr")?, "transition.indptr")?;
+        let ix = self::indices::<u32>(
+            slice(&indices, "transition.indices")?,
+            "transition.indices",
+            u32::MAX as i64,
+        )?;
+        let t = Transition::from_csr(
+            n_states,
+            n_actions,
+            ip,
+            ix,
+            slice(&data, "transition.data")?.to_vec(),
+        )
+        .map_err(model_error)?;
+        let support = |rows: usize| -> PyResult<Support> {
+            if rows == n_states {
+                Ok(Support::State)
+            } else if Some(rows) == n_states.checked_mul(n_actions) {
+                Ok(Support::StateAction)
+            } else {
+                Err(ModelError::new_err(format!(
+                    "features have {rows} rows; expected S = {n_states} (per state) or S*A = {} (per state-action, rows s*A + a)",
+                    n_states.saturating_mul(n_actions)
+                )))
+            }
+        };
+        let phi = match (features_dense, features_csr) {
+            (Some(f), None) => {
+                let shape = f.shape().to_vec();
+                let values: Vec<f64> = f.as_array().iter().copied().collect();
+                Features::dense(support(shape[0])?, shape[0], shape[1], values)
+                    .map_err(model_error)?
+            }
+            (None, Some((fp, fi, fd))) => {
+                let fp = indices_usize(slice(&fp, "features.indptr")?, "features.indptr")?;
+                let rows = fp.len().saturating_sub(1);
+                let fi = self::indices::<u32>(
+                    slice(&fi, "features.indices")?,
+                    "features.indices",
+                    u32::MAX as i64,
+                )?;
+                Features::sparse(
+                    support(rows)?,
+                    n_features,
+                    fp,
+                    fi,
+                    slice(&fd, "features.data")?.to_vec(),
+                )
+                .map_err(model_error)?
+            }
+            _ => return Err(Error::new_err("give the features either dense or as CSR")),
+        };
+        Ok(PyModel {
+            mdp: Mdp::new(t, phi).map_err(model_error)?,
+        })
+    }
+
+    /// Number of states.
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.mdp.n_states()
+    }
+
+    /// Number of actions.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.mdp.n_actions()
+    }
+
+    /// Number of features.
+    #[getter]
+    fn n_features(&self) -> usize {
+        self.mdp.features().n_features()
+    }
+
+    /// `"state"` or `"state_action"`.
+    #[getter]
+    fn support(&self) -> &'static str {
+        self.mdp.features().support().name()
+    }
+
+    /// Stored transition entries.
+    #[getter]
+    fn nnz(&self) -> usize {
+        self.mdp.transition().nnz()
+    }
+
+    /// Soft value iteration for `R = w . phi` (the GIL released).
+    fn plan(
+        &self,
+        py: Python<'_>,
+        weights: PyReadonlyArray1<'_, f64>,
+        horizon: usize,
+        discount: f64,
+        stationary: bool,
+    ) -> PyResult<PyPolicy> {
+        let w = slice(&weights, "weights")?.to_vec();
+        let phi = self.mdp.features();
+        phi.check_weights("weights", &w).map_err(model_error)?;
+        let spec = if stationary {
+            PlanSpec::stationary(horizon, discount, horizon)
+        } else {
+            PlanSpec::time_indexed(horizon).with_discount(discount)
+        };
+        spec.check().map_err(planner_error)?;
+        let t = self.mdp.transition();
+        let policy = py
+            .detach(|| SoftPlanner::new(spec, Par::Rayon).plan(t, &phi.reward(&w)))
+            .map_err(planner_error)?;
+        Ok(PyPolicy { policy, discount })
+    }
+
+    /// Feature expectations `(M, K)` of `policy` from each row of `starts`
+    /// `(M, S)`, discounted by the policy's discount.
+    fn feature_expectations<'py>(
+        &self,
+        py: Python<'py>,
+        policy: &PyPolicy,
+        starts: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (mu, _) = self.push(py, policy, starts, false)?;
+        let k = self.mdp.features().n_features();
+        let m = mu.len() / k.max(1);
+        mu.into_pyarray(py).reshape([m, k])
+    }
+
+    /// State-action visitation `(M, S*A)`: `sum_t P(s_t = s, a_t = a)` from
+    /// each row of `starts`.
+    fn visitation<'py>(
+        &self,
+        py: Python<'py>,
+        policy: &PyPolicy,
+        starts: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (_, d) = self.push(py, policy, starts, true)?;
+        let sa = self.mdp.n_states() * self.mdp.n_actions();
+        let m = d.len() / sa.max(1);
+        d.into_pyarray(py).reshape([m, sa])
+    }
+}
+
+impl PyModel {
+    /// One forward pass from the rows of `starts`: the flattened feature
+    /// expectations and, if asked, the flattened visitation.
+    fn push(
+        &self,
+        py: Python<'_>,
+        policy: &PyPolicy,
+        starts: PyReadonlyArray2<'_, f64>,
+        with_visitation: bool,
+    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let s_n = self.mdp.n_states();
+        let starts = start_rows(&starts.as_array(), s_n)?;
+        let t = self.mdp.transition();
+        let phi = self.mdp.features();
+        let pi = &policy.policy;
+        let discount = policy.discount;
+        py.detach(|| {
+            let refs: Vec<&StartDistribution> = starts.iter().collect();
+            let occ = feature_expect::ForwardPass::new(Par::Rayon)
+                .occupancy(t, pi, &refs, discount)
+                .map_err(|e| e.to_string())?;
+            let mu = feature_expect::feature_expectations(&occ, phi, Par::Rayon)
+                .map_err(|e| e.to_string())?;
+            let visitation = if with_visitation {
+                (0..starts.len())
+                    .flat_map(|m| occ.state_action(m))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            Ok::<_, String>((mu.concat(), visitation))
+        })
+        .map_err(ModelError::new_err)
+    }
+}
+
+fn indices_usize(v: &[i64], what: &str) -> PyResult<Vec<usize>> {
+    indices::<usize>(v, what, i64::MAX)
+}
+
+/// Start distributions from the rows of `a` `(M, S)`.
+fn start_rows(a: &ArrayView2<'_, f64>, s_n: usize) -> PyResult<Vec<StartDistribution>> {
+    if a.ncols() != s_n || a.nrows() == 0 {
+        return Err(ModelError::new_err(format!(
+            "start distributions have shape ({}, {}); expected (M, {s_n}) with M >= 1",
+            a.nrows(),
+            a.ncols()
+        )));
+    }
+    a.rows()
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            StartDistribution::new(r.to_vec(), s_n)
+                .map_err(|e| ModelError::new_err(format!("start distribution {i}: {e}")))
+        })
+        .collect()
+}
+
+/// A planned policy. `probs` and `values` are read-only NumPy arrays over
+/// the policy's own buffers (no copy); they keep the policy alive.
+#[pyclass(frozen, module = "irlf._irlf", name = "Policy")]
+pub struct PyPolicy {
+    policy: Policy,
+    discount: f64,
+}
+
+/// A NumPy array over `view`, borrowing it from `owner` and read-only.
+fn borrowed<'py, D: numpy::ndarray::Dimension>(
+    view: numpy::ndarray::ArrayView<'_, f64, D>,
+    owner: &Bound<'py, PyPolicy>,
+) -> PyResult<Bound<'py, numpy::PyArray<f64, D>>> {
+    // SAFETY: the data lives in the `Policy` of `owner`, a frozen pyclass
+    // with no method that mutates or moves its buffers; the array holds a
+    // reference to `owner` (its base object), so the buffers outlive it.
+    let a = unsafe { numpy::PyArray::borrow_from_array(&view, owner.clone().into_any()) };
+    a.call_method(
+        "setflags",
+        (),
+        Some(&[("write", false)].into_py_dict(owner.py())?),
+    )?;
+    Ok(a)
+}
+
+use pyo3::types::IntoPyDict;
+
+#[pymethods]
+impl PyPolicy {
+    /// `pi_t(a | s)`: `(h, S, A)`, or `(S, A)` for a stationary policy.
+    #[getter]
+    fn probs<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::PyAny>> {
+        let p = &slf.get().policy;
+        let (s, a) = (p.n_states(), p.n_actions());
+        if p.is_stationary() {
+            let v = ArrayView2::from_shape((s, a), p.probs()).map_err(model_error)?;
+            Ok(borrowed(v, slf)?.into_any())
+        } else {
+            let v = ArrayView3::from_shape((p.horizon(), s, a), p.probs()).map_err(model_error)?;
+            Ok(borrowed(v, slf)?.into_any())
+        }
+    }
+
+    /// Soft values `V_t(s)`: `(h, S)`, or `(S,)` for a stationary policy.
+    #[getter]
+    fn values<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::PyAny>> {
+        let p = &slf.get().policy;
+        let s = p.n_states();
+        if p.is_stationary() {
+            let v = ArrayView1::from_shape(s, &p.values()[..s]).map_err(model_error)?;
+            Ok(borrowed(v, slf)?.into_any())
+        } else {
+            let v = ArrayView2::from_shape((p.horizon(), s), p.values()).map_err(model_error)?;
+            Ok(borrowed(v, slf)?.into_any())
+        }
+    }
+
+    /// The horizon (a stationary policy is applied for this many steps).
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.policy.horizon()
+    }
+
+    /// Whether the policy is stationary.
+    #[getter]
+    fn stationary(&self) -> bool {
+        self.policy.is_stationary()
+    }
+
+    /// The discount it was planned with.
+    #[getter]
+    fn discount(&self) -> f64 {
+        self.discount
+    }
+}
+
+/// Demonstrations: `mu~` and the start distribution (and the trajectories,
+/// when given).
+#[pyclass(frozen, module = "irlf._irlf", name = "Demonstrations")]
+pub struct PyDemos {
+    demos: Demonstrations,
+}
+
+#[pymethods]
+impl PyDemos {
+    /// From known feature expectations and a start distribution `(S,)`.
+    #[staticmethod]
+    fn from_expectations(
+        model: &PyModel,
+        feature_expectations: PyReadonlyArray1<'_, f64>,
+        start: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let s_n = model.mdp.n_states();
+        let start = StartDistribution::new(slice(&start, "start")?.to_vec(), s_n)
+            .map_err(|e| ModelError::new_err(format!("start: {e}")))?;
+        let mu = slice(&feature_expectations, "feature_expectations")?.to_vec();
+        let demos = Demonstrations::from_expectations(mu, start, model.mdp.features())
+            .map_err(irl_error)?;
+        Ok(PyDemos { demos })
+    }
+
+    /// From trajectories: int64 `states` and `actions` of shape `(N, T)`
+    /// (`mu~` by eq. 5, the start distribution of their first states).
+    #[staticmethod]
+    fn from_trajectories(
+        model: &PyModel,
+        states: PyReadonlyArray2<'_, i64>,
+        actions: PyReadonlyArray2<'_, i64>,
+        discount: f64,
+    ) -> PyResult<Self> {
+        let (s, a) = (states.as_array(), actions.as_array());
+        if s.shape() != a.shape() {
+            return Err(ModelError::new_err(format!(
+                "states {:?} and actions {:?} must have the same shape (N, T)",
+                s.shape(),
+                a.shape()
+            )));
+        }
+        let (s_n, a_n) = (model.mdp.n_states(), model.mdp.n_actions());
+        let mut trajectories = Vec::with_capacity(s.nrows());
+        for (i, (sr, ar)) in s.rows().into_iter().zip(a.rows()).enumerate() {
+            let sv = indices::<u32>(&sr.to_vec(), &format!("states[{i}]"), u32::MAX as i64)?;
+            let av = indices::<u32>(&ar.to_vec(), &format!("actions[{i}]"), u32::MAX as i64)?;
+            trajectories.push(Trajectory::new(sv, av));
+        }
+        let data = Dataset::new(trajectories, s_n, a_n).map_err(model_error)?;
+        let demos = Demonstrations::from_dataset(data, model.mdp.features(), s_n, a_n, discount)
+            .map_err(irl_error)?;
+        Ok(PyDemos { demos })
+    }
+
+    /// `mu~`.
+    #[getter]
+    fn feature_expectations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.demos.mu_tilde())
+    }
+
+    /// The start distribution `(S,)`.
+    #[getter]
+    fn start<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.demos.start().probs())
+    }
+
+    /// Number of trajectories (0 when built from expectations).
+    #[getter]
+    fn n_trajectories(&self) -> usize {
+        self.demos.dataset().map_or(0, |d| d.trajectories().len())
+    }
+}
+
+/// The observer of a fit from Python: checks for Ctrl-C and calls the
+/// callback between iterations (taking the GIL only then).
+struct PyObserver {
+    callback: Option<Py<PyAny>>,
+    error: Option<PyErr>,
+    stop: bool,
+}
+
+impl Observer for PyObserver {
+    fn observe(&mut self, view: &IterationView<'_>) {
+        Python::attach(|py| {
+            if let Err(e) = py.check_signals() {
+                self.error = Some(e);
+                return;
+            }
+            let Some(cb) = &self.callback else { return };
+            let r = view.record;
+            let info = PyDict::new(py);
+            let result = (|| -> PyResult<Bound<'_, PyAny>> {
+                info.set_item("iteration", r.iteration)?;
+                info.set_item("weights", PyArray1::from_slice(py, &r.weights))?;
+                if let Some(wf) = &r.weights_failure {
+                    info.set_item("weights_failure", PyArray1::from_slice(py, wf))?;
+                }
+                info.set_item("feature_mismatch", r.feature_mismatch)?;
+                info.set_item("gradient_norm", r.gradient_norm)?;
+                info.set_item("dual", r.dual)?;
+                info.set_item("planner_calls", r.planner_calls)?;
+                cb.call1(py, (info,)).map(|x| x.into_bound(py))
+            })();
+            match result {
+                Ok(x) if x.is(pyo3::types::PyBool::new(py, false).to_owned()) => self.stop = true,
+                Ok(_) => {}
+                Err(e) => self.error = Some(e),
+            }
+        });
+    }
+
+    fn interrupted(&mut self) -> bool {
+        self.stop || self.error.is_some()
+    }
+}
+
+/// MCE IRL (`failures = None`) or IRLF. `optimizer` is `"fixed"`, `"adam"`
+/// or `"lbfgs"`; `lam` is `(initial, decay, min)` (decay 1: fixed
+/// `lambda = initial`). Returns a dict: `weights`, `weights_failure`,
+/// `history` (a dict of arrays), `stop`, `policy`.
+#[pyfunction]
+#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback))]
+#[allow(clippy::too_many_arguments)]
+fn fit<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    demos: &PyDemos,
+    failures: Option<&PyDemos>,
+    horizon: usize,
+    learning_rate: f64,
+    max_iter: usize,
+    tol: f64,
+    dual_tol: f64,
+    max_planner_calls: Option<usize>,
+    optimizer: &str,
+    adam: (f64, f64, f64, f64),
+    lam: (f64, f64, f64),
+    discount: f64,
+    callback: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let optimizer = match optimizer {
+        "fixed" => Optimizer::Fixed,
+        "adam" => Optimizer::Adam(Adam {
+            step: adam.0,
+            beta1: adam.1,
+            beta2: adam.2,
+            epsilon: adam.3,
+        }),
+        "lbfgs" => Optimizer::Lbfgs(Lbfgs::default()),
+        other => {
+            return Err(ConfigError::new_err(format!(
+                "optimizer must be 'fixed', 'adam' or 'lbfgs', not {other:?}"
+            )))
+        }
+    };
+    let learn = LearnConfig {
+        learning_rate,
+        optimizer,
+        max_iterations: max_iter,
+        tolerance: tol,
+        dual_tolerance: dual_tol,
+        max_planner_calls,
+        initial_weights: InitialWeights::Zeros,
+        plan: PlanSpec::time_indexed(horizon).with_discount(discount),
+        ..LearnConfig::new(horizon)
+    };
+    let (t, phi) = (model.mdp.transition(), model.mdp.features());
+    let mut observer = PyObserver {
+        callback,
+        error: None,
+        stop: false,
+    };
+    let d = &demos.demos;
+    let result = py.detach(|| match failures {
+        None => MaxEntIrl::new(learn).fit_with(t, phi, d, &[], &mut observer),
+        Some(f) => {
+            let lambda = if lam.1 == 1.0 {
+                Lambda::Fixed(lam.0)
+            } else {
+                Lambda::Annealed {
+                    initial: lam.0,
+                    decay: lam.1,
+                    min: lam.2,
+                }
+            };
+            Irlf::new(IrlfConfig { learn, lambda }).fit_with(
+                t,
+                phi,
+                d,
+                Some(Failures::new(phi, &f.demos)),
+                &[],
+                &mut observer,
+            )
+        }
+    });
+    if let Some(e) = observer.error {
+        return Err(e);
+    }
+    let fit = result.map_err(irl_error)?;
+    let out = PyDict::new(py);
+    let k = phi.n_features();
+    let n = fit.history.len();
+    let col = |f: &dyn Fn(&irl_maxent::IterationRecord) -> f64| -> Vec<f64> {
+        fit.history.iter().map(f).collect()
+    };
+    let history = PyDict::new(py);
+    history.set_item(
+        "iteration",
+        (0..n as i64).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    history.set_item(
+        "feature_mismatch",
+        col(&|r| r.feature_mismatch).into_pyarray(py),
+    )?;
+    history.set_item("gradient_norm", col(&|r| r.gradient_norm).into_pyarray(py))?;
+    history.set_item("dual", col(&|r| r.dual).into_pyarray(py))?;
+    history.set_item(
+        "planner_calls",
+        fit.history
+            .iter()
+            .map(|r| r.planner_calls as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    let weights: Vec<f64> = fit.history.iter().flat_map(|r| r.weights.clone()).collect();
+    history.set_item("weights", weights.into_pyarray(py).reshape([n, k])?)?;
+    if failures.is_some() {
+        history.set_item(
+            "lambda",
+            col(&|r| r.lambda.unwrap_or(f64::NAN)).into_pyarray(py),
+        )?;
+        let wf: Vec<f64> = fit
+            .history
+            .iter()
+            .flat_map(|r| r.weights_failure.clone().unwrap_or_default())
+            .collect();
+        history.set_item("weights_failure", wf.into_pyarray(py).reshape([n, k])?)?;
+    }
+    out.set_item("weights", fit.weights.clone().into_pyarray(py))?;
+    out.set_item(
+        "weights_failure",
+        fit.weights_failure.clone().map(|w| w.into_pyarray(py)),
+    )?;
+    out.set_item("history", history)?;
+    out.set_item("stop", fit.stop.to_string())?;
+    out.set_item(
+        "policy",
+        Py::new(
+            py,
+            PyPolicy {
+                policy: fit.policy,
+                discount,
+            },
+        )?,
+    )?;
+    Ok(out)
+}
+
+/// A model with its ground-truth `w^D` and `w^F`.
+type Domain<'py> = (
+    PyModel,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// A built-in domain as `(model, w_d, w_f)`: `"grid"` (with `scenario`
+/// `contrasting`, `overlapping` or `complementary`) or `"factory"`.
+#[pyfunction]
+#[pyo3(signature = (name, scenario=None))]
+fn builtin<'py>(py: Python<'py>, name: &str, scenario: Option<&str>) -> PyResult<Domain<'py>> {
+    let (mdp, w_d, w_f) = match name {
+        "grid" => {
+            let scenario = scenario.unwrap_or("contrasting");
+            let Some((_, d, f)) = domains_grid::SCENARIOS.iter().find(|s| s.0 == scenario) else {
+                return Err(ConfigError::new_err(format!(
+                    "unknown gridworld scenario {scenario:?} (contrasting, overlapping, complementary)"
+                )));
+            };
+            let g = domains_grid::Grid::default();
+            let n = g.n_features() / 4;
+            (
+                g.build().map_err(model_error)?,
+                domains_grid::weights(d, n).map_err(model_error)?,
+                domains_grid::weights(f, n).map_err(model_error)?,
+            )
+        }
+        "factory" => {
+            if let Some(s) = scenario.filter(|s| *s != "factory") {
+                return Err(ConfigError::new_err(format!(
+                    "the factory has one scenario, `factory`, not {s:?}"
+                )));
+            }
+            (
+                domains_factory::build(Default::default()).map_err(model_error)?,
+                domains_factory::W_D.to_vec(),
+                domains_factory::W_F.to_vec(),
+            )
+        }
+        other => {
+            return Err(ConfigError::new_err(format!(
+                "unknown domain {other:?} (grid, factory)"
+            )))
+        }
+    };
+    Ok((PyModel { mdp }, w_d.into_pyarray(py), w_f.into_pyarray(py)))
+}
+
+/// The module `irlf._irlf`.
+#[pymodule]
+fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_class::<PyPolicy>()?;
+    m.add_class::<PyDemos>()?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(builtin, m)?)?;
+    let py = m.py();
+    m.add("Error", py.get_type::<Error>())?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    Ok(())
+}

@@ -1,0 +1,307 @@
+"""The Python package against an independent NumPy implementation, and its
+contract: SciPy and NumPy inputs, dtype conversion, typed errors, no copies
+of the policy, the GIL released, callbacks and Ctrl-C."""
+
+import _thread
+import threading
+import time
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import irlf
+
+
+def random_mdp(S=40, A=3, K=5, seed=0, succ=3):
+    rng = np.random.default_rng(seed)
+    rows, cols, vals = [], [], []
+    for row in range(S * A):
+        nxt = rng.choice(S, size=succ, replace=False)
+        p = rng.uniform(0.05, 1, size=succ)
+        rows += [row] * succ
+        cols += list(nxt)
+        vals += list(p / p.sum())
+    P = sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
+    F = (rng.uniform(size=(S, K)) < 0.4).astype(np.float64)
+    F[:, 0] = 1.0 - F[:, 1]
+    return P, F
+
+
+def soft_plan(P, r, S, A, h):
+    """Time-indexed soft value iteration (eq. 18), V_{h+1} = 0."""
+    V = np.zeros(S)
+    pi = np.zeros((h, S, A))
+    values = np.zeros((h, S))
+    for t in reversed(range(h)):
+        Q = r[:, None] + (P @ V).reshape(S, A)
+        m = Q.max(axis=1)
+        V = m + np.log(np.exp(Q - m[:, None]).sum(axis=1))
+        pi[t] = np.exp(Q - V[:, None])
+        values[t] = V
+    return pi, values
+
+
+def forward(P, pi, p0, S, A):
+    """State-action visitation from p0 under pi_1..pi_h."""
+    d = p0.copy()
+    occ = np.zeros((S, A))
+    for t in range(pi.shape[0]):
+        sa = d[:, None] * pi[t]
+        occ += sa
+        d = P.T @ sa.reshape(-1)
+    return occ
+
+
+@pytest.fixture(scope="module")
+def mdp():
+    P, F = random_mdp()
+    return P, F, irlf.Model(P, F, n_actions=3)
+
+
+def test_plan_and_expectations_agree_with_numpy(mdp):
+    P, F, model = mdp
+    S, A, K = 40, 3, 5
+    assert (model.n_states, model.n_actions, model.n_features) == (S, A, K)
+    w = np.array([0.5, -1.0, 0.25, 1.0, -0.5])
+    pol = model.plan(w, horizon=12)
+    pi, values = soft_plan(P, F @ w, S, A, 12)
+    assert pol.probs.shape == (12, S, A) and pol.values.shape == (12, S)
+    np.testing.assert_allclose(pol.probs, pi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pol.values, values, rtol=1e-12, atol=1e-12)
+    start = np.zeros(S)
+    start[[0, 5, 9]] = 1 / 3
+    occ = forward(P, pi, start, S, A)
+    np.testing.assert_allclose(model.visitation(pol, start), occ.reshape(-1), atol=1e-12)
+    mu = model.feature_expectations(pol, start)
+    np.testing.assert_allclose(mu, occ.sum(axis=1) @ F, rtol=1e-12, atol=1e-12)
+    # Several starts at once: one row each.
+    both = np.stack([start, np.full(S, 1 / S)])
+    mus = model.feature_expectations(pol, both)
+    assert mus.shape == (2, K)
+    np.testing.assert_array_equal(mus[0], mu)
+
+
+def test_policy_arrays_are_views_of_the_policy_not_copies(mdp):
+    _, _, model = mdp
+    pol = model.plan(np.zeros(5), horizon=4)
+    a, b = pol.probs, pol.probs
+    assert not a.flags.owndata and not a.flags.writeable
+    assert np.shares_memory(a, b)
+    with pytest.raises(ValueError):
+        a[0, 0, 0] = 1.0
+    del pol
+    # The array keeps the policy alive.
+    assert np.allclose(a.sum(axis=2), 1.0)
+    stationary = model.plan(np.zeros(5), horizon=30, discount=0.9, stationary=True)
+    assert stationary.probs.shape == (40, 3) and stationary.values.shape == (40,)
+    assert stationary.stationary
+
+
+def test_input_forms_and_exact_dtype_conversion(mdp):
+    P, F, model = mdp
+    w = np.array([0.5, -1.0, 0.25, 1.0, -0.5])
+    want = model.plan(w, horizon=5).probs
+    P32 = sp.csr_matrix(
+        (P.data.astype(np.float32).astype(np.float64), P.indices.astype(np.int32),
+         P.indptr.astype(np.int32)), shape=P.shape)
+    forms = [
+        irlf.Model(P.tocoo(), F, n_actions=3),
+        irlf.Model(P.tocsc(), sp.csr_matrix(F), n_actions=3),
+        irlf.Model(sp.csr_array(P), F.astype(np.int64), n_actions=3),
+        irlf.Model(P.toarray(), F, n_actions=3),
+        irlf.Model(P.toarray().reshape(40, 3, 40), F),
+    ]
+    for m in forms:
+        np.testing.assert_array_equal(m.plan(w, horizon=5).probs, want)
+    # float32 data converts exactly (rows renormalised beforehand here).
+    P32.data = P32.data / np.repeat(np.add.reduceat(P32.data, P32.indptr[:-1]), np.diff(P32.indptr))
+    irlf.Model(P32, F.astype(np.float32), n_actions=3)
+    # Weights as a list, int32 trajectories.
+    model.plan([0.5, -1, 0.25, 1, -0.5], horizon=5)
+    states = np.zeros((4, 5), dtype=np.int32)
+    actions = np.ones((4, 5), dtype=np.uint8)
+    d = irlf.Demonstrations.from_trajectories(model, states, actions)
+    assert d.feature_expectations.shape == (5,)
+
+
+def test_errors_are_irlf_errors_with_the_rust_message(mdp):
+    P, F, model = mdp
+    bad = P.copy().tolil()
+    bad[4, :] = 0
+    bad[4, 7] = 0.5
+    with pytest.raises(irlf.ModelError, match=r"row \(state 1, action 1\) sums to 0.5"):
+        irlf.Model(bad.tocsr(), F, n_actions=3)
+    assert issubclass(irlf.Error, ValueError)
+    assert issubclass(irlf.ModelError, irlf.Error) and issubclass(irlf.ConfigError, irlf.Error)
+    with pytest.raises(irlf.Error, match="features: expected a float array, got dtype complex128"):
+        irlf.Model(P, F.astype(np.complex128), n_actions=3)
+    with pytest.raises(irlf.Error, match="states: expected an integer array"):
+        irlf.Demonstrations.from_trajectories(model, np.zeros((2, 3)), np.zeros((2, 3), dtype=int))
+    with pytest.raises(irlf.ModelError, match="weights"):
+        model.plan(np.zeros(4), horizon=3)
+    with pytest.raises(irlf.ModelError, match="not finite"):
+        model.plan([np.nan, 0, 0, 0, 0], horizon=3)
+    with pytest.raises(irlf.ConfigError, match="horizon"):
+        model.plan(np.zeros(5), horizon=0)
+    with pytest.raises(irlf.ModelError, match="state 40 out of range|40"):
+        irlf.Demonstrations.from_trajectories(model, [[40, 0]], [[0, 0]])
+    with pytest.raises(irlf.Error, match="-1"):
+        irlf.Demonstrations.from_trajectories(model, [[-1, 0]], [[0, 0]])
+    with pytest.raises(irlf.ModelError, match="start"):
+        model.feature_expectations(model.plan(np.zeros(5), horizon=2), np.ones(40))
+    with pytest.raises(irlf.ConfigError, match="optimizer"):
+        irlf.MaxEntIRL(horizon=3, optimizer="sgd").fit(
+            model, irlf.Demonstrations(np.zeros(5), np.full(40, 1 / 40)))
+    with pytest.raises(irlf.ConfigError, match="lbfgs"):
+        d = irlf.Demonstrations(np.zeros(5), np.full(40, 1 / 40))
+        irlf.IRLF(horizon=3, optimizer="lbfgs").fit(model, d, d)
+    with pytest.raises(irlf.ModelError, match="too large|allocate"):
+        model.plan(np.zeros(5), horizon=1 << 44)
+
+
+def expert(model, w, start, h):
+    return irlf.Demonstrations(model.feature_expectations(model.plan(w, horizon=h), start), start)
+
+
+def test_maxent_irl_recovers_the_experts_expectations(mdp):
+    _, _, model = mdp
+    start = np.full(40, 1 / 40)
+    demos = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, 8)
+    lbfgs = irlf.MaxEntIRL(horizon=8, optimizer="lbfgs", max_iter=500, tol=1e-9).fit(model, demos)
+    assert lbfgs.stop_.startswith("converged"), lbfgs.stop_
+    assert lbfgs.history_["feature_mismatch"][-1] < 1e-9
+    assert lbfgs.history_["planner_calls"][-1] >= lbfgs.n_iter_
+    assert np.all(np.diff(lbfgs.history_["dual"]) <= 1e-9)
+    fixed = irlf.MaxEntIRL(horizon=8, learning_rate=0.1, max_iter=20).fit(model, demos)
+    assert fixed.n_iter_ == 20 and fixed.history_["weights"].shape == (20, 5)
+    np.testing.assert_array_equal(fixed.weights_, fixed.history_["weights"][-1])
+    # The learned policy reproduces mu~.
+    mu = model.feature_expectations(lbfgs.policy_, start)
+    np.testing.assert_allclose(mu, demos.feature_expectations, atol=1e-8)
+
+
+def test_irlf_fixed_and_annealed_lambda(mdp):
+    _, _, model = mdp
+    start = np.full(40, 1 / 40)
+    d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, 6)
+    f = expert(model, np.array([-1.0, 1.0, 0.0, 0.5, 0.5]), start, 6)
+    fixed = irlf.IRLF(horizon=6, max_iter=15, lam=1 / 0.9).fit(model, d, f)
+    assert fixed.weights_failure_.shape == (5,)
+    np.testing.assert_allclose(fixed.history_["lambda"], 1 / 0.9)
+    annealed = irlf.IRLF(horizon=6, max_iter=15, lam=irlf.Annealed(5.0, 0.96, 1 / 0.7)).fit(model, d, f)
+    lam = annealed.history_["lambda"]
+    assert lam[0] == 5.0 and np.all(np.diff(lam) <= 0) and lam.min() >= 1 / 0.7
+    # w^F is eq. (38) of the previous iteration's policy: with infinite lambda
+    # it is zero and IRLF is MCE IRL exactly.
+    inf = irlf.IRLF(horizon=6, max_iter=10, lam=float("inf")).fit(model, d, f)
+    mce = irlf.MaxEntIRL(horizon=6, max_iter=10).fit(model, d)
+    np.testing.assert_array_equal(inf.weights_, mce.weights_)
+    assert not inf.weights_failure_.any()
+
+
+def test_callback_sees_every_iteration_and_can_stop(mdp):
+    _, _, model = mdp
+    d = irlf.Demonstrations(np.full(5, 2.0), np.full(40, 1 / 40))
+    seen = []
+    fit = irlf.MaxEntIRL(horizon=4, max_iter=10, callback=lambda i: seen.append(i["iteration"])).fit(model, d)
+    assert seen == list(range(10)) and fit.n_iter_ == 10
+    fit = irlf.MaxEntIRL(horizon=4, max_iter=10, callback=lambda i: i["iteration"] < 3).fit(model, d)
+    assert fit.n_iter_ == 4 and fit.stop_ == "interrupted"
+
+    def boom(info):
+        raise RuntimeError("from the callback")
+
+    with pytest.raises(RuntimeError, match="from the callback"):
+        irlf.MaxEntIRL(horizon=4, max_iter=10, callback=boom).fit(model, d)
+
+
+def big_model():
+    P, F = random_mdp(S=20000, A=4, K=8, seed=3, succ=4)
+    return irlf.Model(P, F, n_actions=4)
+
+
+def test_ctrl_c_interrupts_a_long_fit_between_iterations():
+    model = big_model()
+    d = irlf.Demonstrations(np.full(8, 3.0), np.full(20000, 1 / 20000))
+    threading.Timer(0.5, _thread.interrupt_main).start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        irlf.MaxEntIRL(horizon=30, max_iter=100_000).fit(model, d)
+    assert time.perf_counter() - t0 < 30
+
+
+def test_the_gil_is_released_while_rust_plans():
+    model = big_model()
+    w = np.linspace(-1, 1, 8)
+    ticks = []
+    done = threading.Event()
+
+    def tick():
+        while not done.is_set():
+            ticks.append(1)
+            time.sleep(0.001)
+
+    th = threading.Thread(target=tick)
+    th.start()
+    t0 = time.perf_counter()
+    for _ in range(5):
+        model.plan(w, horizon=40)
+    elapsed = time.perf_counter() - t0
+    done.set()
+    th.join()
+    # A thread holding the GIL throughout would allow no ticks at all.
+    assert len(ticks) > 0.2 * elapsed / 0.001 * 0.1, (len(ticks), elapsed)
+
+
+def test_builtin_domains_and_bundles(tmp_path):
+    model, w_d, w_f = irlf.builtin("grid", "contrasting")
+    assert (model.n_states, model.n_actions, model.n_features) == (3125, 5, 20)
+    model, w_d, w_f = irlf.builtin("factory")
+    assert model.n_states == 512 and w_d.shape == (5,)
+    with pytest.raises(irlf.ConfigError):
+        irlf.builtin("grid", "nonsense")
+    P, F = random_mdp(S=10, A=2, K=3)
+    np.savez(tmp_path / "m.npz", n_states=10, n_actions=2, transition_indptr=P.indptr,
+             transition_indices=P.indices, transition_data=P.data, features=F)
+    m = irlf.Model.from_bundle(str(tmp_path / "m.npz"))
+    np.testing.assert_array_equal(
+        m.plan(np.ones(3), horizon=3).probs,
+        irlf.Model(P, F, n_actions=2).plan(np.ones(3), horizon=3).probs)
+
+
+def test_no_input_reaches_a_panic():
+    # A handful of hostile inputs: each is an irlf.Error (a ValueError),
+    # never pyo3's PanicException.
+    P, F = random_mdp(S=6, A=2, K=2)
+    cases = [
+        lambda: irlf.Model(P, F[:5], n_actions=2),
+        lambda: irlf.Model(P, F, n_actions=3),
+        lambda: irlf.Model(P, F, n_actions=0),
+        lambda: irlf.Model(sp.csr_matrix((12, 6)), F, n_actions=2),
+        lambda: irlf.Model(P, np.full((6, 2), np.inf), n_actions=2),
+        lambda: irlf.Model(P.toarray() * 2, F, n_actions=2),
+        lambda: irlf.Model(P, F, n_actions=2).plan(np.zeros(2), horizon=3, discount=1.5),
+        lambda: irlf.Demonstrations.from_trajectories(irlf.Model(P, F, n_actions=2), [[0, 1]], [[0]]),
+        lambda: irlf.Demonstrations.from_trajectories(irlf.Model(P, F, n_actions=2),
+                                                      [[2 ** 62, 0]], [[0, 0]]),
+        lambda: irlf.MaxEntIRL(horizon=3).fit(irlf.Model(P, F, n_actions=2),
+                                              irlf.Demonstrations(np.zeros(3), np.full(6, 1 / 6))),
+    ]
+    for i, case in enumerate(cases):
+        with pytest.raises(irlf.Error):
+            case()
+
+
+def test_the_example_of_docs_python_md_runs(tmp_path, monkeypatch):
+    import pathlib
+    import re
+
+    doc = pathlib.Path(__file__).resolve().parents[3] / "docs" / "python.md"
+    code = re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)
+    assert len(code) == 1
+    monkeypatch.chdir(tmp_path)
+    scope = {}
+    exec(compile(code[0], str(doc), "exec"), scope)
+    assert scope["reward"].shape == (6, 6)
+    assert scope["fit"].weights_failure_.shape == (12,)
