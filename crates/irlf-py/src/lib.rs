@@ -12,7 +12,7 @@
 //! Main types: [`PyModel`] (`_irlf.Model`, an `mdp_core::Mdp`), [`PyPolicy`]
 //! (`_irlf.Policy`, whose `probs` and `values` are NumPy arrays over the
 //! policy's own memory, read-only, never copied), [`PyDemos`]
-//! (`_irlf.Demonstrations`) and [`fit`] (MCE IRL and IRLF).
+//! (`_irlf.Demonstrations`) and `fit` (MCE IRL and IRLF).
 //!
 //! ## Example (Python)
 //! ```text
