@@ -149,7 +149,7 @@ fn support_of(path: &Path, rows: usize, s_n: usize, a_n: usize) -> Result<Suppor
     }
 }
 
-/// Reads a bundle file (as [`read_file`]: a regular file within the limits).
+/// Reads a bundle file, entry by entry ([`Npz::open`]: a regular file within the limits).
 ///
 /// # Errors
 /// As [`bundle_from_bytes`].
