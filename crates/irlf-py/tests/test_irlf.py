@@ -305,3 +305,76 @@ def test_the_example_of_docs_python_md_runs(tmp_path, monkeypatch):
     exec(compile(code[0], str(doc), "exec"), scope)
     assert scope["reward"].shape == (6, 6)
     assert scope["fit"].weights_failure_.shape == (12,)
+
+
+def numpy_fit(P, F, S, A, h, mu_d, start, iters, alpha, mu_f=None, lam=None):
+    """The paper's loop in NumPy: w^D <- w^D - alpha (mu_pi - mu~D) (eq. 36)
+    and, with failures, w^F <- (mu_pi|F - mu~F) / lambda (eq. 38), lambda
+    annealed as (initial, decay, min)."""
+    K = F.shape[1]
+    w, wf = np.zeros(K), np.zeros(K)
+    lam_now = None if lam is None else lam[0]
+    for it in range(iters):
+        pi, _ = soft_plan(P, F @ (w + wf), S, A, h)
+        mu = forward(P, pi, start, S, A).sum(axis=1) @ F
+        if it + 1 == iters:
+            break
+        w = w - alpha * (mu - mu_d)
+        if mu_f is not None:
+            wf = (mu - mu_f) / lam_now
+            if lam_now > lam[2]:
+                lam_now = max(lam[1] * lam_now, lam[2])
+    return w, wf
+
+
+def test_short_fits_agree_with_numpy(mdp):
+    P, F, model = mdp
+    S, A, h = 40, 3, 6
+    start = np.full(S, 1 / S)
+    d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, h)
+    f = expert(model, np.array([-1.0, 1.0, 0.0, 0.5, 0.5]), start, h)
+    mce = irlf.MaxEntIRL(horizon=h, learning_rate=0.08, max_iter=12).fit(model, d)
+    w, _ = numpy_fit(P, F, S, A, h, d.feature_expectations, start, 12, 0.08)
+    np.testing.assert_allclose(mce.weights_, w, rtol=0, atol=1e-9)
+    fit = irlf.IRLF(horizon=h, learning_rate=0.08, max_iter=12,
+                    lam=irlf.Annealed(5.0, 0.9, 1 / 0.7)).fit(model, d, f)
+    w, wf = numpy_fit(P, F, S, A, h, d.feature_expectations, start, 12, 0.08,
+                      mu_f=f.feature_expectations, lam=(5.0, 0.9, 1 / 0.7))
+    np.testing.assert_allclose(fit.weights_, w, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fit.weights_failure_, wf, rtol=0, atol=1e-9)
+
+
+def test_arrays_stay_valid_after_the_model_and_policy_are_dropped():
+    import gc
+
+    P, F = random_mdp(S=30, A=2, K=3, seed=5)
+    model = irlf.Model(P, F, n_actions=2)
+    pol = model.plan(np.ones(3), horizon=7)
+    probs, values = pol.probs, pol.values
+    want = probs.copy()
+    fit = irlf.MaxEntIRL(horizon=7, max_iter=3).fit(
+        model, irlf.Demonstrations(np.ones(3), np.full(30, 1 / 30)))
+    weights, history = fit.weights_, fit.history_
+    w_want, dual_want = weights.copy(), history["dual"].copy()
+    del model, pol, fit
+    gc.collect()
+    # Each array holds its owner (the policy, or the buffer it was moved
+    # into) as its base object.
+    assert probs.base is not None and weights.base is not None
+    np.testing.assert_array_equal(probs, want)
+    assert np.isfinite(values).all()
+    np.testing.assert_array_equal(weights, w_want)
+    np.testing.assert_array_equal(history["dual"], dual_want)
+
+
+def test_empty_demonstrations_and_bad_lambda_are_errors(mdp):
+    _, _, model = mdp
+    with pytest.raises(irlf.ModelError, match="empty"):
+        irlf.Demonstrations.from_trajectories(model, np.zeros((0, 3), dtype=int),
+                                              np.zeros((0, 3), dtype=int))
+    d = irlf.Demonstrations(np.zeros(5), np.full(40, 1 / 40))
+    for lam in [-1.0, 0.0, float("nan"), irlf.Annealed(5.0, 1.5, 1.0), irlf.Annealed(5.0, 0.9, -1.0)]:
+        with pytest.raises(irlf.ConfigError, match="lambda"):
+            irlf.IRLF(horizon=3, max_iter=2, lam=lam).fit(model, d, d)
+    with pytest.raises(irlf.ConfigError, match="learning_rate"):
+        irlf.MaxEntIRL(horizon=3, learning_rate=-0.1).fit(model, d)
