@@ -15,16 +15,19 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def soft_plan(P, r, S, A, h):
-    """Time-indexed soft value iteration (eq. 18), V_{h+1} = 0."""
+def soft_plan(P, r, S, A, h, with_values=False):
+    """Time-indexed soft value iteration (eq. 18), V_{h+1} = 0: the policy
+    (h, S, A), and its soft values (h, S) if asked."""
     V = np.zeros(S)
     pi = np.zeros((h, S, A))
+    values = np.zeros((h, S))
     for t in reversed(range(h)):
         Q = r[:, None] + (P @ V).reshape(S, A)
         m = Q.max(axis=1)
         V = m + np.log(np.exp(Q - m[:, None]).sum(axis=1))
         pi[t] = np.exp(Q - V[:, None])
-    return pi
+        values[t] = V
+    return (pi, values) if with_values else pi
 
 
 def forward(P, pi, p0, S, A):

@@ -78,19 +78,11 @@ impl Default for Limits {
 /// [`CliError::Input`] naming the file and the reason.
 pub fn read_file(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
     let bad = |m: String| CliError::input(path, m);
-    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    let file = open_regular(path, limits)?;
     let meta = file
         .metadata()
         .map_err(|e| bad(format!("cannot read the file: {e}")))?;
-    if !meta.is_file() {
-        return Err(bad(
-            "is not a regular file (a device, a pipe or a directory); give a file".into(),
-        ));
-    }
     let max = limits.max_decoded_bytes;
-    if meta.len() > max {
-        return Err(bad(limits.exceeded(format!("holds {} bytes,", meta.len()))));
-    }
     let mut v = Vec::new();
     v.try_reserve_exact(meta.len() as usize)
         .map_err(|_| bad(format!("cannot allocate {} bytes to read it", meta.len())))?;

@@ -3,6 +3,8 @@ contract: SciPy and NumPy inputs, dtype conversion, typed errors, no copies
 of the policy, the GIL released, callbacks and Ctrl-C."""
 
 import _thread
+import pathlib
+import sys
 import threading
 import time
 
@@ -11,6 +13,14 @@ import pytest
 import scipy.sparse as sp
 
 import irlf
+
+# The independent NumPy implementation shared with the command's interop test.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[3] / "tests" / "python"))
+from interop import forward, soft_plan as _soft_plan  # noqa: E402
+
+
+def soft_plan(P, r, S, A, h):
+    return _soft_plan(P, r, S, A, h, with_values=True)
 
 
 def random_mdp(S=40, A=3, K=5, seed=0, succ=3):
@@ -26,31 +36,6 @@ def random_mdp(S=40, A=3, K=5, seed=0, succ=3):
     F = (rng.uniform(size=(S, K)) < 0.4).astype(np.float64)
     F[:, 0] = 1.0 - F[:, 1]
     return P, F
-
-
-def soft_plan(P, r, S, A, h):
-    """Time-indexed soft value iteration (eq. 18), V_{h+1} = 0."""
-    V = np.zeros(S)
-    pi = np.zeros((h, S, A))
-    values = np.zeros((h, S))
-    for t in reversed(range(h)):
-        Q = r[:, None] + (P @ V).reshape(S, A)
-        m = Q.max(axis=1)
-        V = m + np.log(np.exp(Q - m[:, None]).sum(axis=1))
-        pi[t] = np.exp(Q - V[:, None])
-        values[t] = V
-    return pi, values
-
-
-def forward(P, pi, p0, S, A):
-    """State-action visitation from p0 under pi_1..pi_h."""
-    d = p0.copy()
-    occ = np.zeros((S, A))
-    for t in range(pi.shape[0]):
-        sa = d[:, None] * pi[t]
-        occ += sa
-        d = P.T @ sa.reshape(-1)
-    return occ
 
 
 @pytest.fixture(scope="module")
