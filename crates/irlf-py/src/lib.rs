@@ -293,7 +293,16 @@ impl PyModel {
         let discount = policy.discount;
         py.detach(|| {
             let refs: Vec<&StartDistribution> = starts.iter().collect();
-            let occ = feature_expect::ForwardPass::new(Par::Rayon)
+            // State visitation suffices for per-state features (the
+            // learners' choice too); state-action only when it is asked for.
+            let granularity = if with_visitation {
+                feature_expect::Granularity::StateAction
+            } else {
+                feature_expect::Granularity::for_features(&[phi])
+            };
+            let mut forward = feature_expect::ForwardPass::new(Par::Rayon);
+            forward.set_granularity(granularity);
+            let occ = forward
                 .occupancy(t, pi, &refs, discount)
                 .map_err(|e| e.to_string())?;
             let mu = feature_expect::feature_expectations(&occ, phi, Par::Rayon)

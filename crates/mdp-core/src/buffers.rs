@@ -45,14 +45,25 @@ fn shape_text(dims: &[usize]) -> String {
 /// # Errors
 /// [`MdpError::TooLarge`].
 pub fn try_resize_buffer(v: &mut Vec<f64>, n: usize, what: &'static str) -> Result<()> {
-    if v.len() != n {
-        v.clear();
-        v.try_reserve_exact(n).map_err(|_| MdpError::TooLarge {
-            what,
-            size: format!("{n} f64 values ({} bytes)", (n as u128) * 8),
-        })?;
-        v.resize(n, 0.0);
+    if v.len() == n {
+        return Ok(());
     }
+    v.clear();
+    if v.capacity() >= n {
+        v.resize(n, 0.0);
+        return Ok(());
+    }
+    // A new buffer: ask the allocator first (a size it cannot provide is an
+    // error here, not an abort), then take the memory zeroed from the
+    // system (`vec![0.0; n]` allocates zeroed pages, which the operating
+    // system maps lazily, rather than writing n zeros).
+    let mut probe: Vec<f64> = Vec::new();
+    probe.try_reserve_exact(n).map_err(|_| MdpError::TooLarge {
+        what,
+        size: format!("{n} f64 values ({} bytes)", (n as u128) * 8),
+    })?;
+    drop(probe);
+    *v = vec![0.0; n];
     Ok(())
 }
 
@@ -211,6 +222,26 @@ mod tests {
         assert!(write_atomic(&dir.join("missing/x"), b"x").is_err());
         std::fs::remove_dir_all(&dir).unwrap();
         assert_ne!(random_tag(), random_tag());
+    }
+
+    #[test]
+    fn fallible_buffers_are_reused_zeroed_or_refused() {
+        let mut v = vec![1.0, 2.0];
+        try_resize_buffer(&mut v, 2, "v").unwrap();
+        assert_eq!(v, [1.0, 2.0]);
+        try_resize_buffer(&mut v, 1, "v").unwrap();
+        assert_eq!(v, [0.0]);
+        try_resize_buffer(&mut v, 1000, "v").unwrap();
+        assert!(v.len() == 1000 && v.iter().all(|&x| x == 0.0));
+        match try_resize_buffer(&mut v, usize::MAX / 4, "the big one") {
+            Err(MdpError::TooLarge { what, .. }) => assert_eq!(what, "the big one"),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            checked_len("x", &[1 << 40, 1 << 40]),
+            Err(MdpError::TooLarge { .. })
+        ));
+        assert_eq!(checked_len("x", &[3, 4, 5]).unwrap(), 60);
     }
 
     #[test]
