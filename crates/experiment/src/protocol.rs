@@ -495,7 +495,8 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
             };
             let mut out = Vec::with_capacity(3);
             for (li, learner) in LEARNERS.into_iter().enumerate() {
-                let mut curve: Vec<(f64, f64)> = Vec::with_capacity(protocol.iterations);
+                let mut curve: Vec<(f64, f64)> =
+                    Vec::with_capacity(protocol.iterations.min(1 << 16));
                 let mut eval_err = None;
                 let mut behaviour = None;
                 let mut observer = |v: &IterationView<'_>| {

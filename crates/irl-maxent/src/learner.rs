@@ -283,8 +283,10 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         Ok(record)
     }
 
-    /// [`Objective::stop_after`], after asking the observer.
-    fn stop_or_interrupt<O: Observer + ?Sized>(
+    /// The tests every optimizer makes after an iterate, in order: the
+    /// observer's interrupt, the feature mismatch, the dual's relative
+    /// change, the planner budget, the iteration budget.
+    fn stop_after<O: Observer + ?Sized>(
         &self,
         config: &LearnConfig,
         history: &[IterationRecord],
@@ -294,18 +296,6 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         if observer.interrupted() {
             return Some(StopReason::Interrupted);
         }
-        self.stop_after(config, history, point)
-    }
-
-    /// The tests every optimizer makes after an iterate, in order: the
-    /// feature mismatch, the dual's relative change, the planner budget, the
-    /// iteration budget.
-    fn stop_after(
-        &self,
-        config: &LearnConfig,
-        history: &[IterationRecord],
-        point: &Point,
-    ) -> Option<StopReason> {
         if point.feature_mismatch < config.tolerance {
             return Some(StopReason::Converged {
                 mismatch: point.feature_mismatch,
@@ -426,7 +416,7 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     for it in 0.. {
         let point = obj.evaluate(&w, aux.as_deref())?;
         history.push(obj.record(it, &point, aux.as_deref(), observer)?);
-        if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
+        if let Some(stop) = obj.stop_after(config, history, &point, observer) {
             return Ok(stop);
         }
         match adam.as_mut() {
@@ -467,7 +457,7 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     let mut memory = LbfgsMemory::new(params.memory);
     let mut point = obj.evaluate(&w, None)?;
     history.push(obj.record(0, &point, None, observer)?);
-    if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
+    if let Some(stop) = obj.stop_after(config, history, &point, observer) {
         return Ok(stop);
     }
     for it in 1.. {
@@ -512,8 +502,7 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
             // iterate again so the returned policy is its policy (one more
             // planner call, counted).
             if rejected {
-                let w = point.w.clone();
-                obj.evaluate(&w, None)?;
+                obj.evaluate(&point.w, None)?;
             }
             return Ok(if out_of_budget {
                 StopReason::PlannerBudget
@@ -531,7 +520,7 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
         memory.push(s, y);
         point = next;
         history.push(obj.record(it, &point, None, observer)?);
-        if let Some(stop) = obj.stop_or_interrupt(config, history, &point, observer) {
+        if let Some(stop) = obj.stop_after(config, history, &point, observer) {
             return Ok(stop);
         }
     }

@@ -21,8 +21,8 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// 4 GiB: a bundle of the paper's 837,808-state model decodes to about
-    /// 1 GB, the social-navigation model's CSR export to about 2 GB.
+    /// 4 GiB: a bundle of the benchmark's 837,808-state model (30.2 M
+    /// transition entries, 1,401 sparse features) is 509 MB.
     pub const DEFAULT_MAX_DECODED_BYTES: u64 = 4 << 30;
     /// The environment variable that sets [`Limits::max_decoded_bytes`]
     /// (the `--max-decoded-bytes` flag overrides it).
@@ -78,14 +78,11 @@ impl Default for Limits {
 /// [`CliError::Input`] naming the file and the reason.
 pub fn read_file(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
     let bad = |m: String| CliError::input(path, m);
-    let file = open_regular(path, limits)?;
-    let meta = file
-        .metadata()
-        .map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    let (file, len) = open_regular(path, limits)?;
     let max = limits.max_decoded_bytes;
     let mut v = Vec::new();
-    v.try_reserve_exact(meta.len() as usize)
-        .map_err(|_| bad(format!("cannot allocate {} bytes to read it", meta.len())))?;
+    v.try_reserve_exact(len as usize)
+        .map_err(|_| bad(format!("cannot allocate {len} bytes to read it")))?;
     file.take(max + 1)
         .read_to_end(&mut v)
         .map_err(|e| bad(format!("cannot read the file: {e}")))?;
@@ -95,9 +92,9 @@ pub fn read_file(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
     Ok(v)
 }
 
-/// Opens an input file: refused if it is not a regular file or holds more
-/// than the limit.
-fn open_regular(path: &Path, limits: &Limits) -> Result<std::fs::File> {
+/// Opens an input file and gives its length: refused if it is not a
+/// regular file or holds more than the limit.
+fn open_regular(path: &Path, limits: &Limits) -> Result<(std::fs::File, u64)> {
     let bad = |m: String| CliError::input(path, m);
     let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read the file: {e}")))?;
     let meta = file
@@ -111,7 +108,7 @@ fn open_regular(path: &Path, limits: &Limits) -> Result<std::fs::File> {
     if meta.len() > limits.max_decoded_bytes {
         return Err(bad(limits.exceeded(format!("holds {} bytes,", meta.len()))));
     }
-    Ok(file)
+    Ok((file, meta.len()))
 }
 
 /// Where an archive's bytes come from.
@@ -195,7 +192,7 @@ impl Npz {
     /// over the limit or is not a zip archive (truncated, corrupted, another
     /// format).
     pub fn open(path: &Path, limits: &Limits) -> Result<Self> {
-        let file = open_regular(path, limits)?;
+        let (file, _) = open_regular(path, limits)?;
         Npz::from_source(Source::File(std::io::BufReader::new(file)), path, limits)
     }
 
