@@ -6,8 +6,12 @@ The model is the core benchmark's kind (9 actions, 4 successors within
 h = 15), built once with NumPy/SciPy outside the timings and handed to both.
 Timed: the time-indexed soft value iteration (eq. 18) and the forward pass
 from a uniform start to the feature expectations (eq. 6); irlf on the
-machine's threads (rayon), NumPy/SciPy as they come. Each timing is the
-fastest of `--rounds`, the two interleaved. Writes JSON to `--out`.
+machine's threads (rayon), NumPy/SciPy as they come. irlf is timed twice:
+as a loop calls it (the model writes each plan into the buffers of the
+policy dropped before it) and fresh (`model.release_memory()` first, so the
+policy's `h x S x A` values come new from the system, as on a first call).
+Each timing is the fastest of `--rounds`, the three interleaved. Writes JSON
+to `--out`.
 
     python benchsuite/python/bench_plan.py --out benchsuite/runs/<run>/python.json
 """
@@ -100,24 +104,35 @@ def main():
         PT = P.T.tocsr()
         model = irlf.Model(P, F, n_actions=A)
         start = np.full(S, 1.0 / S)
-        t_irlf, t_np = [], []
+        def fresh():
+            model.release_memory()
+            return irlf_plan_forward(model, w, start)
+
+        t_irlf, t_fresh, t_np = [], [], []
+        irlf_plan_forward(model, w, start)  # leaves a dropped policy's buffers
         for _ in range(args.rounds):
             t, mu_i = timed(lambda: irlf_plan_forward(model, w, start), 1)
             t_irlf.append(t)
+            t, mu_f = timed(fresh, 1)
+            t_fresh.append(t)
             t, mu_n = timed(lambda: numpy_plan_forward(P, PT, F, w, start, S), 1)
             t_np.append(t)
+        assert np.array_equal(mu_i, mu_f)
         diff = float(np.max(np.abs(mu_i - mu_n)) / np.max(np.abs(mu_n)))
         row = {
             "n_states": S,
             "nnz": int(P.nnz),
             "irlf_s": min(t_irlf),
+            "irlf_fresh_s": min(t_fresh),
             "numpy_scipy_s": min(t_np),
             "speedup": min(t_np) / min(t_irlf),
+            "speedup_fresh": min(t_np) / min(t_fresh),
             "max_relative_difference_of_mu": diff,
         }
         report["models"][str(S)] = row
-        print(f"{S:>8} states: irlf {row['irlf_s']:.3f} s, numpy/scipy {row['numpy_scipy_s']:.3f} s, "
-              f"{row['speedup']:.1f}x (mu agrees to {diff:.1e})", flush=True)
+        print(f"{S:>8} states: irlf {row['irlf_s']:.3f} s (fresh {row['irlf_fresh_s']:.3f} s), "
+              f"numpy/scipy {row['numpy_scipy_s']:.3f} s, {row['speedup']:.1f}x "
+              f"(fresh {row['speedup_fresh']:.1f}x; mu agrees to {diff:.1e})", flush=True)
         del P, PT, F, model
     # The call overhead: a 2-state model, h = 1.
     tiny = irlf.Model(np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, 1.0]]), np.eye(2), n_actions=2)

@@ -37,6 +37,8 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
+use std::sync::{Arc, Mutex, Weak};
+
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -105,10 +107,38 @@ fn indices<T: TryFrom<i64>>(v: &[i64], what: &str, max: i64) -> PyResult<Vec<T>>
         .collect()
 }
 
-/// A model: a validated CSR transition (rows `s*A + a`) and a feature map.
+/// A model: a validated CSR transition (rows `s*A + a`) and a feature map,
+/// with the buffers of its last dropped policy kept for the next plan.
 #[pyclass(frozen, module = "irlf._irlf", name = "Model")]
 pub struct PyModel {
     mdp: Mdp,
+    spare: Arc<Spare>,
+}
+
+/// The buffers of the model's last dropped policy. A policy gives its
+/// buffers back when Python drops it (its arrays hold it alive until then),
+/// and the next `plan` of the same shape writes into them instead of
+/// taking `h x S x A` fresh values from the system, whose page faults and
+/// zeroing cost as much as a third of a plan at 10^5 states and more.
+/// At most one policy's buffers are kept; `Model.release_memory` frees them.
+#[derive(Default)]
+struct Spare {
+    policy: Mutex<Option<Policy>>,
+}
+
+impl Spare {
+    /// The spare policy if it has the shape of the plan asked for.
+    fn take(&self, horizon: usize, stationary: bool) -> Option<Policy> {
+        let mut slot = self.policy.lock().ok()?;
+        let fits = slot
+            .as_ref()
+            .is_some_and(|p| p.is_stationary() == stationary && p.horizon() == horizon);
+        if fits {
+            slot.take()
+        } else {
+            None
+        }
+    }
 }
 
 #[pymethods]
@@ -186,9 +216,7 @@ impl PyModel {
             }
             _ => return Err(Error::new_err("give the features either dense or as CSR")),
         };
-        Ok(PyModel {
-            mdp: Mdp::new(t, phi).map_err(model_error)?,
-        })
+        Ok(PyModel::from_mdp(Mdp::new(t, phi).map_err(model_error)?))
     }
 
     /// Number of states.
@@ -240,10 +268,36 @@ impl PyModel {
         };
         spec.check().map_err(planner_error)?;
         let t = self.mdp.transition();
-        let policy = py
-            .detach(|| SoftPlanner::new(spec, Par::Rayon).plan(t, &phi.reward(&w)))
+        let mut policy = self
+            .spare
+            .take(horizon, stationary)
+            .unwrap_or_else(Policy::empty);
+        py.detach(|| SoftPlanner::new(spec, Par::Rayon).plan_into(t, &phi.reward(&w), &mut policy))
             .map_err(planner_error)?;
-        Ok(PyPolicy { policy, discount })
+        Ok(PyPolicy {
+            policy,
+            discount,
+            spare: Arc::downgrade(&self.spare),
+        })
+    }
+
+    /// Frees the buffers kept from the last dropped policy (at most one
+    /// policy's `h x S x A` probabilities and `h x S` values).
+    fn release_memory(&self) {
+        if let Ok(mut slot) = self.spare.policy.lock() {
+            *slot = None;
+        }
+    }
+
+    /// Bytes held by the kept buffers of the last dropped policy.
+    #[getter]
+    fn spare_bytes(&self) -> usize {
+        self.spare
+            .policy
+            .lock()
+            .ok()
+            .and_then(|p| p.as_ref().map(Policy::memory_bytes))
+            .unwrap_or(0)
     }
 
     /// Feature expectations `(M, K)` of `policy` from each row of `starts`
@@ -276,6 +330,13 @@ impl PyModel {
 }
 
 impl PyModel {
+    fn from_mdp(mdp: Mdp) -> Self {
+        PyModel {
+            mdp,
+            spare: Arc::default(),
+        }
+    }
+
     /// One forward pass from the rows of `starts`: the flattened feature
     /// expectations and, if asked, the flattened visitation.
     fn push(
@@ -349,6 +410,20 @@ fn start_rows(a: &ArrayView2<'_, f64>, s_n: usize) -> PyResult<Vec<StartDistribu
 pub struct PyPolicy {
     policy: Policy,
     discount: f64,
+    /// Where the buffers go when Python drops the policy: the planning
+    /// model's spare (nothing if the model is gone or the policy came from
+    /// a fit).
+    spare: Weak<Spare>,
+}
+
+impl Drop for PyPolicy {
+    fn drop(&mut self) {
+        if let Some(spare) = self.spare.upgrade() {
+            if let Ok(mut slot) = spare.policy.lock() {
+                *slot = Some(std::mem::replace(&mut self.policy, Policy::empty()));
+            }
+        }
+    }
 }
 
 /// A NumPy array over `view`, borrowing it from `owner` and read-only.
@@ -672,6 +747,7 @@ fn fit<'py>(
             PyPolicy {
                 policy: fit.policy,
                 discount,
+                spare: Weak::new(),
             },
         )?,
     )?;
@@ -724,7 +800,11 @@ fn builtin<'py>(py: Python<'py>, name: &str, scenario: Option<&str>) -> PyResult
             )))
         }
     };
-    Ok((PyModel { mdp }, w_d.into_pyarray(py), w_f.into_pyarray(py)))
+    Ok((
+        PyModel::from_mdp(mdp),
+        w_d.into_pyarray(py),
+        w_f.into_pyarray(py),
+    ))
 }
 
 /// The module `irlf._irlf`.

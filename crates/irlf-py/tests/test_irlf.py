@@ -83,6 +83,46 @@ def test_policy_arrays_are_views_of_the_policy_not_copies(mdp):
     assert stationary.stationary
 
 
+def test_a_dropped_policys_buffers_serve_the_next_plan_and_only_then():
+    import gc
+
+    P, F = random_mdp(S=30, A=2, K=3, seed=7)
+    model = irlf.Model(P, F, n_actions=2)
+    w1, w2 = np.array([1.0, -0.5, 0.2]), np.array([-1.0, 0.3, 0.8])
+    fresh1 = model.plan(w1, horizon=6).probs.copy()
+    gc.collect()
+    assert model.spare_bytes >= fresh1.nbytes
+    # A policy still referenced, if only by an array, keeps its buffers.
+    p1 = model.plan(w1, horizon=6)
+    assert model.spare_bytes == 0
+    view = p1.probs
+    del p1
+    gc.collect()
+    assert model.spare_bytes == 0
+    p2 = model.plan(w2, horizon=6)
+    np.testing.assert_array_equal(view, fresh1)
+    # Once the array is gone the buffers return; a plan into them has the
+    # bits of a plan into fresh memory, values included.
+    del view
+    gc.collect()
+    assert model.spare_bytes > 0
+    p3 = model.plan(w1, horizon=6)
+    assert model.spare_bytes == 0
+    np.testing.assert_array_equal(p3.probs, fresh1)
+    pi, values = soft_plan(P, F @ w1, 30, 2, 6)
+    np.testing.assert_allclose(p3.values, values, rtol=1e-12, atol=1e-12)
+    assert not np.shares_memory(p3.probs, p2.probs)
+    # Another horizon does not take them; release_memory frees them.
+    del p3
+    gc.collect()
+    kept = model.spare_bytes
+    assert kept > 0
+    p4 = model.plan(w1, horizon=4)
+    assert model.spare_bytes == kept and p4.probs.shape == (4, 30, 2)
+    model.release_memory()
+    assert model.spare_bytes == 0
+
+
 def test_input_forms_and_exact_dtype_conversion(mdp):
     P, F, model = mdp
     w = np.array([0.5, -1.0, 0.25, 1.0, -0.5])

@@ -212,6 +212,21 @@ class Model:
         return self._native.plan(_float_array(weights, "weights", 1), int(horizon),
                                  float(discount), bool(stationary))
 
+    def release_memory(self) -> None:
+        """Frees the buffers the model keeps from its last dropped policy.
+
+        When Python drops a policy of this model (its arrays keep it alive
+        until they are gone too), the model keeps its buffers and the next
+        ``plan`` of the same horizon writes into them instead of asking the
+        system for ``h x S x A`` fresh values; at most one policy's buffers
+        (``spare_bytes``) are kept, for as long as the model lives."""
+        self._native.release_memory()
+
+    @property
+    def spare_bytes(self) -> int:
+        """Bytes held by the buffers kept from the last dropped policy."""
+        return self._native.spare_bytes
+
     def _starts(self, start: Any) -> Tuple[np.ndarray, bool]:
         p = _float_array(start, "start")
         if p.ndim == 1:

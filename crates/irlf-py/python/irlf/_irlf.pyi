@@ -54,6 +54,9 @@ class Model:
     def visitation(
         self, policy: Policy, starts: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]: ...
+    def release_memory(self) -> None: ...
+    @property
+    def spare_bytes(self) -> int: ...
 
 class Demonstrations:
     @staticmethod
