@@ -52,36 +52,30 @@ const MIN_ARG: f64 = -708.396_418_532_264_1;
 
 /// `exp(x)` for `x <= 0`, written without branches or calls so that loops
 /// over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
-/// degree-13 Taylor polynomial (truncation below 1e-17 relative) in Horner
-/// form with fused multiply-adds, and `2^k` assembled from bits. Relative
-/// error within a few ulp of `f64::exp` for `x >= -708.39`; `0` below (where
-/// `exp(x) < 2.3e-308`).
-///
-/// Every multiply-add is an explicit [`f64::mul_add`], rounded once by IEEE
-/// 754 on every target (Rust never fuses `a * b + c` by itself), so the bits
-/// are the same on every machine and with any vector width: in hardware on
-/// the AVX2 and AVX-512 kernels ([`Isa`]) and on aarch64, by the C library's
-/// exact `fma` on the x86-64 baseline (slower; that kernel runs only on
-/// CPUs without AVX2 and FMA).
+/// degree-13 Taylor polynomial (truncation below 1e-17 relative), and `2^k`
+/// assembled from bits. Relative error within a few ulp of `f64::exp` for
+/// `x >= -708.39`; `0` below (where `exp(x) < 2.3e-308`). Rust does not
+/// contract `a * b + c` into fused multiply-adds, so the bits are the same on
+/// every x86-64 or ARM machine and with any vector width.
 #[inline(always)]
 pub fn exp_nonpositive(x: f64) -> f64 {
-    let y = x.mul_add(LOG2E, ROUND);
+    let y = x * LOG2E + ROUND;
     let k = y - ROUND;
-    let r = (-k).mul_add(LN2_LO, (-k).mul_add(LN2_HI, x));
-    let mut p: f64 = 1.0 / 6_227_020_800.0;
-    p = p.mul_add(r, 1.0 / 479_001_600.0);
-    p = p.mul_add(r, 1.0 / 39_916_800.0);
-    p = p.mul_add(r, 1.0 / 3_628_800.0);
-    p = p.mul_add(r, 1.0 / 362_880.0);
-    p = p.mul_add(r, 1.0 / 40_320.0);
-    p = p.mul_add(r, 1.0 / 5_040.0);
-    p = p.mul_add(r, 1.0 / 720.0);
-    p = p.mul_add(r, 1.0 / 120.0);
-    p = p.mul_add(r, 1.0 / 24.0);
-    p = p.mul_add(r, 1.0 / 6.0);
-    p = p.mul_add(r, 0.5);
-    p = p.mul_add(r, 1.0);
-    p = p.mul_add(r, 1.0);
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    p = p * r + 1.0 / 479_001_600.0;
+    p = p * r + 1.0 / 39_916_800.0;
+    p = p * r + 1.0 / 3_628_800.0;
+    p = p * r + 1.0 / 362_880.0;
+    p = p * r + 1.0 / 40_320.0;
+    p = p * r + 1.0 / 5_040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
     let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
     let scale = f64::from_bits(((ki + 1023) as u64) << 52);
     if x >= MIN_ARG {
@@ -89,44 +83,6 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-// fdlibm's minimax coefficients of (ln(1+f) - 2s) / (2s) ~ Lg1 s^2 + ...,
-// s = f / (2 + f) (e_log.c; error below 2^-58.45).
-const LG1: f64 = 6.666_666_666_666_735e-1;
-const LG2: f64 = 3.999_999_999_940_942e-1;
-const LG3: f64 = 2.857_142_874_366_239e-1;
-const LG4: f64 = 2.222_219_843_214_978_4e-1;
-const LG5: f64 = 1.818_357_216_161_805e-1;
-const LG6: f64 = 1.531_383_769_920_937_3e-1;
-const LG7: f64 = 1.479_819_860_511_658_6e-1;
-
-/// `ln(x)` for a normal, finite `x > 0` (the backup's row sums, in
-/// `[1, A]`), without branches or calls so that it vectorises over a
-/// sub-block: fdlibm's algorithm (`x = 2^k m`, `m` in `[sqrt(2)/2,
-/// sqrt(2))`, `f = m - 1`, its minimax polynomial in `s = f / (2 + f)`),
-/// within about an ulp of `f64::ln` (tested), and the same bits on every
-/// machine (plain additions, multiplications and one division). Zero,
-/// subnormal, infinite and NaN inputs give meaningless results: callers
-/// pass none.
-#[inline(always)]
-pub(crate) fn ln_normal(x: f64) -> f64 {
-    let bits = x.to_bits();
-    // Move the split point of the exponent from 1 to sqrt(2)/2 (high word
-    // 0x3fe6a09e) so that m lands in [sqrt(2)/2, sqrt(2)).
-    let hx = (bits >> 32) as i64 + (0x3ff0_0000 - 0x3fe6_a09e);
-    let k = ((hx >> 20) - 0x3ff) as f64;
-    let hm = ((hx & 0x000f_ffff) + 0x3fe6_a09e) as u64;
-    let m = f64::from_bits((hm << 32) | (bits & 0xffff_ffff));
-    let f = m - 1.0;
-    let hfsq = 0.5 * f * f;
-    let s = f / (2.0 + f);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
-    let r = t2 + t1;
-    k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f)
 }
 
 /// One backup for every state: with `v_next = None` meaning `V = 0`,
@@ -173,21 +129,20 @@ pub(crate) struct BlockArgs<'a, D: ?Sized> {
 
 /// The instruction set the block kernel runs with, chosen once per backup
 /// from what the CPU reports. The kernel's source is the same for every
-/// variant and uses only additions, multiplications, divisions and explicit
-/// fused multiply-adds (each rounded once by IEEE 754; Rust never fuses on
-/// its own), so every variant gives the same bits; the wider ones run more
-/// lanes of [`exp_nonpositive`] and of the row sums' logarithms at once, and
-/// their multiply-adds in hardware, where the baseline calls the C
-/// library's `fma`. [`SoftPlanner::new`](crate::SoftPlanner::new)
+/// variant and uses only additions, multiplications and divisions that Rust
+/// never contracts into fused multiply-adds, so every variant gives the same
+/// bits; the wider ones only run more lanes of [`exp_nonpositive`] at once
+/// (measured on a Sapphire Rapids core: 49 -> 23 ms per sweep of 7.5 M
+/// values with AVX-512F). [`SoftPlanner::new`](crate::SoftPlanner::new)
 /// uses [`Isa::detect`]; [`SoftPlanner::with_isa`](crate::SoftPlanner::with_isa)
 /// picks another (for comparisons).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// The target's baseline (SSE2 on x86-64).
     Baseline,
-    /// x86-64 with AVX2 and FMA.
+    /// x86-64 with AVX2.
     Avx2,
-    /// x86-64 with AVX-512F and FMA.
+    /// x86-64 with AVX-512F.
     Avx512,
 }
 
@@ -202,15 +157,9 @@ impl Isa {
         match self {
             Isa::Baseline => true,
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => {
-                std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => {
-                std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("fma")
-            }
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -249,7 +198,7 @@ impl Isa {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
+#[target_feature(enable = "avx512f")]
 fn block_avx512<D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
@@ -260,7 +209,7 @@ fn block_avx512<D: Dynamics + ?Sized>(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 fn block_avx2<D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
@@ -347,24 +296,13 @@ fn sub_block<D: Dynamics + ?Sized>(
     for q in pi.iter_mut() {
         *q = exp_nonpositive(*q);
     }
-    // Each row sum lies in [1, A] (its largest term is exp(0) = 1). Their
-    // logarithms are taken over a fixed-size array once the sums are in
-    // place, so that `ln_normal` runs in vector lanes (entries past the end
-    // of a short last sub-block stay 1, whose logarithm is not used).
-    let mut sums = [1.0; SUB_BLOCK];
-    for (row, sum) in pi.chunks_exact_mut(a_n).zip(&mut sums) {
-        *sum = row.iter().sum();
-        let inv = 1.0 / *sum;
+    for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+        let sum: f64 = row.iter().sum();
+        let inv = 1.0 / sum;
         for q in row.iter_mut() {
             *q *= inv;
         }
-    }
-    let mut logs = [0.0; SUB_BLOCK];
-    for (l, &sum) in logs.iter_mut().zip(&sums) {
-        *l = ln_normal(sum);
-    }
-    for (vs, &l) in v.iter_mut().zip(&logs) {
-        *vs += l;
+        *vs += sum.ln();
     }
 }
 
@@ -383,42 +321,6 @@ mod tests {
         let mut neg = [f64::NEG_INFINITY; 4];
         assert_eq!(softmax_in_place(&mut neg), f64::NEG_INFINITY);
         assert_eq!(neg, [0.25; 4]);
-    }
-
-    #[test]
-    fn ln_matches_std_within_an_ulp_on_normal_numbers() {
-        // Row sums lie in [1, A]; the function is checked on every binade of
-        // the normal range as well, at the points around 1 and sqrt(2)
-        // where its reduction switches, and at the powers of two.
-        let ulp = |x: f64| f64::from_bits(x.abs().to_bits() + 1) - x.abs();
-        let mut worst: f64 = 0.0;
-        let mut check = |x: f64| {
-            let (a, b) = (ln_normal(x), x.ln());
-            if b == 0.0 {
-                assert_eq!(a, 0.0, "ln({x})");
-            } else {
-                worst = worst.max((a - b).abs() / ulp(b));
-            }
-        };
-        let n = 1_000_000;
-        for i in 0..=n {
-            check(1.0 + 63.0 * i as f64 / n as f64);
-        }
-        for e in -1022..1024 {
-            let p = 2f64.powi(e);
-            for x in [
-                p,
-                p * 1.000_000_1,
-                p * std::f64::consts::SQRT_2,
-                p * 1.999_999,
-            ] {
-                check(x);
-            }
-        }
-        for x in [1.0, 1.0 + f64::EPSILON, 1.0 - f64::EPSILON / 2.0, f64::MAX] {
-            check(x);
-        }
-        assert!(worst <= 1.0, "worst error {worst} ulp");
     }
 
     #[test]

@@ -246,10 +246,9 @@ fn same_bits_for_any_thread_count() {
 
 #[test]
 fn same_bits_for_every_instruction_set() {
-    // The kernel's source is the same for every variant, its fused
-    // multiply-adds are explicit (rounded once, in hardware or by the C
-    // library) and Rust fuses nothing else, so the wider vectors must
-    // reproduce the baseline bit for bit, including the careful path
+    // The kernel's source is the same for every variant and Rust never
+    // contracts a * b + c into a fused multiply-add, so the wider vectors
+    // must reproduce the baseline bit for bit, including the careful path
     // taken for rewards near f64::MAX and the stationary mode.
     let mdp = SyntheticMdp::small(700, 7, 6, 21).build().unwrap();
     let mut checked = 0;
