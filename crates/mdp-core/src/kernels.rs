@@ -33,6 +33,40 @@ pub(crate) trait Prob: Copy + Send + Sync + Into<f64> {}
 impl Prob for f64 {}
 impl Prob for f32 {}
 
+/// How far ahead, in stored entries, the kernels ask the CPU to fetch the
+/// transition's values and successors. Rows are short (a few entries), so
+/// the hardware prefetcher, which learns a stream only after several misses
+/// in a row, falls behind the kernels' pace; a hint one row at a time keeps
+/// the next 2 KB of values (1 KB of successors) on their way. 256 entries
+/// was the best of 64-1024 on the paper-scale model.
+const PREFETCH_AHEAD: usize = 256;
+
+/// Asks the CPU to bring `s[i]` into its caches, if there is such an
+/// element; no effect on any result.
+#[inline(always)]
+fn prefetch<T>(s: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(x) = s.get(i) {
+        #[allow(unsafe_code)]
+        // SAFETY: SSE is part of the x86-64 baseline, and a prefetch hint
+        // never faults; the address is that of an element of `s`.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                (x as *const T).cast(),
+            );
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (s, i);
+}
+
+/// Prefetches the entries [`PREFETCH_AHEAD`] past `q` of both arrays.
+#[inline(always)]
+fn prefetch_entries<V>(indices: &[u32], values: &[V], q: usize) {
+    prefetch(values, q + PREFETCH_AHEAD);
+    prefetch(indices, q + PREFETCH_AHEAD);
+}
+
 /// `out[k] = sum_q values[q] * v[indices[q]]` over the entries of row `k` of
 /// the rows that `ptr` (their `len + 1` pointers) delimits.
 #[inline]
@@ -49,6 +83,7 @@ pub(crate) fn gather<P: RowPtr, V: Prob>(
     let mut lo = ptr[0].get();
     for (o, &hi) in out.iter_mut().zip(&ptr[1..]) {
         let hi = hi.get();
+        prefetch_entries(indices, values, lo);
         let mut acc = 0.0;
         for q in lo..hi {
             acc += values[q].into() * v[indices[q] as usize];
@@ -81,6 +116,7 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
             let mut lo = ptr[0].get();
             for (m, &hi) in mass.chunks_exact(n_dists).zip(&ptr[1..]) {
                 let hi = hi.get();
+                prefetch_entries(indices, values, lo);
                 if lo < hi && m.iter().any(|&x| x != 0.0) {
                     span.add(indices[lo] as usize, indices[hi - 1] as usize);
                     for q in lo..hi {
@@ -113,6 +149,7 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
     let mut lo = ptr[0].get();
     for (m, &hi) in mass.chunks_exact(M).zip(&ptr[1..]) {
         let hi = hi.get();
+        prefetch_entries(indices, values, lo);
         let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
         if lo < hi && m.iter().any(|&x| x != 0.0) {
             span.add(indices[lo] as usize, indices[hi - 1] as usize);
