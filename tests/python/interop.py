@@ -41,6 +41,21 @@ def forward(P, pi, p0, S, A):
     return occ
 
 
+def random_transition(rng, S, A, succ):
+    """A random CSR transition (S*A, S), rows s*A + a, each with `succ`
+    distinct successors of random probabilities."""
+    rows, cols, vals = [], [], []
+    for row in range(S * A):
+        nxt = rng.choice(S, size=succ, replace=False)
+        p = rng.uniform(0.05, 1.0, size=succ)
+        rows += [row] * succ
+        cols += list(nxt)
+        vals += list(p / p.sum())
+    P = sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
+    P.sort_indices()
+    return P
+
+
 def run(cmd):
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
@@ -65,15 +80,7 @@ def main():
     rng = np.random.default_rng(2016)
 
     S, A, K, h, succ = 60, 4, 6, 8, 3
-    rows, cols, vals = [], [], []
-    for row in range(S * A):
-        nxt = rng.choice(S, size=succ, replace=False)
-        p = rng.uniform(0.05, 1.0, size=succ)
-        rows += [row] * succ
-        cols += list(nxt)
-        vals += list(p / p.sum())
-    P = sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
-    P.sort_indices()
+    P = random_transition(rng, S, A, succ)
     F = (rng.uniform(size=(S, K)) < 0.4).astype(np.float64)
     bundle = work / "bundle.npz"
     np.savez(

@@ -16,7 +16,7 @@ import irlf
 
 # The independent NumPy implementation shared with the command's interop test.
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[3] / "tests" / "python"))
-from interop import forward, soft_plan as _soft_plan  # noqa: E402
+from interop import forward, random_transition, soft_plan as _soft_plan  # noqa: E402
 
 
 def soft_plan(P, r, S, A, h):
@@ -25,14 +25,7 @@ def soft_plan(P, r, S, A, h):
 
 def random_mdp(S=40, A=3, K=5, seed=0, succ=3):
     rng = np.random.default_rng(seed)
-    rows, cols, vals = [], [], []
-    for row in range(S * A):
-        nxt = rng.choice(S, size=succ, replace=False)
-        p = rng.uniform(0.05, 1, size=succ)
-        rows += [row] * succ
-        cols += list(nxt)
-        vals += list(p / p.sum())
-    P = sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
+    P = random_transition(rng, S, A, succ)
     F = (rng.uniform(size=(S, K)) < 0.4).astype(np.float64)
     F[:, 0] = 1.0 - F[:, 1]
     return P, F
