@@ -6,9 +6,12 @@
 //! mismatch of 1.5e-4 after 20,000 iterations (step 1.0, about the largest
 //! that converges, 4e-6 after 5,000), and a mismatch of 1e-8 still leaves
 //! the policies of L-BFGS, Adam and the fixed step up to 1.3e-5 apart in
-//! rarely visited states. The tests therefore run to a mismatch of 1e-10,
-//! where they agree within 1e-6; the fixed step's run to it takes about a
-//! minute and is the ignored test.
+//! rarely visited states (L-BFGS against Adam: 6.6e-6 over all `(t, s)`,
+//! 5.4e-6 over the 14,750 of 46,875 that the starts reach, and at most
+//! 4.9e-9 once weighted by the probability `D_t(s)` of being there). The
+//! tests therefore run to a mismatch of 1e-10, where they agree within
+//! 1e-6; the fixed step's run to it takes about a minute and is the ignored
+//! test.
 
 use domains_grid::{weights, Grid, HORIZON};
 use feature_expect::{feature_expectations, ForwardPass};
