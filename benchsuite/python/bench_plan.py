@@ -84,6 +84,29 @@ def timed(f, rounds):
     return best, out
 
 
+def host():
+    """The CPU the timings come from (Linux; empty where unreadable): its
+    model name, the vector extensions the kernels choose between, the size
+    of its last-level cache."""
+    info = {"cpu": "", "avx2": False, "avx512f": False, "fma": False, "l3": ""}
+    try:
+        with open("/proc/cpuinfo") as f:
+            text = f.read()
+        for line in text.splitlines():
+            if line.startswith("model name") and not info["cpu"]:
+                info["cpu"] = line.split(":", 1)[1].strip()
+            if line.startswith("flags"):
+                flags = set(line.split(":", 1)[1].split())
+                for name in ("avx2", "avx512f", "fma"):
+                    info[name] = name in flags
+                break
+        with open("/sys/devices/system/cpu/cpu0/cache/index3/size") as f:
+            info["l3"] = f.read().strip()
+    except OSError:
+        pass
+    return info
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="10000,100000,837808")
@@ -96,9 +119,13 @@ def main():
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "cpus": os.cpu_count(),
+        "host": host(),
         "horizon": H,
         "models": {},
     }
+    h = report["host"]
+    print(f"host: {h['cpu'] or 'unknown CPU'}, {os.cpu_count()} CPUs, L3 {h['l3'] or '?'}, "
+          f"avx2 {h['avx2']}, avx512f {h['avx512f']}, fma {h['fma']}", flush=True)
     for S in [int(x) for x in args.sizes.split(",")]:
         P, F, w = build(S, args.seed)
         PT = P.T.tocsr()
