@@ -9,7 +9,10 @@ checks the expert expectations it computes against the ones that run
 prints), h = 15, undiscounted. The dual is
 `g(w) = sum_s P_D(s) V_1(s) - w . mu~` with gradient `mu_pi - mu~`, both
 computed by irlf, so the optimizers differ only in where they evaluate.
-Writes JSON to `--out`.
+Two runs with exact curvature (the Hessian by central differences, its
+evaluations counted apart) bound what a better quasi-Newton method could
+reach: Newton with the Hessian at every iterate, and BFGS given the exact
+Hessian at w = 0. Writes JSON to `--out`.
 
     python benchsuite/python/lbfgs_reference.py --out benchsuite/runs/<run>/lbfgs_reference.json
 """
@@ -68,6 +71,60 @@ def main():
         # mismatch would have cost (scipy's own stopping tests differ).
         first = next((i + 1 for i, m in enumerate(trace) if m < TOL), None)
         results[name] = {"calls_to_tolerance": first, "mismatch_trace": list(trace)}
+    # Exact curvature, as a bound on what any quasi-Newton method could
+    # save: the Hessian of the dual by central differences of its gradient
+    # (2K evaluations each, counted apart). Newton with a backtracking
+    # (Armijo) line search recomputes it at every iterate; BFGS computes it
+    # once, at w = 0, as its initial inverse-Hessian approximation.
+    def hessian(w, e=1e-5):
+        k = len(w)
+        h = np.zeros((k, k))
+        for j in range(k):
+            d = np.zeros(k)
+            d[j] = e
+            h[:, j] = (dual(w + d)[1] - dual(w - d)[1]) / (2 * e)
+        return (h + h.T) / 2
+
+    def curvature_run(name, newton):
+        trace.clear()
+        w = np.zeros(len(w_d))
+        f, g = dual(w)
+        iterate_calls, hessian_calls = 1, 0
+        iterates = [float(np.abs(g).max())]
+        b = None
+        for _ in range(100):
+            if np.abs(g).max() < TOL:
+                break
+            if newton or b is None:
+                n0 = len(trace)
+                h = hessian(w)
+                hessian_calls += len(trace) - n0
+                b = np.linalg.inv(h)
+            p = -b @ g
+            t = 1.0
+            while True:
+                fn, gn = dual(w + t * p)
+                iterate_calls += 1
+                if fn <= f + 1e-4 * t * (g @ p):
+                    break
+                t *= 0.5
+            s_, y = t * p, gn - g
+            if not newton and s_ @ y > 1e-12:
+                r = 1 / (s_ @ y)
+                i = np.eye(len(w))
+                b = (i - r * np.outer(s_, y)) @ b @ (i - r * np.outer(y, s_)) + r * np.outer(s_, s_)
+            w, f, g = w + s_, fn, gn
+            iterates.append(float(np.abs(g).max()))
+        results[name] = {
+            "calls_to_tolerance": iterate_calls,
+            "iterate_mismatch": iterates,
+            "hessian_calls": hessian_calls,
+            "final_mismatch": float(np.abs(g).max()),
+            "hessian_eigenvalues_at_solution": [float(x) for x in np.linalg.eigvalsh(hessian(w))],
+        }
+
+    curvature_run("newton_exact_hessian_every_iterate", True)
+    curvature_run("bfgs_exact_initial_hessian", False)
     for opt in ["lbfgs", "fixed"]:
         fit = irlf.MaxEntIRL(horizon=H, learning_rate=0.08, max_iter=20_000, tol=TOL,
                              optimizer=opt).fit(model, irlf.Demonstrations(mu_t, start))
@@ -78,7 +135,8 @@ def main():
             "stop": str(fit.stop_),
         }
     for name, r in results.items():
-        print(f"{name:20s} {r['calls_to_tolerance']} planner calls to a mismatch of {TOL:g}")
+        extra = f" (+ {r['hessian_calls']} for Hessians)" if "hessian_calls" in r else ""
+        print(f"{name:36s} {r['calls_to_tolerance']} planner calls{extra} to a mismatch of {TOL:g}")
     out = {"tolerance": TOL, "horizon": H, "scipy": scipy.__version__, "results": results}
     if args.out:
         with open(args.out, "w") as f:
