@@ -17,12 +17,14 @@ import scipy.sparse as sp
 
 def soft_plan(P, r, S, A, h, with_values=False):
     """Time-indexed soft value iteration (eq. 18), V_{h+1} = 0: the policy
-    (h, S, A), and its soft values (h, S) if asked."""
+    (h, S, A), and its soft values (h, S) if asked. `r` is per state (S,)
+    or per state-action (S*A,), rows s*A + a."""
     V = np.zeros(S)
     pi = np.zeros((h, S, A))
     values = np.zeros((h, S))
+    R = r.reshape(S, A) if r.shape == (S * A,) and A > 1 else r[:, None]
     for t in reversed(range(h)):
-        Q = r[:, None] + (P @ V).reshape(S, A)
+        Q = R + (P @ V).reshape(S, A)
         m = Q.max(axis=1)
         V = m + np.log(np.exp(Q - m[:, None]).sum(axis=1))
         pi[t] = np.exp(Q - V[:, None])

@@ -16,7 +16,9 @@ use experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, value_panels,
     Behaviour, Hooks, Model, Protocol, Scenario, ScenarioResult, StartRole, Summary, LEARNERS,
 };
-use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl};
+use irl_maxent::{
+    Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, StopReason,
+};
 use mdp_core::{Dataset, Dynamics, FactoredTransition, Features, Par, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -263,7 +265,57 @@ pub fn ground_truth(
     cache_dir: Option<&Path>,
     progress: &dyn Progress,
 ) -> Result<(GroundTruth, bool), Error> {
-    let s = &built.settings;
+    let (d, f) = (built.dataset(&built.d)?, built.dataset(&built.f)?);
+    let input = GroundTruthInput {
+        settings: &built.settings,
+        transition: &built.transition,
+        features: &built.features,
+        d: &d,
+        f: &f,
+    };
+    ground_truth_of(&input, cache_dir, progress, &mut || false)
+}
+
+/// What the ground truth is learned from: the settings [`build`] was given,
+/// the model and features it built, and D and F as datasets
+/// ([`Built::dataset`]).
+#[derive(Clone, Copy, Debug)]
+pub struct GroundTruthInput<'a> {
+    /// The settings (they key the cache).
+    pub settings: &'a Settings,
+    /// The factored transition built from them.
+    pub transition: &'a FactoredTransition,
+    /// The features built from them.
+    pub features: &'a Features,
+    /// The successful runs D.
+    pub d: &'a Dataset,
+    /// The failed runs F.
+    pub f: &'a Dataset,
+}
+
+/// [`ground_truth`] from its parts, for a caller that holds the model and
+/// the datasets apart from a [`Built`] (the Python package). `interrupt`
+/// is asked after every iteration of both fits; `true` ends the computation
+/// with [`Error::Interrupted`], and nothing is cached.
+///
+/// # Errors
+/// As [`ground_truth`]; [`Error::Model`] for parts whose sizes do not fit
+/// the settings' grid.
+pub fn ground_truth_of(
+    input: &GroundTruthInput<'_>,
+    cache_dir: Option<&Path>,
+    progress: &dyn Progress,
+    interrupt: &mut dyn FnMut() -> bool,
+) -> Result<(GroundTruth, bool), Error> {
+    let s = input.settings;
+    let s_n = s.grid.n_states();
+    let n = input.transition.n_states();
+    if n != s_n {
+        return Err(Error::Model(format!(
+            "the transition has {n} states; the settings' grid has {s_n}"
+        )));
+    }
+    input.features.check_model(s_n, N_ACTIONS)?;
     let key = ground_truth_key(s);
     let path = cache_dir.map(|d| d.join(format!("ground-truth-{key}.json")));
     if let Some(p) = path.as_ref().filter(|p| p.exists()) {
@@ -274,8 +326,8 @@ pub fn ground_truth(
         let text = std::fs::read_to_string(p).map_err(cache_err)?;
         let gt: GroundTruth = serde_json::from_str(&text)
             .map_err(|e| cache_err(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-        built.features.check_weights("cached w_d", &gt.w_d)?;
-        built.features.check_weights("cached w_f", &gt.w_f)?;
+        input.features.check_weights("cached w_d", &gt.w_d)?;
+        input.features.check_weights("cached w_f", &gt.w_f)?;
         if gt.key == key {
             return Ok((gt, true));
         }
@@ -292,24 +344,25 @@ pub fn ground_truth(
         par: Par::Rayon,
         forward_chunks: feature_expect_chunks(),
     };
-    let fit = |runs: &[Run], name: &str| -> Result<(Vec<f64>, f64), Error> {
-        let demos = Demonstrations::from_dataset(
-            built.dataset(runs)?,
-            &built.features,
-            built.transition.n_states(),
-            N_ACTIONS,
-            1.0,
-        )?;
+    let mut fit = |data: &Dataset, name: &str| -> Result<(Vec<f64>, f64), Error> {
+        let demos =
+            Demonstrations::from_dataset(data.clone(), input.features, s_n, N_ACTIONS, 1.0)?;
         progress.phase(name, s.ground_truth_iterations as u64);
-        let mut observer = |_: &IterationView<'_>| progress.tick();
+        let mut observer = Ticks {
+            progress,
+            interrupt: &mut *interrupt,
+        };
         let out = MaxEntIrl::new(config.clone()).fit_with(
-            &built.transition,
-            &built.features,
+            input.transition,
+            input.features,
             &demos,
             &[],
             &mut observer,
         )?;
         progress.finish();
+        if out.stop == StopReason::Interrupted {
+            return Err(Error::Interrupted);
+        }
         let mismatch = out
             .history
             .last()
@@ -317,8 +370,8 @@ pub fn ground_truth(
             .unwrap_or(f64::NAN);
         Ok((out.weights, mismatch))
     };
-    let (w_d, mismatch_d) = fit(&built.d, "ground truth w_D* (MCE IRL on D)")?;
-    let (w_f, mismatch_f) = fit(&built.f, "ground truth w_F* (MCE IRL on F)")?;
+    let (w_d, mismatch_d) = fit(input.d, "ground truth w_D* (MCE IRL on D)")?;
+    let (w_f, mismatch_f) = fit(input.f, "ground truth w_F* (MCE IRL on F)")?;
     let gt = GroundTruth {
         key,
         w_d,
@@ -340,6 +393,23 @@ pub fn ground_truth(
         mdp_core::write_atomic(&p, text.as_bytes()).map_err(io)?;
     }
     Ok((gt, false))
+}
+
+/// The ground truth's observer: a progress tick per iteration, and the
+/// caller's interrupt.
+struct Ticks<'a> {
+    progress: &'a dyn Progress,
+    interrupt: &'a mut dyn FnMut() -> bool,
+}
+
+impl Observer for Ticks<'_> {
+    fn observe(&mut self, _: &IterationView<'_>) {
+        self.progress.tick();
+    }
+
+    fn interrupted(&mut self) -> bool {
+        (self.interrupt)()
+    }
 }
 
 fn feature_expect_chunks() -> usize {

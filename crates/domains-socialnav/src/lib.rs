@@ -42,7 +42,8 @@ pub mod model;
 pub mod sim;
 
 pub use domain::{
-    behaviour, build, ground_truth, Built, GroundTruth, RolloutStats, Settings, SocialNav,
+    behaviour, build, ground_truth, ground_truth_of, Built, GroundTruth, GroundTruthInput,
+    RolloutStats, Settings, SocialNav,
 };
 
 /// What can go wrong in this domain.
@@ -78,6 +79,9 @@ pub enum Error {
         /// What it must be.
         expected: &'static str,
     },
+    /// The caller interrupted a computation (nothing was cached).
+    #[error("interrupted")]
+    Interrupted,
     /// An option this domain does not know.
     #[error("socialnav does not take --{0}")]
     UnknownOption(String),

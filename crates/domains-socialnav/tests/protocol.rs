@@ -1,7 +1,9 @@
 //! The socialnav domain end to end on a tiny grid, and its model against its
 //! CSR form on the quick grid.
 
-use domains_socialnav::{build, ground_truth, Settings, SocialNav};
+use domains_socialnav::{
+    build, ground_truth, ground_truth_of, Error, GroundTruthInput, Settings, SocialNav,
+};
 use experiment::domain::{Domain, Figure, Preset, Request, Silent};
 use mdp_core::Dynamics;
 use rand::{Rng, SeedableRng};
@@ -114,6 +116,50 @@ fn the_ground_truth_is_cached_by_configuration() {
     std::fs::write(&file, b"{ not json").unwrap();
     let err = ground_truth(&built, Some(&dir), &Silent).unwrap_err();
     assert!(err.to_string().contains("ground-truth cache"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_interrupted_ground_truth_is_an_error_and_is_not_cached() {
+    let dir = temp_dir("interrupt");
+    let built = build(&tiny(4)).unwrap();
+    let (d, f) = (
+        built.dataset(&built.d).unwrap(),
+        built.dataset(&built.f).unwrap(),
+    );
+    let input = GroundTruthInput {
+        settings: &built.settings,
+        transition: &built.transition,
+        features: &built.features,
+        d: &d,
+        f: &f,
+    };
+    // Asked once per iteration: stop on the second fit's second iteration.
+    let mut asked = 0;
+    let mut interrupt = || {
+        asked += 1;
+        asked == built.settings.ground_truth_iterations + 2
+    };
+    let err = ground_truth_of(&input, Some(&dir), &Silent, &mut interrupt).unwrap_err();
+    assert!(matches!(err, Error::Interrupted), "{err}");
+    assert_eq!(asked, built.settings.ground_truth_iterations + 2);
+    assert!(!dir.exists() || std::fs::read_dir(&dir).unwrap().next().is_none());
+    // Never interrupted, the parts give what the built domain gives.
+    let (a, _) = ground_truth_of(&input, None, &Silent, &mut || false).unwrap();
+    let (b, _) = ground_truth(&built, None, &Silent).unwrap();
+    assert_eq!(a, b);
+    // Parts from another grid are refused.
+    let other = build(&Settings {
+        grid: domains_socialnav::grid::Grid { n: 1 },
+        ..tiny(4)
+    })
+    .unwrap();
+    let wrong = GroundTruthInput {
+        transition: &other.transition,
+        ..input
+    };
+    let err = ground_truth_of(&wrong, None, &Silent, &mut || false).unwrap_err();
+    assert!(err.to_string().contains("the settings' grid has"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

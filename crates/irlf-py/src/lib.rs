@@ -9,10 +9,11 @@
 //! `irlf.IRLF`, SciPy input, dtype conversion) is the pure-Python layer in
 //! `python/irlf/__init__.py`, over this module (`irlf._irlf`).
 //!
-//! Main types: [`PyModel`] (`_irlf.Model`, an `mdp_core::Mdp`), [`PyPolicy`]
-//! (`_irlf.Policy`, whose `probs` and `values` are NumPy arrays over the
-//! policy's own memory, read-only, never copied), [`PyDemos`]
-//! (`_irlf.Demonstrations`) and `fit` (MCE IRL and IRLF).
+//! Main types: [`PyModel`] (`_irlf.Model`, a CSR or factored transition
+//! with its features), [`PyPolicy`] (`_irlf.Policy`, whose `probs` and
+//! `values` are NumPy arrays over the policy's own memory, read-only, never
+//! copied), [`PyDemos`] (`_irlf.Demonstrations`), `fit` (MCE IRL and IRLF)
+//! and [`PySocialNav`] (`_irlf.SocialNav`, the social-navigation domain).
 //!
 //! ## Example (Python)
 //! ```text
@@ -31,7 +32,10 @@ use irl_maxent::{
     Observer, Optimizer,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use mdp_core::{Dataset, Features, Mdp, Par, StartDistribution, Support, Trajectory, Transition};
+use mdp_core::{
+    Dataset, FactoredTransition, Features, Mdp, Par, StartDistribution, Support, Trajectory,
+    Transition,
+};
 use numpy::ndarray::{ArrayView1, ArrayView2, ArrayView3};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -107,12 +111,49 @@ fn indices<T: TryFrom<i64>>(v: &[i64], what: &str, max: i64) -> PyResult<Vec<T>>
         .collect()
 }
 
-/// A model: a validated CSR transition (rows `s*A + a`) and a feature map,
-/// with the buffers of its last dropped policy kept for the next plan.
+/// A model: a validated transition (CSR with rows `s*A + a`, or factored as
+/// the social-navigation domain builds it) and a feature map, with the
+/// buffers of its last dropped policy kept for the next plan.
 #[pyclass(frozen, module = "irlf._irlf", name = "Model")]
 pub struct PyModel {
-    mdp: Mdp,
+    dynamics: ModelDynamics,
+    features: Features,
     spare: Arc<Spare>,
+}
+
+/// CSR arrays `(indptr, indices, data)` handed to Python.
+type CsrArrays<'py> = (
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// `(w_d, w_f, info)` of a ground truth.
+type GroundTruthArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyDict>,
+);
+
+/// Runs as `(states, actions)`, each `(N, T)`.
+type RunArrays<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
+
+/// The two transition representations a model can hold.
+enum ModelDynamics {
+    Csr(Transition),
+    Factored(FactoredTransition),
+}
+
+/// Evaluates `$body` with `$t` bound to the model's transition as its
+/// concrete type, so that the planner's and forward pass's kernels stay
+/// monomorphised for each representation (no virtual call per row block).
+macro_rules! with_dynamics {
+    ($model:expr, |$t:ident| $body:expr) => {
+        match &$model.dynamics {
+            ModelDynamics::Csr($t) => $body,
+            ModelDynamics::Factored($t) => $body,
+        }
+    };
 }
 
 /// The buffers of the model's last dropped policy. A policy gives its
@@ -222,31 +263,101 @@ impl PyModel {
     /// Number of states.
     #[getter]
     fn n_states(&self) -> usize {
-        self.mdp.n_states()
+        with_dynamics!(self, |t| t.n_states())
     }
 
     /// Number of actions.
     #[getter]
     fn n_actions(&self) -> usize {
-        self.mdp.n_actions()
+        with_dynamics!(self, |t| t.n_actions())
     }
 
     /// Number of features.
     #[getter]
     fn n_features(&self) -> usize {
-        self.mdp.features().n_features()
+        self.features.n_features()
     }
 
-    /// `"state"` or `"state_action"`.
+    /// `"per-state"` or `"per-state-action"`.
     #[getter]
     fn support(&self) -> &'static str {
-        self.mdp.features().support().name()
+        self.features.support().name()
     }
 
-    /// Stored transition entries.
+    /// `"csr"` or `"factored"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match self.dynamics {
+            ModelDynamics::Csr(_) => "csr",
+            ModelDynamics::Factored(_) => "factored",
+        }
+    }
+
+    /// Stored transition entries: the CSR's, or both factors' together.
     #[getter]
     fn nnz(&self) -> usize {
-        self.mdp.transition().nnz()
+        match &self.dynamics {
+            ModelDynamics::Csr(t) => t.nnz(),
+            ModelDynamics::Factored(t) => t.factor_nnz().iter().sum(),
+        }
+    }
+
+    /// Entries of the transition as CSR (`nnz` for a CSR model; for a
+    /// factored one, the product's entries it never stores).
+    #[getter]
+    fn nnz_equivalent(&self) -> usize {
+        match &self.dynamics {
+            ModelDynamics::Csr(t) => t.nnz(),
+            ModelDynamics::Factored(t) => t.nnz_equivalent(),
+        }
+    }
+
+    /// The transition as CSR arrays `(indptr, indices, data)` of the
+    /// `(S*A, S)` matrix, rows `s*A + a` (a factored model's product is
+    /// built for this; the GIL is released meanwhile).
+    fn transition_csr<'py>(&self, py: Python<'py>) -> PyResult<CsrArrays<'py>> {
+        let (ip, ix, v) = py
+            .detach(|| {
+                let product;
+                let t = match &self.dynamics {
+                    ModelDynamics::Csr(t) => t,
+                    ModelDynamics::Factored(f) => {
+                        product = f.to_csr()?;
+                        &product
+                    }
+                };
+                Ok::<_, mdp_core::MdpError>((
+                    t.indptr().iter().map(|&x| x as i64).collect::<Vec<_>>(),
+                    t.indices()
+                        .iter()
+                        .map(|&x| i64::from(x))
+                        .collect::<Vec<_>>(),
+                    t.values().to_vec(),
+                ))
+            })
+            .map_err(model_error)?;
+        Ok((ip.into_pyarray(py), ix.into_pyarray(py), v.into_pyarray(py)))
+    }
+
+    /// The features as CSR arrays `(indptr, indices, data)` of the
+    /// `(rows, K)` matrix (rows per state or per state-action, as
+    /// `support` says), whatever their storage.
+    fn features_csr<'py>(&self, py: Python<'py>) -> CsrArrays<'py> {
+        let phi = &self.features;
+        let (ip, ix, v) = py.detach(|| {
+            let mut ip = Vec::with_capacity(phi.rows() + 1);
+            let (mut ix, mut v) = (Vec::new(), Vec::new());
+            ip.push(0i64);
+            for r in 0..phi.rows() {
+                phi.for_each_in_row(r, |k, x| {
+                    ix.push(k as i64);
+                    v.push(x);
+                });
+                ip.push(ix.len() as i64);
+            }
+            (ip, ix, v)
+        });
+        (ip.into_pyarray(py), ix.into_pyarray(py), v.into_pyarray(py))
     }
 
     /// Soft value iteration for `R = w . phi` (the GIL released).
@@ -259,7 +370,7 @@ impl PyModel {
         stationary: bool,
     ) -> PyResult<PyPolicy> {
         let w = slice(&weights, "weights")?.to_vec();
-        let phi = self.mdp.features();
+        let phi = &self.features;
         phi.check_weights("weights", &w).map_err(model_error)?;
         let spec = if stationary {
             PlanSpec::stationary(horizon, discount, horizon)
@@ -267,13 +378,16 @@ impl PyModel {
             PlanSpec::time_indexed(horizon).with_discount(discount)
         };
         spec.check().map_err(planner_error)?;
-        let t = self.mdp.transition();
         let mut policy = self
             .spare
             .take(horizon, stationary)
             .unwrap_or_else(Policy::empty);
-        py.detach(|| SoftPlanner::new(spec, Par::Rayon).plan_into(t, &phi.reward(&w), &mut policy))
-            .map_err(planner_error)?;
+        py.detach(|| {
+            let planner = SoftPlanner::new(spec, Par::Rayon);
+            let reward = phi.reward(&w);
+            with_dynamics!(self, |t| planner.plan_into(t, &reward, &mut policy))
+        })
+        .map_err(planner_error)?;
         Ok(PyPolicy {
             policy,
             discount,
@@ -309,7 +423,7 @@ impl PyModel {
         starts: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (mu, _) = self.push(py, policy, starts, false)?;
-        let k = self.mdp.features().n_features();
+        let k = self.features.n_features();
         let m = mu.len() / k.max(1);
         mu.into_pyarray(py).reshape([m, k])
     }
@@ -323,7 +437,7 @@ impl PyModel {
         starts: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (_, d) = self.push(py, policy, starts, true)?;
-        let sa = self.mdp.n_states() * self.mdp.n_actions();
+        let sa = self.n_states() * self.n_actions();
         let m = d.len() / sa.max(1);
         d.into_pyarray(py).reshape([m, sa])
     }
@@ -331,8 +445,19 @@ impl PyModel {
 
 impl PyModel {
     fn from_mdp(mdp: Mdp) -> Self {
+        let (transition, features) = mdp.into_parts();
         PyModel {
-            mdp,
+            dynamics: ModelDynamics::Csr(transition),
+            features,
+            spare: Arc::default(),
+        }
+    }
+
+    /// A factored model (its features already checked against it).
+    fn factored(transition: FactoredTransition, features: Features) -> Self {
+        PyModel {
+            dynamics: ModelDynamics::Factored(transition),
+            features,
             spare: Arc::default(),
         }
     }
@@ -346,10 +471,9 @@ impl PyModel {
         starts: PyReadonlyArray2<'_, f64>,
         with_visitation: bool,
     ) -> PyResult<(Vec<f64>, Vec<f64>)> {
-        let s_n = self.mdp.n_states();
+        let s_n = self.n_states();
         let starts = start_rows(&starts.as_array(), s_n)?;
-        let t = self.mdp.transition();
-        let phi = self.mdp.features();
+        let phi = &self.features;
         let pi = &policy.policy;
         let discount = policy.discount;
         py.detach(|| {
@@ -363,8 +487,7 @@ impl PyModel {
             };
             let mut forward = feature_expect::ForwardPass::new(Par::Rayon);
             forward.set_granularity(granularity);
-            let occ = forward
-                .occupancy(t, pi, &refs, discount)
+            let occ = with_dynamics!(self, |t| forward.occupancy(t, pi, &refs, discount))
                 .map_err(|e| e.to_string())?;
             let mu = feature_expect::feature_expectations(&occ, phi, Par::Rayon)
                 .map_err(|e| e.to_string())?;
@@ -510,12 +633,12 @@ impl PyDemos {
         feature_expectations: PyReadonlyArray1<'_, f64>,
         start: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Self> {
-        let s_n = model.mdp.n_states();
+        let s_n = model.n_states();
         let start = StartDistribution::new(slice(&start, "start")?.to_vec(), s_n)
             .map_err(|e| ModelError::new_err(format!("start: {e}")))?;
         let mu = slice(&feature_expectations, "feature_expectations")?.to_vec();
-        let demos = Demonstrations::from_expectations(mu, start, model.mdp.features())
-            .map_err(irl_error)?;
+        let demos =
+            Demonstrations::from_expectations(mu, start, &model.features).map_err(irl_error)?;
         Ok(PyDemos { demos })
     }
 
@@ -536,7 +659,7 @@ impl PyDemos {
                 a.shape()
             )));
         }
-        let (s_n, a_n) = (model.mdp.n_states(), model.mdp.n_actions());
+        let (s_n, a_n) = (model.n_states(), model.n_actions());
         let mut trajectories = Vec::with_capacity(s.nrows());
         for (i, (sr, ar)) in s.rows().into_iter().zip(a.rows()).enumerate() {
             let sv = indices::<u32>(&sr.to_vec(), &format!("states[{i}]"), u32::MAX as i64)?;
@@ -544,7 +667,7 @@ impl PyDemos {
             trajectories.push(Trajectory::new(sv, av));
         }
         let data = Dataset::new(trajectories, s_n, a_n).map_err(model_error)?;
-        let demos = Demonstrations::from_dataset(data, model.mdp.features(), s_n, a_n, discount)
+        let demos = Demonstrations::from_dataset(data, &model.features, s_n, a_n, discount)
             .map_err(irl_error)?;
         Ok(PyDemos { demos })
     }
@@ -661,7 +784,7 @@ fn fit<'py>(
         plan: PlanSpec::time_indexed(horizon).with_discount(discount),
         ..LearnConfig::new(horizon)
     };
-    let (t, phi) = (model.mdp.transition(), model.mdp.features());
+    let phi = &model.features;
     let mut observer = PyObserver {
         callback,
         error: None,
@@ -669,7 +792,13 @@ fn fit<'py>(
     };
     let d = &demos.demos;
     let result = py.detach(|| match failures {
-        None => MaxEntIrl::new(learn).fit_with(t, phi, d, &[], &mut observer),
+        None => with_dynamics!(model, |t| MaxEntIrl::new(learn).fit_with(
+            t,
+            phi,
+            d,
+            &[],
+            &mut observer
+        )),
         Some(f) => {
             let lambda = if lam.1 == 1.0 {
                 Lambda::Fixed(lam.0)
@@ -680,14 +809,16 @@ fn fit<'py>(
                     min: lam.2,
                 }
             };
-            Irlf::new(IrlfConfig { learn, lambda }).fit_with(
+            let irlf = Irlf::new(IrlfConfig { learn, lambda });
+            let failures = Some(Failures::new(phi, &f.demos));
+            with_dynamics!(model, |t| irlf.fit_with(
                 t,
                 phi,
                 d,
-                Some(Failures::new(phi, &f.demos)),
+                failures,
                 &[],
-                &mut observer,
-            )
+                &mut observer
+            ))
         }
     });
     if let Some(e) = observer.error {
@@ -807,6 +938,205 @@ fn builtin<'py>(py: Python<'py>, name: &str, scenario: Option<&str>) -> PyResult
     ))
 }
 
+/// The social-navigation domain of section 4.3 on its synthetic stand-in:
+/// the factored model built from the generated runs, the runs of D and F
+/// as `(N, T)` state and action arrays, and the ground truth `w^D*`, `w^F*`
+/// (MCE IRL on D and on F, as `cargo xtask reproduce` learns it).
+#[pyclass(frozen, module = "irlf._irlf", name = "SocialNav")]
+pub struct PySocialNav {
+    settings: domains_socialnav::Settings,
+    d: Dataset,
+    f: Dataset,
+    model: Py<PyModel>,
+}
+
+fn socialnav_error(e: domains_socialnav::Error) -> PyErr {
+    match e {
+        domains_socialnav::Error::Setting { .. } => ConfigError::new_err(e.to_string()),
+        domains_socialnav::Error::Learn(e) => irl_error(e),
+        e => ModelError::new_err(e.to_string()),
+    }
+}
+
+/// `(states, actions)` of a dataset as `(N, T)` int64 arrays (every run of
+/// the domain has the horizon's `T` decisions).
+fn runs_arrays<'py>(py: Python<'py>, data: &Dataset, horizon: usize) -> PyResult<RunArrays<'py>> {
+    let n = data.len();
+    let mut states = Vec::with_capacity(n * horizon);
+    let mut actions = Vec::with_capacity(n * horizon);
+    for t in data.trajectories() {
+        if t.len() != horizon {
+            return Err(ModelError::new_err(format!(
+                "a run has {} decisions, not the horizon's {horizon}",
+                t.len()
+            )));
+        }
+        states.extend(t.states.iter().map(|&x| i64::from(x)));
+        actions.extend(t.actions.iter().map(|&x| i64::from(x)));
+    }
+    Ok((
+        states.into_pyarray(py).reshape([n, horizon])?,
+        actions.into_pyarray(py).reshape([n, horizon])?,
+    ))
+}
+
+#[pymethods]
+impl PySocialNav {
+    /// The model (factored transition, 1,401 state-action features).
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<PyModel> {
+        self.model.clone_ref(py)
+    }
+
+    /// Decisions per run and the planners' horizon.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.settings.data.horizon
+    }
+
+    /// Cells per side of the robot's and the person's grids.
+    #[getter]
+    fn grid(&self) -> usize {
+        self.settings.grid.n
+    }
+
+    /// The seed of the generated runs.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.settings.data.seed
+    }
+
+    /// The step size of the ground truth's MCE IRL (and the protocol's
+    /// learners).
+    #[getter]
+    fn learning_rate(&self) -> f64 {
+        self.settings.learning_rate
+    }
+
+    /// MCE IRL iterations of each ground-truth fit.
+    #[getter]
+    fn ground_truth_iterations(&self) -> usize {
+        self.settings.ground_truth_iterations
+    }
+
+    /// The successful runs D as `(states, actions)`, each `(N, T)`.
+    fn runs_d<'py>(&self, py: Python<'py>) -> PyResult<RunArrays<'py>> {
+        runs_arrays(py, &self.d, self.settings.data.horizon)
+    }
+
+    /// The failed runs F as `(states, actions)`, each `(N, T)`.
+    fn runs_f<'py>(&self, py: Python<'py>) -> PyResult<RunArrays<'py>> {
+        runs_arrays(py, &self.f, self.settings.data.horizon)
+    }
+
+    /// `(w_d, w_f, info)`: the ground truth, learned (the GIL released;
+    /// Ctrl-C interrupts it between iterations and caches nothing) or read
+    /// from `cache_dir` when a run with the same configuration left it
+    /// there (the reproduction keeps it in `results/socialnav/cache`).
+    /// `info` holds `mismatch_d`, `mismatch_f`, `iterations`, `key` and
+    /// `cached`.
+    #[pyo3(signature = (cache_dir=None))]
+    fn ground_truth<'py>(
+        &self,
+        py: Python<'py>,
+        cache_dir: Option<std::path::PathBuf>,
+    ) -> PyResult<GroundTruthArrays<'py>> {
+        let model = self.model.get();
+        let ModelDynamics::Factored(transition) = &model.dynamics else {
+            return Err(ModelError::new_err(
+                "the social-navigation model is not factored",
+            ));
+        };
+        let input = domains_socialnav::GroundTruthInput {
+            settings: &self.settings,
+            transition,
+            features: &model.features,
+            d: &self.d,
+            f: &self.f,
+        };
+        let mut signal: Option<PyErr> = None;
+        let result = py.detach(|| {
+            let mut interrupt = || {
+                Python::attach(|py| match py.check_signals() {
+                    Ok(()) => false,
+                    Err(e) => {
+                        signal = Some(e);
+                        true
+                    }
+                })
+            };
+            domains_socialnav::ground_truth_of(
+                &input,
+                cache_dir.as_deref(),
+                &experiment::domain::Silent,
+                &mut interrupt,
+            )
+        });
+        if let Some(e) = signal {
+            return Err(e);
+        }
+        let (gt, cached) = result.map_err(socialnav_error)?;
+        let info = PyDict::new(py);
+        info.set_item("mismatch_d", gt.mismatch_d)?;
+        info.set_item("mismatch_f", gt.mismatch_f)?;
+        info.set_item("iterations", gt.iterations)?;
+        info.set_item("key", gt.key)?;
+        info.set_item("cached", cached)?;
+        Ok((gt.w_d.into_pyarray(py), gt.w_f.into_pyarray(py), info))
+    }
+}
+
+/// Generates the social-navigation domain's runs and builds its model
+/// (the GIL released): preset `"full"` (15 x 15 cells, 810,000 states) or
+/// `"quick"` (9 x 9, 104,976), optionally on another grid or with another
+/// number of ground-truth iterations.
+#[pyfunction]
+#[pyo3(signature = (preset="full", seed=2016, grid=None, ground_truth_iterations=None))]
+fn socialnav(
+    py: Python<'_>,
+    preset: &str,
+    seed: u64,
+    grid: Option<usize>,
+    ground_truth_iterations: Option<usize>,
+) -> PyResult<PySocialNav> {
+    let mut settings = match preset {
+        "full" => domains_socialnav::Settings::full(seed),
+        "quick" => domains_socialnav::Settings::quick(seed),
+        other => {
+            return Err(ConfigError::new_err(format!(
+                "preset must be 'full' or 'quick', not {other:?}"
+            )))
+        }
+    };
+    if let Some(n) = grid {
+        settings.grid.n = n;
+    }
+    if let Some(k) = ground_truth_iterations {
+        settings.ground_truth_iterations = k;
+    }
+    let (built, d, f) = py
+        .detach(|| {
+            let built = domains_socialnav::build(&settings)?;
+            let d = built.dataset(&built.d)?;
+            let f = built.dataset(&built.f)?;
+            Ok::<_, domains_socialnav::Error>((built, d, f))
+        })
+        .map_err(socialnav_error)?;
+    let domains_socialnav::Built {
+        settings,
+        transition,
+        features,
+        ..
+    } = built;
+    let model = Py::new(py, PyModel::factored(transition, features))?;
+    Ok(PySocialNav {
+        settings,
+        d,
+        f,
+        model,
+    })
+}
+
 /// The module `irlf._irlf`.
 #[pymodule]
 fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -815,6 +1145,8 @@ fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDemos>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(builtin, m)?)?;
+    m.add_class::<PySocialNav>()?;
+    m.add_function(wrap_pyfunction!(socialnav, m)?)?;
     let py = m.py();
     m.add("Error", py.get_type::<Error>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;

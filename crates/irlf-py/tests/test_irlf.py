@@ -288,6 +288,82 @@ def test_builtin_domains_and_bundles(tmp_path):
         irlf.Model(P, F, n_actions=2).plan(np.ones(3), horizon=3).probs)
 
 
+@pytest.fixture(scope="module")
+def nav():
+    # The domain's generator, model and features on a 3 x 3 grid (1,296
+    # states), with a short ground truth.
+    return irlf.socialnav("quick", seed=7, grid=3, ground_truth_iterations=3)
+
+
+def test_socialnav_plans_on_its_factored_model_as_numpy_on_the_product(nav):
+    m = nav.model
+    S, A = 3 ** 4 * 16, 9
+    assert m.kind == "factored" and nav.horizon == 30 and nav.grid == 3 and nav.seed == 7
+    assert (m.n_states, m.n_actions, m.n_features, m.support) == (S, A, 1401, "per-state-action")
+    sd, ad = nav.runs("d")
+    sf, af = nav.runs("f")
+    assert sd.shape == ad.shape == (47, 30) and sf.shape == af.shape == (59, 30)
+    assert sd.dtype == np.int64 and 0 <= sd.min() and sd.max() < S and ad.max() < A
+    P, F = m.transition_matrix(), m.feature_matrix()
+    assert P.shape == (S * A, S) and P.nnz == m.nnz_equivalent > m.nnz
+    np.testing.assert_allclose(np.asarray(P.sum(axis=1)).ravel(), 1.0, rtol=0, atol=1e-12)
+    assert F.shape == (S * A, 1401) and set(np.unique(F.data)) == {1.0}
+    w = np.random.default_rng(1).uniform(-0.5, 0.5, 1401)
+    pol = m.plan(w, horizon=30)
+    pi, values = soft_plan(P, F @ w, S, A, 30)
+    np.testing.assert_allclose(pol.probs, pi, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(pol.values, values, rtol=1e-12, atol=1e-10)
+    # The same matrices as a CSR model give the factored model's policy.
+    csr = irlf.Model(P, F, n_actions=A)
+    assert csr.kind == "csr" and csr.nnz == P.nnz
+    np.testing.assert_allclose(csr.plan(w, horizon=30).probs, pol.probs, rtol=0, atol=1e-12)
+    # D's expectations by eq. (5) from the runs, and the forward pass.
+    demos = nav.demonstrations()
+    np.testing.assert_allclose(
+        demos.feature_expectations, np.asarray(F[(sd * A + ad).ravel()].sum(axis=0)).ravel() / 47,
+        rtol=0, atol=1e-12)
+    np.testing.assert_allclose(demos.start, np.bincount(sd[:, 0], minlength=S) / 47, atol=1e-15)
+    occ = forward(P, pi, demos.start, S, A)
+    np.testing.assert_allclose(m.feature_expectations(pol, demos.start),
+                               F.T @ occ.reshape(-1), rtol=0, atol=1e-10)
+
+
+def test_socialnav_ground_truth_is_mce_irl_on_d_and_on_f_and_is_cached(nav, tmp_path):
+    w_d, w_f, info = nav.ground_truth(tmp_path, with_info=True)
+    assert not info["cached"] and info["iterations"] == 3 == nav.ground_truth_iterations
+    learner = irlf.MaxEntIRL(horizon=nav.horizon, learning_rate=nav.learning_rate, max_iter=3)
+    np.testing.assert_array_equal(w_d, learner.fit(nav.model, nav.demonstrations()).weights_)
+    np.testing.assert_array_equal(w_f, learner.fit(nav.model, nav.failures()).weights_)
+    assert info["mismatch_d"] > 0 and info["mismatch_f"] > 0
+    again = nav.ground_truth(str(tmp_path), with_info=True)
+    assert again[2]["cached"] and again[2]["key"] == info["key"]
+    np.testing.assert_array_equal(again[0], w_d)
+    np.testing.assert_array_equal(again[1], w_f)
+
+
+def test_socialnav_ground_truth_stops_on_ctrl_c_and_caches_nothing(tmp_path):
+    long = irlf.socialnav("quick", seed=7, grid=3, ground_truth_iterations=10 ** 7)
+    threading.Timer(0.5, _thread.interrupt_main).start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        long.ground_truth(tmp_path)
+    assert time.perf_counter() - t0 < 30
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_socialnav_settings_and_options_are_checked():
+    with pytest.raises(irlf.ConfigError, match="preset must be 'full' or 'quick'"):
+        irlf.socialnav("medium")
+    with pytest.raises(irlf.ConfigError, match="grid.n = 0"):
+        irlf.socialnav("quick", grid=0)
+    with pytest.raises(irlf.ConfigError, match="ground_truth_iterations = 0"):
+        irlf.socialnav("quick", grid=3, ground_truth_iterations=0)
+    with pytest.raises(irlf.ConfigError, match="one scenario"):
+        irlf.builtin("socialnav", "crowd")
+    with pytest.raises(irlf.ConfigError, match="'socialnav' only"):
+        irlf.builtin("factory", preset="quick")
+
+
 def test_no_input_reaches_a_panic():
     # A handful of hostile inputs: each is an irlf.Error (a ValueError),
     # never pyo3's PanicException.
@@ -317,12 +393,24 @@ def test_the_example_of_docs_python_md_runs(tmp_path, monkeypatch):
 
     doc = pathlib.Path(__file__).resolve().parents[3] / "docs" / "python.md"
     code = re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)
-    assert len(code) == 1
+    nav = [c for c in code if "irlf.socialnav(" in c]
+    rest = [c for c in code if c not in nav]
+    assert len(nav) == 1 and len(rest) == 1
     monkeypatch.chdir(tmp_path)
     scope = {}
-    exec(compile(code[0], str(doc), "exec"), scope)
+    exec(compile(rest[0], str(doc), "exec"), scope)
     assert scope["reward"].shape == (6, 6)
     assert scope["fit"].weights_failure_.shape == (12,)
+    # The social-navigation example as written, on a 3 x 3 grid with a
+    # 3-iteration ground truth (the quick preset's takes 19 s; docs/python.md
+    # gives the timings).
+    small = irlf.socialnav
+    monkeypatch.setattr(irlf, "socialnav", lambda preset, **kw: small(
+        preset, grid=3, ground_truth_iterations=3, **kw))
+    scope = {}
+    exec(compile(nav[0], str(doc), "exec"), scope)
+    assert scope["w_d"].shape == scope["fit"].weights_failure_.shape == (1401,)
+    assert scope["fit"].n_iter_ == 15 and (tmp_path / "gt").is_dir()
 
 
 def numpy_fit(P, F, S, A, h, mu_d, start, iters, alpha, mu_f=None, lam=None):

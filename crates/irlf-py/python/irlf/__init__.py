@@ -37,7 +37,9 @@ __all__ = [
     "Model",
     "ModelError",
     "Policy",
+    "SocialNav",
     "builtin",
+    "socialnav",
 ]
 
 
@@ -196,12 +198,50 @@ class Model:
 
     @property
     def nnz(self) -> int:
+        """Stored transition entries (both factors' for a factored model)."""
         return self._native.nnz
+
+    @property
+    def nnz_equivalent(self) -> int:
+        """Entries of the transition as a CSR matrix (for a factored model,
+        the product's, which it never stores)."""
+        return self._native.nnz_equivalent
+
+    @property
+    def kind(self) -> str:
+        """``"csr"``, or ``"factored"`` for a product of a robot factor and a
+        person factor (the social-navigation domain's), never materialised
+        unless :meth:`transition_matrix` is asked for."""
+        return self._native.kind
+
+    @property
+    def support(self) -> str:
+        """``"per-state"`` or ``"per-state-action"``: what the feature rows index."""
+        return self._native.support
+
+    def transition_matrix(self) -> Any:
+        """The transition as a SciPy CSR matrix ``(S*A, S)``, rows
+        ``s*A + a`` (for a factored model the product is built: at 810,000
+        states that is 48 million entries, 0.6 GB)."""
+        import scipy.sparse as sp
+
+        ip, ix, d = self._native.transition_csr()
+        s, a = self.n_states, self.n_actions
+        return sp.csr_matrix((d, ix, ip), shape=(s * a, s))
+
+    def feature_matrix(self) -> Any:
+        """The features as a SciPy CSR matrix ``(S, K)`` or ``(S*A, K)``
+        (as :attr:`support` says)."""
+        import scipy.sparse as sp
+
+        ip, ix, d = self._native.features_csr()
+        return sp.csr_matrix((d, ix, ip), shape=(len(ip) - 1, self.n_features))
 
     def __repr__(self) -> str:
         return (
             f"irlf.Model({self.n_states} states, {self.n_actions} actions, "
-            f"{self.n_features} {self._native.support} features, {self.nnz} transitions)"
+            f"{self.n_features} {self._native.support} features, {self.nnz} "
+            f"{'factor entries' if self.kind == 'factored' else 'transitions'})"
         )
 
     def plan(self, weights: Any, horizon: int = 15, discount: float = 1.0,
@@ -250,12 +290,118 @@ class Model:
         return d[0] if one else d
 
 
-def builtin(name: str, scenario: Optional[str] = None) -> Tuple[Model, np.ndarray, np.ndarray]:
+def builtin(name: str, scenario: Optional[str] = None, *, preset: str = "full",
+            seed: int = 2016, cache_dir: Optional[str] = None
+            ) -> Tuple[Model, np.ndarray, np.ndarray]:
     """A built-in domain with its ground-truth weights: ``("grid",
-    "contrasting" | "overlapping" | "complementary")`` (section 4.1) or
-    ``"factory"`` (section 4.2). Returns ``(model, w_d, w_f)``."""
+    "contrasting" | "overlapping" | "complementary")`` (section 4.1),
+    ``"factory"`` (section 4.2) or ``"socialnav"`` (section 4.3's synthetic
+    stand-in; ``preset``, ``seed`` and ``cache_dir`` apply to it alone, see
+    :func:`socialnav`). Returns ``(model, w_d, w_f)``.
+
+    The social-navigation ground truth is learned by MCE IRL on the
+    generated runs unless ``cache_dir`` holds it already: on two cores
+    19 s for the quick preset and 13 minutes for the full one (810,000
+    states)."""
+    if name == "socialnav":
+        if scenario not in (None, "socialnav"):
+            raise ConfigError(
+                f"the socialnav domain has one scenario, 'socialnav', not {scenario!r}")
+        nav = socialnav(preset, seed=seed)
+        w_d, w_f = nav.ground_truth(cache_dir)
+        return nav.model, w_d, w_f
+    if (preset, seed, cache_dir) != ("full", 2016, None):
+        raise ConfigError(f"preset, seed and cache_dir apply to 'socialnav' only, not {name!r}")
     native, w_d, w_f = _irlf.builtin(name, scenario)
     return Model._wrap(native), w_d, w_f
+
+
+class SocialNav:
+    """The social-navigation domain of section 4.3 on its synthetic
+    stand-in (``docs/domain-socialnav.md`` of the shared docs): a robot
+    crossing a 5 m x 5 m room with a standing or walking person, its
+    factored model counted from generated runs, 1,401 binary state-action
+    features, and the runs themselves. Made by :func:`socialnav`.
+
+    ``model`` is an :class:`irlf.Model` on the factored transition (it plans,
+    computes feature expectations and fits like any other); ``horizon`` is
+    the runs' and the planners' ``h`` (30); :meth:`demonstrations` and
+    :meth:`failures` give D and F; :meth:`ground_truth` the weights
+    ``w^D*``, ``w^F*`` the reproduction evaluates against."""
+
+    def __init__(self, native: Any):
+        self._native = native
+        self.model = Model._wrap(native.model)
+
+    @property
+    def horizon(self) -> int:
+        return self._native.horizon
+
+    @property
+    def grid(self) -> int:
+        """Cells per side (15 full, 9 quick)."""
+        return self._native.grid
+
+    @property
+    def seed(self) -> int:
+        return self._native.seed
+
+    @property
+    def learning_rate(self) -> float:
+        """The ground truth's (and the protocol's learners') step size."""
+        return self._native.learning_rate
+
+    @property
+    def ground_truth_iterations(self) -> int:
+        return self._native.ground_truth_iterations
+
+    def runs(self, which: str = "d") -> Tuple[np.ndarray, np.ndarray]:
+        """``(states, actions)`` of the successful runs (``"d"``) or the
+        failed ones (``"f"``), each an int64 array ``(N, horizon)``."""
+        if which == "d":
+            return self._native.runs_d()
+        if which == "f":
+            return self._native.runs_f()
+        raise ConfigError(f"which must be 'd' or 'f', not {which!r}")
+
+    def demonstrations(self) -> "Demonstrations":
+        """D as :class:`Demonstrations` (``mu~`` by eq. 5 and the runs'
+        start distribution)."""
+        return Demonstrations.from_trajectories(self.model, *self.runs("d"))
+
+    def failures(self) -> "Demonstrations":
+        """F as :class:`Demonstrations`."""
+        return Demonstrations.from_trajectories(self.model, *self.runs("f"))
+
+    def ground_truth(self, cache_dir: Optional[str] = None,
+                     with_info: bool = False) -> Any:
+        """``(w_d, w_f)``: MCE IRL on D and on F from ``w = 0`` with the
+        settings' step and iterations, exactly as ``cargo xtask reproduce``
+        learns them, or read from ``cache_dir`` (the reproduction's is
+        ``results/socialnav/cache``) when they are there; learned ones are
+        written there. Ctrl-C interrupts between iterations (nothing is
+        cached). With ``with_info``, a third item: a dict of
+        ``mismatch_d``, ``mismatch_f``, ``iterations``, ``key``, ``cached``."""
+        w_d, w_f, info = self._native.ground_truth(
+            None if cache_dir is None else str(cache_dir))
+        return (w_d, w_f, info) if with_info else (w_d, w_f)
+
+    def __repr__(self) -> str:
+        return (f"irlf.SocialNav({self.grid} x {self.grid} cells, h = {self.horizon}, "
+                f"seed {self.seed}, {self.model!r})")
+
+
+def socialnav(preset: str = "full", seed: int = 2016, grid: Optional[int] = None,
+              ground_truth_iterations: Optional[int] = None) -> SocialNav:
+    """Generates the social-navigation runs (47 in D, 59 in F) from
+    ``seed`` and builds the domain: preset ``"full"`` (15 x 15 cells,
+    810,000 states, 300 ground-truth iterations) or ``"quick"`` (9 x 9,
+    104,976 states, 60 iterations); ``grid`` and ``ground_truth_iterations``
+    override the preset's. The GIL is released while it builds."""
+    return SocialNav(_irlf.socialnav(
+        str(preset), int(seed),
+        None if grid is None else int(grid),
+        None if ground_truth_iterations is None else int(ground_truth_iterations)))
 
 
 class Demonstrations:
