@@ -453,6 +453,16 @@ impl RolloutStats {
     }
 }
 
+/// `n` states drawn from the simulator's start distribution
+/// ([`draw_start`](crate::sim::draw_start), discretised) from `rng`: the
+/// protocol's test and training starts. The reproduction's test starts are
+/// the first `n_test` drawn from `ChaCha8Rng::seed_from_u64(settings.seed)`.
+pub fn draw_start_states(grid: &Grid, n: usize, rng: &mut ChaCha8Rng) -> Vec<u32> {
+    (0..n)
+        .map(|_| grid.state(&draw_start(rng, None)) as u32)
+        .collect()
+}
+
 /// Behaviour of `policy` from each of `starts`: `per_start` seeded
 /// rollouts in the MDP (the transition's own sampler), distances measured
 /// between cell centres, the target reached when the robot's cell holds it.
@@ -809,11 +819,8 @@ impl SocialNav {
         lap("ground_truth", &mut phases);
 
         let grid = settings.grid;
-        let sampler = move |_: StartRole, n: usize, rng: &mut ChaCha8Rng| -> Vec<u32> {
-            (0..n)
-                .map(|_| grid.state(&draw_start(rng, None)) as u32)
-                .collect()
-        };
+        let sampler =
+            move |_: StartRole, n: usize, rng: &mut ChaCha8Rng| draw_start_states(&grid, n, rng);
         let dynamics = &built.transition;
         let per_start = settings.rollouts_per_start;
         let test_states: std::sync::OnceLock<Vec<u32>> = std::sync::OnceLock::new();

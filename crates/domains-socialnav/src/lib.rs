@@ -42,8 +42,8 @@ pub mod model;
 pub mod sim;
 
 pub use domain::{
-    behaviour, build, ground_truth, ground_truth_of, Built, GroundTruth, GroundTruthInput,
-    RolloutStats, Settings, SocialNav,
+    behaviour, build, draw_start_states, ground_truth, ground_truth_of, Built, GroundTruth,
+    GroundTruthInput, RolloutStats, Settings, SocialNav,
 };
 
 /// What can go wrong in this domain.

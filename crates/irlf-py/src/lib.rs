@@ -41,6 +41,7 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
+use rand_chacha::rand_core::SeedableRng;
 use std::sync::{Arc, Mutex, Weak};
 
 use pyo3::create_exception;
@@ -1000,10 +1001,25 @@ impl PySocialNav {
         self.settings.grid.n
     }
 
-    /// The seed of the generated runs.
+    /// The robot cell `rx * n + ry` that holds the target; states are
+    /// numbered `s = r * n_P + p` with `n_P = n^2 * 16` person states, so
+    /// the target's states are `target_cell * n_P` up to the next cell's.
+    #[getter]
+    fn target_cell(&self) -> usize {
+        self.settings.grid.target_cell()
+    }
+
+    /// Person states `n_P = n^2 * 16` (cell and one of 16 modes).
+    #[getter]
+    fn n_person_states(&self) -> usize {
+        self.settings.grid.n_person()
+    }
+
+    /// The seed of the generated runs and of the protocol's draws (the
+    /// presets take one seed for both).
     #[getter]
     fn seed(&self) -> u64 {
-        self.settings.data.seed
+        self.settings.seed
     }
 
     /// The step size of the ground truth's MCE IRL (and the protocol's
@@ -1027,6 +1043,76 @@ impl PySocialNav {
     /// The failed runs F as `(states, actions)`, each `(N, T)`.
     fn runs_f<'py>(&self, py: Python<'py>) -> PyResult<RunArrays<'py>> {
         runs_arrays(py, &self.f, self.settings.data.horizon)
+    }
+
+    /// `n` start states drawn from the simulator's start distribution
+    /// (a ChaCha8 stream from `seed`), as the protocol draws its starts:
+    /// `draw_starts(100, nav.seed)` are the reproduction's test starts.
+    fn draw_starts<'py>(&self, py: Python<'py>, n: usize, seed: u64) -> Bound<'py, PyArray1<i64>> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        domains_socialnav::draw_start_states(&self.settings.grid, n, &mut rng)
+            .into_iter()
+            .map(i64::from)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// What `policy` does from each of `starts`: `per_start` seeded
+    /// rollouts in the model (the GIL released). A dict of per-start arrays
+    /// (`reach`, `contact`, `walker_path`, `reach_without_contact`: rates
+    /// over the rollouts; `min_distance_m`: the mean closest robot-person
+    /// distance) and `summary`, their means under the keys of the
+    /// reproduction's `summary.json`.
+    #[pyo3(signature = (policy, starts, per_start=20, seed=0))]
+    fn behaviour<'py>(
+        &self,
+        py: Python<'py>,
+        policy: &PyPolicy,
+        starts: PyReadonlyArray1<'py, i64>,
+        per_start: usize,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let model = self.model.get();
+        let (s_n, a_n) = (model.n_states(), model.n_actions());
+        let pi = &policy.policy;
+        if pi.n_states() != s_n || pi.n_actions() != a_n {
+            return Err(ModelError::new_err(format!(
+                "the policy has {} states and {} actions; the model {s_n} and {a_n}",
+                pi.n_states(),
+                pi.n_actions()
+            )));
+        }
+        if per_start == 0 {
+            return Err(ConfigError::new_err("per_start must be at least 1"));
+        }
+        let starts = indices::<u32>(slice(&starts, "starts")?, "starts", s_n as i64 - 1)?;
+        if starts.is_empty() {
+            return Err(ModelError::new_err("starts is empty"));
+        }
+        let ModelDynamics::Factored(transition) = &model.dynamics else {
+            return Err(ModelError::new_err(
+                "the social-navigation model is not factored",
+            ));
+        };
+        let grid = &self.settings.grid;
+        let stats = py.detach(|| {
+            domains_socialnav::behaviour(grid, transition, pi, &starts, per_start, seed)
+        });
+        let out = PyDict::new(py);
+        let summary = PyDict::new(py);
+        for (k, v) in stats.summary() {
+            summary.set_item(k, v)?;
+        }
+        out.set_item("reach", stats.reach.into_pyarray(py))?;
+        out.set_item("contact", stats.contact.into_pyarray(py))?;
+        out.set_item("walker_path", stats.path.into_pyarray(py))?;
+        out.set_item(
+            "reach_without_contact",
+            stats.reach_without_contact.into_pyarray(py),
+        )?;
+        out.set_item("min_distance_m", stats.min_distance.into_pyarray(py))?;
+        out.set_item("summary", summary)?;
+        Ok(out)
     }
 
     /// `(w_d, w_f, info)`: the ground truth, learned (the GIL released;

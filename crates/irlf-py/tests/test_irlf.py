@@ -351,6 +351,44 @@ def test_socialnav_ground_truth_stops_on_ctrl_c_and_caches_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_socialnav_rollouts_reach_the_target_as_often_as_the_exact_first_passage(nav):
+    m = nav.model
+    S, A, h = m.n_states, m.n_actions, nav.horizon
+    w = np.random.default_rng(2).uniform(-0.3, 0.3, m.n_features)
+    pol = m.plan(w, horizon=h)
+    # P(the robot's cell holds the target at some t in 0..=h) by backward
+    # induction on the CSR product.
+    P = m.transition_matrix()
+    target = np.zeros(S, dtype=bool)
+    target[np.asarray(nav.target_states)] = True
+    q = target.astype(float)
+    for t in reversed(range(h)):
+        q = np.where(target, 1.0, (pol.probs[t] * (P @ q).reshape(S, A)).sum(axis=1))
+    starts = nav.draw_starts(12, seed=5)
+    assert starts.dtype == np.int64 and starts.shape == (12,) and starts.max() < S
+    np.testing.assert_array_equal(starts, nav.draw_starts(12, seed=5))
+    n = 4000
+    b = nav.behaviour(pol, starts, per_start=n, seed=3)
+    exact = q[starts]
+    # Rates of n seeded rollouts within 5 binomial standard errors.
+    assert np.all(np.abs(b["reach"] - exact) <= 5 * np.sqrt(exact * (1 - exact) / n) + 1e-12), (
+        b["reach"], exact)
+    assert np.all(b["reach_without_contact"] <= np.minimum(b["reach"], 1 - b["contact"]) + 1e-12)
+    assert np.all((0 <= b["walker_path"]) & (b["walker_path"] <= 1))
+    assert np.all(b["min_distance_m"] >= 0)
+    assert b["summary"]["reach_rate"] == pytest.approx(b["reach"].mean(), abs=1e-15)
+    again = nav.behaviour(pol, starts, per_start=n, seed=3)
+    np.testing.assert_array_equal(again["reach"], b["reach"])
+    with pytest.raises(irlf.ModelError, match="starts is empty"):
+        nav.behaviour(pol, np.array([], dtype=np.int64))
+    with pytest.raises(irlf.ModelError, match=rf"starts\[1\] = {S} is not a valid index"):
+        nav.behaviour(pol, [0, S])
+    with pytest.raises(irlf.ConfigError, match="per_start"):
+        nav.behaviour(pol, starts, per_start=0)
+    with pytest.raises(irlf.ModelError, match="the policy has"):
+        nav.behaviour(irlf.builtin("factory")[0].plan(np.zeros(5), horizon=3), starts)
+
+
 def test_socialnav_settings_and_options_are_checked():
     with pytest.raises(irlf.ConfigError, match="preset must be 'full' or 'quick'"):
         irlf.socialnav("medium")

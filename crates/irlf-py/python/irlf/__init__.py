@@ -347,6 +347,14 @@ class SocialNav:
         return self._native.seed
 
     @property
+    def target_states(self) -> range:
+        """The states whose robot cell holds the target (states are numbered
+        ``s = r * n_P + p``: robot cell ``r``, person state ``p``)."""
+        n_p = self._native.n_person_states
+        r = self._native.target_cell
+        return range(r * n_p, (r + 1) * n_p)
+
+    @property
     def learning_rate(self) -> float:
         """The ground truth's (and the protocol's learners') step size."""
         return self._native.learning_rate
@@ -372,6 +380,24 @@ class SocialNav:
     def failures(self) -> "Demonstrations":
         """F as :class:`Demonstrations`."""
         return Demonstrations.from_trajectories(self.model, *self.runs("f"))
+
+    def draw_starts(self, n: int, seed: Optional[int] = None) -> np.ndarray:
+        """``n`` start states (int64) from the simulator's start distribution
+        (robot on the left, a stander or a walker), drawn from ``seed``
+        (default: the domain's) as the protocol draws them:
+        ``draw_starts(100)`` are the reproduction's 100 test starts."""
+        return self._native.draw_starts(int(n), self.seed if seed is None else int(seed))
+
+    def behaviour(self, policy: Policy, starts: Any, per_start: int = 20,
+                  seed: int = 0) -> Dict[str, Any]:
+        """What ``policy`` does from each of ``starts``: ``per_start`` seeded
+        rollouts in the model. A dict of per-start arrays (``reach``,
+        ``contact``, ``walker_path``, ``reach_without_contact``: rates over
+        the rollouts; ``min_distance_m``: the mean closest robot-person
+        distance) and ``summary``, their means (``reach_rate``,
+        ``contact_rate``, ... as in the reproduction's ``summary.json``)."""
+        return self._native.behaviour(policy, _index_array(starts, "starts", 1),
+                                      int(per_start), int(seed))
 
     def ground_truth(self, cache_dir: Optional[str] = None,
                      with_info: bool = False) -> Any:
