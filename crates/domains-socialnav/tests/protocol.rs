@@ -2,7 +2,8 @@
 //! CSR form on the quick grid.
 
 use domains_socialnav::{
-    build, ground_truth, ground_truth_of, Error, GroundTruthInput, Settings, SocialNav,
+    build, draw_start_states, ground_truth, ground_truth_of, Error, GroundTruthInput, Settings,
+    SocialNav,
 };
 use experiment::domain::{Domain, Figure, Preset, Request, Silent};
 use mdp_core::Dynamics;
@@ -66,6 +67,12 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
         assert!(["holds", "inconclusive", "contradicted"].contains(&v));
     }
     let r = &s.scenarios["socialnav"];
+    // The protocol's test starts are the first draws of the settings' seed.
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+    assert_eq!(
+        r.config.test_states,
+        draw_start_states(&settings.grid, settings.n_test, &mut rng)
+    );
     for l in experiment::LEARNERS {
         assert_eq!(r.learners[l].curves.len(), 2);
         assert_eq!(r.learners[l].curves[0].len(), 3);
