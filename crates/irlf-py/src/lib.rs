@@ -948,6 +948,8 @@ pub struct PySocialNav {
     settings: domains_socialnav::Settings,
     d: Dataset,
     f: Dataset,
+    /// What each run of D and of F demonstrates (`RunKind::key`).
+    kinds: [Vec<&'static str>; 2],
     model: Py<PyModel>,
 }
 
@@ -1043,6 +1045,18 @@ impl PySocialNav {
     /// The failed runs F as `(states, actions)`, each `(N, T)`.
     fn runs_f<'py>(&self, py: Python<'py>) -> PyResult<RunArrays<'py>> {
         runs_arrays(py, &self.f, self.settings.data.horizon)
+    }
+
+    /// What each run of D (`"d"`) or F (`"f"`) demonstrates: `expert`,
+    /// `run_into`, `follow` or `block`, in the order of `runs_d` / `runs_f`.
+    fn run_kinds(&self, which: &str) -> PyResult<Vec<&'static str>> {
+        match which {
+            "d" => Ok(self.kinds[0].clone()),
+            "f" => Ok(self.kinds[1].clone()),
+            other => Err(ConfigError::new_err(format!(
+                "which must be 'd' or 'f', not {other:?}"
+            ))),
+        }
     }
 
     /// `n` start states drawn from the simulator's start distribution
@@ -1208,6 +1222,7 @@ fn socialnav(
             Ok::<_, domains_socialnav::Error>((built, d, f))
         })
         .map_err(socialnav_error)?;
+    let kinds = [&built.d, &built.f].map(|runs| runs.iter().map(|r| r.kind.key()).collect());
     let domains_socialnav::Built {
         settings,
         transition,
@@ -1219,6 +1234,7 @@ fn socialnav(
         settings,
         d,
         f,
+        kinds,
         model,
     })
 }

@@ -304,6 +304,12 @@ def test_socialnav_plans_on_its_factored_model_as_numpy_on_the_product(nav):
     sf, af = nav.runs("f")
     assert sd.shape == ad.shape == (47, 30) and sf.shape == af.shape == (59, 30)
     assert sd.dtype == np.int64 and 0 <= sd.min() and sd.max() < S and ad.max() < A
+    # The spec's 47 expert runs (24 past a walker, 23 past a stander) and
+    # 59 failures of three kinds (20 run into the person, 20 follow a
+    # walker, 19 block).
+    assert nav.run_kinds("d") == ["expert"] * 47
+    kinds = nav.run_kinds("f")
+    assert {k: kinds.count(k) for k in set(kinds)} == {"run_into": 20, "follow": 20, "block": 19}
     P, F = m.transition_matrix(), m.feature_matrix()
     assert P.shape == (S * A, S) and P.nnz == m.nnz_equivalent > m.nnz
     np.testing.assert_allclose(np.asarray(P.sum(axis=1)).ravel(), 1.0, rtol=0, atol=1e-12)

@@ -372,6 +372,12 @@ class SocialNav:
             return self._native.runs_f()
         raise ConfigError(f"which must be 'd' or 'f', not {which!r}")
 
+    def run_kinds(self, which: str = "d") -> list:
+        """What each run demonstrates, in the order of :meth:`runs`:
+        ``"expert"`` for D; ``"run_into"``, ``"follow"`` or ``"block"`` (the
+        three failures) for F."""
+        return self._native.run_kinds(which)
+
     def demonstrations(self) -> "Demonstrations":
         """D as :class:`Demonstrations` (``mu~`` by eq. 5 and the runs'
         start distribution)."""
