@@ -355,18 +355,20 @@ impl ForwardPass {
                     let mass = &mut mass[..(s1 - s0) * a_n * m_n];
                     let o = &mut occ[(s0 - range.start) * occ_row..(s1 - range.start) * occ_row];
                     if per_state {
-                        // sum_a d(s) pi(a|s) = d(s): no need to read pi here.
+                        // sum_a d(s) pi(a|s) = d(s): no need to read pi here,
+                        // and the mass need not be stored before it is pushed.
                         axpy(g, d, o);
                         if push {
-                            spread(d, p, a_n, m_n, mass);
+                            let w = dynamics.push_policy_partial(s0..s1, d, p, m_n, mass, buf);
+                            *written = union(written, &w);
                         }
                     } else {
-                        spread(d, p, a_n, m_n, mass);
+                        mdp_core::spread_mass(d, p, a_n, m_n, mass);
                         axpy(g, mass, o);
-                    }
-                    if push {
-                        let w = dynamics.push_partial(s0..s1, mass, m_n, buf);
-                        *written = union(written, &w);
+                        if push {
+                            let w = dynamics.push_partial(s0..s1, mass, m_n, buf);
+                            *written = union(written, &w);
+                        }
                     }
                     s0 = s1;
                 }
@@ -428,63 +430,6 @@ fn union(a: &Range<usize>, b: &Range<usize>) -> Range<usize> {
 fn axpy(g: f64, x: &[f64], y: &mut [f64]) {
     for (y, &x) in y.iter_mut().zip(x) {
         *y += g * x;
-    }
-}
-
-/// The mass each state-action sends on: `mass[(s*A + a)*M + m] = d[s*M + m] *
-/// pi[s*A + a]` for the states of one block. Written with exact-size chunks
-/// (and `M` known at compile time for 1 to 4 distributions) so that the loop
-/// carries no bounds checks: the indexed version of this loop cost as much as
-/// the push itself (measured: 41 of 100 ms per step on one thread at the
-/// paper's scale).
-#[inline]
-fn spread(d: &[f64], pi: &[f64], a_n: usize, m_n: usize, mass: &mut [f64]) {
-    match m_n {
-        1 => spread_fixed::<1>(d, pi, a_n, mass),
-        2 => spread_fixed::<2>(d, pi, a_n, mass),
-        3 => spread_fixed::<3>(d, pi, a_n, mass),
-        4 => spread_fixed::<4>(d, pi, a_n, mass),
-        _ => {
-            for ((d, p), ms) in d
-                .chunks_exact(m_n)
-                .zip(pi.chunks_exact(a_n))
-                .zip(mass.chunks_exact_mut(a_n * m_n))
-            {
-                for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(m_n)) {
-                    for (x, &dm) in mm.iter_mut().zip(d) {
-                        *x = dm * pa;
-                    }
-                }
-            }
-        }
-    }
-}
-
-#[inline]
-fn spread_fixed<const M: usize>(d: &[f64], pi: &[f64], a_n: usize, mass: &mut [f64]) {
-    if M == 1 {
-        for ((&d, p), ms) in d
-            .iter()
-            .zip(pi.chunks_exact(a_n))
-            .zip(mass.chunks_exact_mut(a_n))
-        {
-            for (x, &pa) in ms.iter_mut().zip(p) {
-                *x = d * pa;
-            }
-        }
-        return;
-    }
-    for ((d, p), ms) in d
-        .chunks_exact(M)
-        .zip(pi.chunks_exact(a_n))
-        .zip(mass.chunks_exact_mut(a_n * M))
-    {
-        let d: &[f64; M] = d.try_into().expect("chunks_exact gives M");
-        for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(M)) {
-            for (x, &dm) in mm.iter_mut().zip(d) {
-                *x = dm * pa;
-            }
-        }
     }
 }
 

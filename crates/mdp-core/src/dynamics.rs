@@ -160,6 +160,26 @@ pub trait Dynamics: Sync {
         self.push(states, mass, n_dists, out)
     }
 
+    /// [`Dynamics::push_partial`] of the mass a policy sends on from a
+    /// state distribution: with `k = s - states.start`, row `(s, a)` carries
+    /// `d[k * n_dists + m] * pi[k * A + a]` for each distribution `m`.
+    /// `mass` is scratch of `states.len() * A * n_dists` values. The default
+    /// writes the mass there with [`spread_mass`] and calls `push_partial`;
+    /// an implementation may instead push each row's mass as it computes
+    /// it, with the same bits.
+    fn push_policy_partial(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        spread_mass(d, pi, self.n_actions(), n_dists, mass);
+        self.push_partial(states, mass, n_dists, out)
+    }
+
     /// The once-per-step stage of a two-stage push: turns the summed output
     /// of [`Dynamics::push_partial`] (`S * n_dists` values) into successor
     /// mass in place, with `work` as the caller's scratch buffer. The
@@ -179,6 +199,64 @@ pub trait Dynamics: Sync {
     /// [`Dynamics::push`] must read, for bandwidth reports.
     fn sweep_bytes(&self) -> usize {
         0
+    }
+}
+
+/// The mass each state-action sends on: `mass[(s*A + a)*M + m] = d[s*M + m] *
+/// pi[s*A + a]` for the states of one block. Written with exact-size chunks
+/// (and `M` known at compile time for 1 to 4 distributions) so that the loop
+/// carries no bounds checks: the indexed version of this loop cost as much as
+/// the push itself (measured: 41 of 100 ms per step on one thread at the
+/// paper's scale). [`Dynamics::push_policy_partial`]'s default pushes what it
+/// writes.
+#[inline]
+pub fn spread_mass(d: &[f64], pi: &[f64], a_n: usize, m_n: usize, mass: &mut [f64]) {
+    match m_n {
+        1 => spread_fixed::<1>(d, pi, a_n, mass),
+        2 => spread_fixed::<2>(d, pi, a_n, mass),
+        3 => spread_fixed::<3>(d, pi, a_n, mass),
+        4 => spread_fixed::<4>(d, pi, a_n, mass),
+        _ => {
+            for ((d, p), ms) in d
+                .chunks_exact(m_n)
+                .zip(pi.chunks_exact(a_n))
+                .zip(mass.chunks_exact_mut(a_n * m_n))
+            {
+                for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(m_n)) {
+                    for (x, &dm) in mm.iter_mut().zip(d) {
+                        *x = dm * pa;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn spread_fixed<const M: usize>(d: &[f64], pi: &[f64], a_n: usize, mass: &mut [f64]) {
+    if M == 1 {
+        for ((&d, p), ms) in d
+            .iter()
+            .zip(pi.chunks_exact(a_n))
+            .zip(mass.chunks_exact_mut(a_n))
+        {
+            for (x, &pa) in ms.iter_mut().zip(p) {
+                *x = d * pa;
+            }
+        }
+        return;
+    }
+    for ((d, p), ms) in d
+        .chunks_exact(M)
+        .zip(pi.chunks_exact(a_n))
+        .zip(mass.chunks_exact_mut(a_n * M))
+    {
+        let d: &[f64; M] = d.try_into().expect("chunks_exact gives M");
+        for (&pa, mm) in p.iter().zip(ms.chunks_exact_mut(M)) {
+            for (x, &dm) in mm.iter_mut().zip(d) {
+                *x = dm * pa;
+            }
+        }
     }
 }
 

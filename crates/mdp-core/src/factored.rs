@@ -321,13 +321,20 @@ impl FactoredTransition {
     /// line of `v` (`n_P` values), into `out`.
     #[inline]
     fn passive_gather(&self, v_line: &[f64], out: &mut [f64]) {
-        kernels::gather(
-            self.passive.indptr(),
-            self.passive.indices(),
-            self.passive.values(),
-            v_line,
-            out,
-        );
+        assert!(v_line.len() >= self.passive.n_states());
+        // SAFETY: the passive factor is a validated `Transition` (pointers
+        // non-decreasing up to its entry count, successors below its state
+        // count), and `v_line` has that many values.
+        #[allow(unsafe_code)]
+        unsafe {
+            kernels::gather(
+                self.passive.indptr(),
+                self.passive.indices(),
+                self.passive.values(),
+                v_line,
+                out,
+            )
+        };
     }
 
     /// `sum_p' P_P(p' | p) v[c', p']` for one `(c', p)`.

@@ -41,19 +41,21 @@ impl Prob for f32 {}
 /// was the best of 64-1024 on the paper-scale model.
 const PREFETCH_AHEAD: usize = 256;
 
-/// Asks the CPU to bring `s[i]` into its caches, if there is such an
-/// element; no effect on any result.
+/// Asks the CPU to bring the cache line of `s[i]` into its caches; no
+/// effect on any result. `i` may lie past the end of `s`: a prefetch hint
+/// never faults, so the address is not checked (a compare and branch per
+/// row of the kernels otherwise).
 #[inline(always)]
 fn prefetch<T>(s: &[T], i: usize) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(x) = s.get(i) {
+    {
+        let p = s.as_ptr().wrapping_add(i);
         #[allow(unsafe_code)]
         // SAFETY: SSE is part of the x86-64 baseline, and a prefetch hint
-        // never faults; the address is that of an element of `s`.
+        // never faults, whatever the address; `wrapping_add` computes the
+        // address without the in-bounds requirement of `add`.
         unsafe {
-            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                (x as *const T).cast(),
-            );
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast());
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -69,14 +71,28 @@ fn prefetch_entries<V>(indices: &[u32], values: &[V], q: usize) {
 
 /// `out[k] = sum_q values[q] * v[indices[q]]` over the entries of row `k` of
 /// the rows that `ptr` (their `len + 1` pointers) delimits.
+///
+/// The inner loop reads without bounds checks: they were three compares and
+/// branches per stored entry, about a third of the loop's instructions, and
+/// the validated CSR types guarantee what they would test.
+///
+/// # Safety
+/// `ptr` is non-decreasing, its last pointer is at most `indices.len()` and
+/// `values.len()`, and `indices[q] < v.len()` for every entry `q` of the
+/// rows. [`Transition`](crate::Transition) and
+/// [`CompactTransition`](crate::CompactTransition) hold these for any
+/// sub-slice of their row pointers and a `v` of length `S`.
 #[inline]
-pub(crate) fn gather<P: RowPtr, V: Prob>(
+#[allow(unsafe_code)]
+pub(crate) unsafe fn gather<P: RowPtr, V: Prob>(
     ptr: &[P],
     indices: &[u32],
     values: &[V],
     v: &[f64],
     out: &mut [f64],
 ) {
+    debug_assert!(ptr.windows(2).all(|w| w[0].get() <= w[1].get()));
+    debug_assert!(ptr.last().map_or(0, |p| p.get()) <= indices.len().min(values.len()));
     // Carrying the start from the previous row and indexing (rather than
     // zipping two sub-slices per row) was measured 1.3-2x faster on the
     // paper-scale model.
@@ -86,7 +102,11 @@ pub(crate) fn gather<P: RowPtr, V: Prob>(
         prefetch_entries(indices, values, lo);
         let mut acc = 0.0;
         for q in lo..hi {
-            acc += values[q].into() * v[indices[q] as usize];
+            debug_assert!((indices[q] as usize) < v.len());
+            // SAFETY: `q < hi <= ptr.last() <= len` of both arrays, and the
+            // successor is below `v.len()` (the caller's contract).
+            let (j, p) = unsafe { (*indices.get_unchecked(q) as usize, *values.get_unchecked(q)) };
+            acc += p.into() * unsafe { *v.get_unchecked(j) };
         }
         *o = acc;
         lo = hi;
@@ -96,9 +116,15 @@ pub(crate) fn gather<P: RowPtr, V: Prob>(
 /// For the rows `ptr` delimits, adds `mass[k * n_dists + m] * values[q]` to
 /// `out[indices[q] * n_dists + m]`; rows without mass are skipped. Returns
 /// the range of successors written (rows are sorted, so a row's first and
-/// last entries bound it).
+/// last entries bound it). Reads and writes without bounds checks in its
+/// inner loop, as [`gather`] does.
+///
+/// # Safety
+/// As [`gather`], with `indices[q] < out.len() / n_dists` in place of
+/// `indices[q] < v.len()`.
 #[inline]
-pub(crate) fn push<P: RowPtr, V: Prob>(
+#[allow(unsafe_code)]
+pub(crate) unsafe fn push<P: RowPtr, V: Prob>(
     ptr: &[P],
     indices: &[u32],
     values: &[V],
@@ -106,11 +132,14 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
     n_dists: usize,
     out: &mut [f64],
 ) -> Range<usize> {
+    debug_assert!(ptr.windows(2).all(|w| w[0].get() <= w[1].get()));
+    debug_assert!(ptr.last().map_or(0, |p| p.get()) <= indices.len().min(values.len()));
+    // SAFETY (of the calls): the same contract.
     match n_dists {
-        1 => push_fixed::<1, P, V>(ptr, indices, values, mass, out),
-        2 => push_fixed::<2, P, V>(ptr, indices, values, mass, out),
-        3 => push_fixed::<3, P, V>(ptr, indices, values, mass, out),
-        4 => push_fixed::<4, P, V>(ptr, indices, values, mass, out),
+        1 => unsafe { push_fixed::<1, P, V>(ptr, indices, values, mass, out) },
+        2 => unsafe { push_fixed::<2, P, V>(ptr, indices, values, mass, out) },
+        3 => unsafe { push_fixed::<3, P, V>(ptr, indices, values, mass, out) },
+        4 => unsafe { push_fixed::<4, P, V>(ptr, indices, values, mass, out) },
         _ => {
             let mut span = Span::new();
             let mut lo = ptr[0].get();
@@ -137,8 +166,12 @@ pub(crate) fn push<P: RowPtr, V: Prob>(
 /// The push for `M` distributions known at compile time, so the inner loop
 /// over distributions unrolls (the common cases: D alone, D and F, D, F and
 /// a test set).
+///
+/// # Safety
+/// As [`push`].
 #[inline]
-fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
+#[allow(unsafe_code)]
+unsafe fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
     ptr: &[P],
     indices: &[u32],
     values: &[V],
@@ -152,17 +185,90 @@ fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
         prefetch_entries(indices, values, lo);
         let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
         if lo < hi && m.iter().any(|&x| x != 0.0) {
-            span.add(indices[lo] as usize, indices[hi - 1] as usize);
+            // SAFETY: `lo < hi <= len` of both arrays (the contract).
+            let (first, last) =
+                unsafe { (*indices.get_unchecked(lo), *indices.get_unchecked(hi - 1)) };
+            span.add(first as usize, last as usize);
             for q in lo..hi {
-                let j = indices[q] as usize * M;
-                let p: f64 = values[q].into();
-                let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M entries");
-                for k in 0..M {
-                    o[k] += m[k] * p;
+                debug_assert!((indices[q] as usize + 1) * M <= out.len());
+                // SAFETY: `q < hi <= len` of both arrays, and the successor's
+                // `M` slots `j..j + M` lie inside `out` (the contract).
+                unsafe {
+                    let j = *indices.get_unchecked(q) as usize * M;
+                    let p: f64 = (*values.get_unchecked(q)).into();
+                    let o = out.as_mut_ptr().add(j);
+                    for (k, &x) in m.iter().enumerate() {
+                        *o.add(k) += x * p;
+                    }
                 }
             }
         }
         lo = hi;
+    }
+    span.range()
+}
+
+/// The push of the mass a policy sends on from a state distribution, for
+/// `M` distributions known at compile time: row `(s, a)` (the `k`-th state
+/// of the block) carries `d[k * M + m] * pi[k * A + a]`, computed as the row
+/// is reached and pushed as [`push_fixed`] pushes it, with the same bits as
+/// [`spread_mass`](crate::spread_mass) followed by `push_fixed`, without
+/// storing the mass. States without mass are skipped whole.
+///
+/// # Safety
+/// As [`push`], with `ptr` holding `A` rows per state of `d`.
+#[inline]
+#[allow(unsafe_code)]
+pub(crate) unsafe fn push_policy<const M: usize, P: RowPtr, V: Prob>(
+    ptr: &[P],
+    indices: &[u32],
+    values: &[V],
+    d: &[f64],
+    pi: &[f64],
+    a_n: usize,
+    out: &mut [f64],
+) -> Range<usize> {
+    debug_assert_eq!(ptr.len(), d.len() / M * a_n + 1);
+    debug_assert!(ptr.windows(2).all(|w| w[0].get() <= w[1].get()));
+    debug_assert!(ptr.last().map_or(0, |p| p.get()) <= indices.len().min(values.len()));
+    let mut span = Span::new();
+    for ((dm, p), rows) in d
+        .chunks_exact(M)
+        .zip(pi.chunks_exact(a_n))
+        .zip(ptr.windows(a_n + 1).step_by(a_n))
+    {
+        let dm: &[f64; M] = dm.try_into().expect("chunks_exact gives M");
+        if dm.iter().all(|&x| x == 0.0) {
+            continue;
+        }
+        let mut lo = rows[0].get();
+        for (&pa, &hi) in p.iter().zip(&rows[1..]) {
+            let hi = hi.get();
+            prefetch_entries(indices, values, lo);
+            let mut m = [0.0; M];
+            for (x, &dk) in m.iter_mut().zip(dm) {
+                *x = dk * pa;
+            }
+            if lo < hi && m.iter().any(|&x| x != 0.0) {
+                // SAFETY: `lo < hi <= len` of both arrays (the contract).
+                let (first, last) =
+                    unsafe { (*indices.get_unchecked(lo), *indices.get_unchecked(hi - 1)) };
+                span.add(first as usize, last as usize);
+                for q in lo..hi {
+                    debug_assert!((indices[q] as usize + 1) * M <= out.len());
+                    // SAFETY: as in `push_fixed`.
+                    unsafe {
+                        let j = *indices.get_unchecked(q) as usize * M;
+                        let p: f64 = (*values.get_unchecked(q)).into();
+                        let o = out.as_mut_ptr().add(j);
+                        for (k, &x) in m.iter().enumerate() {
+                            *o.add(k) += x * p;
+                        }
+                    }
+                }
+            }
+            lo = hi;
+        }
     }
     span.range()
 }
@@ -217,10 +323,21 @@ macro_rules! csr_dynamics {
             #[inline]
             fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
                 let a_n = self.n_actions;
-                debug_assert_eq!(v.len(), self.n_states);
+                assert!(
+                    v.len() >= self.n_states,
+                    "v has {} values for {} states",
+                    v.len(),
+                    self.n_states
+                );
                 debug_assert_eq!(out.len(), states.len() * a_n);
                 let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-                $crate::kernels::gather(ptr, &self.indices, &self.values, v, out);
+                // SAFETY: the type's rows were validated on construction
+                // (non-decreasing pointers ending at the entry count, every
+                // successor below `n_states`), and `v` has `n_states` values.
+                #[allow(unsafe_code)]
+                unsafe {
+                    $crate::kernels::gather(ptr, &self.indices, &self.values, v, out)
+                };
             }
 
             #[inline]
@@ -233,9 +350,70 @@ macro_rules! csr_dynamics {
             ) -> std::ops::Range<usize> {
                 let a_n = self.n_actions;
                 debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
-                debug_assert_eq!(out.len(), self.n_states * n_dists);
+                assert!(
+                    out.len() >= self.n_states * n_dists,
+                    "out has {} values for {} states x {n_dists} distributions",
+                    out.len(),
+                    self.n_states
+                );
                 let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
-                $crate::kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
+                // SAFETY: as in `expected_next`, with `out` holding
+                // `n_states * n_dists` values.
+                #[allow(unsafe_code)]
+                unsafe {
+                    $crate::kernels::push(ptr, &self.indices, &self.values, mass, n_dists, out)
+                }
+            }
+
+            #[inline]
+            fn push_policy_partial(
+                &self,
+                states: std::ops::Range<usize>,
+                d: &[f64],
+                pi: &[f64],
+                n_dists: usize,
+                mass: &mut [f64],
+                out: &mut [f64],
+            ) -> std::ops::Range<usize> {
+                let a_n = self.n_actions;
+                assert!(
+                    d.len() == states.len() * n_dists && pi.len() == states.len() * a_n,
+                    "{} distribution values and {} policy values for {} states",
+                    d.len(),
+                    pi.len(),
+                    states.len()
+                );
+                assert!(
+                    out.len() >= self.n_states * n_dists,
+                    "out has {} values for {} states x {n_dists} distributions",
+                    out.len(),
+                    self.n_states
+                );
+                let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
+                let (ix, vals) = (&self.indices[..], &self.values[..]);
+                // SAFETY: as in `push`; `ptr` holds `A` rows for each of the
+                // `states.len()` states of `d`.
+                #[allow(unsafe_code)]
+                unsafe {
+                    match n_dists {
+                        1 => {
+                            $crate::kernels::push_policy::<1, _, _>(ptr, ix, vals, d, pi, a_n, out)
+                        }
+                        2 => {
+                            $crate::kernels::push_policy::<2, _, _>(ptr, ix, vals, d, pi, a_n, out)
+                        }
+                        3 => {
+                            $crate::kernels::push_policy::<3, _, _>(ptr, ix, vals, d, pi, a_n, out)
+                        }
+                        4 => {
+                            $crate::kernels::push_policy::<4, _, _>(ptr, ix, vals, d, pi, a_n, out)
+                        }
+                        _ => {
+                            $crate::spread_mass(d, pi, a_n, n_dists, mass);
+                            $crate::kernels::push(ptr, ix, vals, mass, n_dists, out)
+                        }
+                    }
+                }
             }
 
             fn sample_next(&self, s: usize, a: usize, rng: &mut dyn rand::RngCore) -> usize {

@@ -81,7 +81,7 @@ pub use buffers::{
 };
 pub use compact::CompactTransition;
 pub use data::{Dataset, StartDistribution, Trajectory, START_SUM_TOLERANCE};
-pub use dynamics::{BackupInput, Dynamics};
+pub use dynamics::{spread_mass, BackupInput, Dynamics};
 pub use error::{Factor, MdpError, Result};
 pub use factored::{FactorCsr, FactoredTransition};
 pub use features::{Features, Reward, Support};

@@ -616,6 +616,86 @@ fn push_reports_exactly_the_span_it_wrote() {
     assert!(out.iter().all(|&x| x == 0.0));
 }
 
+#[test]
+fn the_policy_push_is_spread_then_push_bit_for_bit() {
+    // The CSR types push each row's mass as they compute it; the trait's
+    // default stores it with `spread_mass` first. Same bits, same span, for
+    // 1 to 5 distributions, with states and rows that carry no mass.
+    use mdp_core::{spread_mass, CompactTransition, Dynamics};
+    let mdp = SyntheticMdp {
+        successor_window: Some(20),
+        ..SyntheticMdp::small(400, 3, 2, 11)
+    }
+    .build()
+    .unwrap();
+    let t = mdp.transition();
+    let c = CompactTransition::from_transition(t).unwrap();
+    let (f, _) = factored_models().remove(0);
+    // With the conservation tolerance of the push (the factored partial
+    // push is staged before `finish_push`, so its sum is not checked).
+    let models: [(&dyn Dynamics, Option<f64>); 3] = [
+        (t, Some(1e-12)),
+        (&c, Some(c.max_row_error() + 1e-12)),
+        (&f, None),
+    ];
+    for (d, tolerance) in models {
+        let (s_n, a_n) = (d.n_states(), d.n_actions());
+        for (n_dists, states) in [
+            (1, 0..s_n),
+            (2, 10..70),
+            (3, 0..s_n / 2),
+            (4, 5..6),
+            (5, 30..90),
+        ] {
+            let k = states.len();
+            // Every fourth state without mass, every third action with none.
+            let dist: Vec<f64> = noise(k * n_dists, 3 + n_dists as u64, 1.0)
+                .iter()
+                .enumerate()
+                .map(|(i, x)| if (i / n_dists) % 4 == 1 { 0.0 } else { x.abs() })
+                .collect();
+            let pi: Vec<f64> = noise(k * a_n, 17, 1.0)
+                .iter()
+                .enumerate()
+                .map(|(i, x)| if i % 3 == 2 { 0.0 } else { x.abs() })
+                .collect();
+            let mut mass = vec![0.0; k * a_n * n_dists];
+            spread_mass(&dist, &pi, a_n, n_dists, &mut mass);
+            let mut want = vec![0.0; s_n * n_dists];
+            let want_span = d.push_partial(states.clone(), &mass, n_dists, &mut want);
+            let mut scratch = vec![f64::NAN; k * a_n * n_dists];
+            let mut got = vec![0.0; s_n * n_dists];
+            let got_span =
+                d.push_policy_partial(states.clone(), &dist, &pi, n_dists, &mut scratch, &mut got);
+            assert_eq!(
+                got_span, want_span,
+                "{n_dists} distributions, states {states:?}"
+            );
+            for (a, b) in got.iter().zip(&want) {
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "{n_dists} distributions, states {states:?}"
+                );
+            }
+            // And the mass is what `d` times `pi` says.
+            let total: f64 = (0..k)
+                .map(|i| {
+                    (0..a_n).map(|a| pi[i * a_n + a]).sum::<f64>()
+                        * (0..n_dists).map(|m| dist[i * n_dists + m]).sum::<f64>()
+                })
+                .sum();
+            if let Some(tol) = tolerance {
+                let pushed: f64 = got.iter().sum();
+                assert!(
+                    (pushed - total).abs() <= tol * total.max(1.0),
+                    "{pushed} vs {total}"
+                );
+            }
+        }
+    }
+}
+
 /// A seeded vector of `n` values in `[-scale, scale]` (a small LCG; the
 /// tests need variety, not quality).
 fn noise(n: usize, seed: u64, scale: f64) -> Vec<f64> {
