@@ -85,6 +85,66 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     }
 }
 
+/// Values per group of [`exp_nonpositive_slice`]: four AVX2 vectors (two
+/// AVX-512 ones).
+const EXP_LANES: usize = 8;
+
+/// [`exp_nonpositive`] of every element of `x`, in place, the same bits as
+/// the scalar function. Elements go through it [`EXP_LANES`] at a time, each
+/// step of the polynomial applied to the whole group before the next, so
+/// that several independent vectors are in flight at once: Horner's rule is
+/// one chain of 26 dependent operations per vector, and one vector at a time
+/// leaves the core waiting on that chain's latency.
+#[inline(always)]
+pub(crate) fn exp_nonpositive_slice(x: &mut [f64]) {
+    let mut groups = x.chunks_exact_mut(EXP_LANES);
+    for g in &mut groups {
+        let g: &mut [f64; EXP_LANES] = g.try_into().expect("chunks_exact gives EXP_LANES");
+        exp_nonpositive_group(g);
+    }
+    for q in groups.into_remainder() {
+        *q = exp_nonpositive(*q);
+    }
+}
+
+/// [`exp_nonpositive`] of each of `x`, step by step over the group.
+#[inline(always)]
+fn exp_nonpositive_group(x: &mut [f64; EXP_LANES]) {
+    const C: [f64; 13] = [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let mut y = [0.0; EXP_LANES];
+    let mut r = [0.0; EXP_LANES];
+    let mut p = [1.0 / 6_227_020_800.0; EXP_LANES];
+    for i in 0..EXP_LANES {
+        y[i] = x[i] * LOG2E + ROUND;
+        let k = y[i] - ROUND;
+        r[i] = (x[i] - k * LN2_HI) - k * LN2_LO;
+    }
+    for c in C {
+        for i in 0..EXP_LANES {
+            p[i] = p[i] * r[i] + c;
+        }
+    }
+    for i in 0..EXP_LANES {
+        let ki = y[i].to_bits().wrapping_sub(ROUND.to_bits()) as i64;
+        let scale = f64::from_bits(((ki + 1023) as u64) << 52);
+        x[i] = if x[i] >= MIN_ARG { p[i] * scale } else { 0.0 };
+    }
+}
+
 /// One backup for every state: with `v_next = None` meaning `V = 0`,
 /// `Q(s,a) = R(s,a) + gamma * sum_s' P(s'|s,a) v_next(s')`,
 /// `v_out(s) = logsumexp_a Q(s,a)` and `pi_out[s*A+a] = exp(Q(s,a) - v_out(s))`.
@@ -293,9 +353,7 @@ fn sub_block<D: Dynamics + ?Sized>(
             *q -= m;
         }
     }
-    for q in pi.iter_mut() {
-        *q = exp_nonpositive(*q);
-    }
+    exp_nonpositive_slice(pi);
     for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
         let sum: f64 = row.iter().sum();
         let inv = 1.0 / sum;
@@ -321,6 +379,29 @@ mod tests {
         let mut neg = [f64::NEG_INFINITY; 4];
         assert_eq!(softmax_in_place(&mut neg), f64::NEG_INFINITY);
         assert_eq!(neg, [0.25; 4]);
+    }
+
+    #[test]
+    fn exp_over_a_slice_is_the_scalar_exp_bit_for_bit() {
+        // Every length around the group size, so both the groups and the
+        // remainder are covered; arguments across the whole range and the
+        // edges (0, the underflow bound, -inf).
+        for n in [0, 1, 15, 16, 17, 33, 100] {
+            let x: Vec<f64> = (0..n)
+                .map(|i| match i % 7 {
+                    0 => 0.0,
+                    1 => MIN_ARG,
+                    2 => MIN_ARG - 1e-9,
+                    3 => f64::NEG_INFINITY,
+                    _ => -709.0 * ((i * 37 % 101) as f64 / 101.0),
+                })
+                .collect();
+            let mut y = x.clone();
+            exp_nonpositive_slice(&mut y);
+            for (a, b) in x.iter().zip(&y) {
+                assert_eq!(exp_nonpositive(*a).to_bits(), b.to_bits(), "x = {a:e}");
+            }
+        }
     }
 
     #[test]
