@@ -163,13 +163,32 @@ macro_rules! with_dynamics {
 /// taking `h x S x A` fresh values from the system, whose page faults and
 /// zeroing cost as much as a third of a plan at 10^5 states and more.
 /// At most one policy's buffers are kept; `Model.release_memory` frees them.
+/// The forward pass's workspace (its per-chunk scatter buffers, `4 x S`
+/// values and more) is kept the same way between calls.
 #[derive(Default)]
 struct Spare {
     policy: Mutex<Option<Policy>>,
+    forward: Mutex<Option<feature_expect::ForwardPass>>,
 }
 
 impl Spare {
     /// The spare policy if it has the shape of the plan asked for.
+    /// The kept forward-pass workspace, or a new one.
+    fn take_forward(&self) -> feature_expect::ForwardPass {
+        self.forward
+            .lock()
+            .ok()
+            .and_then(|mut f| f.take())
+            .unwrap_or_else(|| feature_expect::ForwardPass::new(Par::Rayon))
+    }
+
+    /// Keeps `forward` for the next call.
+    fn put_forward(&self, forward: feature_expect::ForwardPass) {
+        if let Ok(mut slot) = self.forward.lock() {
+            *slot = Some(forward);
+        }
+    }
+
     fn take(&self, horizon: usize, stationary: bool) -> Option<Policy> {
         let mut slot = self.policy.lock().ok()?;
         let fits = slot
@@ -397,22 +416,36 @@ impl PyModel {
     }
 
     /// Frees the buffers kept from the last dropped policy (at most one
-    /// policy's `h x S x A` probabilities and `h x S` values).
+    /// policy's `h x S x A` probabilities and `h x S` values) and the
+    /// forward pass's workspace.
     fn release_memory(&self) {
         if let Ok(mut slot) = self.spare.policy.lock() {
             *slot = None;
         }
+        if let Ok(mut slot) = self.spare.forward.lock() {
+            *slot = None;
+        }
     }
 
-    /// Bytes held by the kept buffers of the last dropped policy.
+    /// Bytes held by the kept buffers of the last dropped policy and the
+    /// forward pass's workspace.
     #[getter]
     fn spare_bytes(&self) -> usize {
-        self.spare
+        let policy = self
+            .spare
             .policy
             .lock()
             .ok()
             .and_then(|p| p.as_ref().map(Policy::memory_bytes))
-            .unwrap_or(0)
+            .unwrap_or(0);
+        let forward = self
+            .spare
+            .forward
+            .lock()
+            .ok()
+            .and_then(|f| f.as_ref().map(feature_expect::ForwardPass::memory_bytes))
+            .unwrap_or(0);
+        policy + forward
     }
 
     /// Feature expectations `(M, K)` of `policy` from each row of `starts`
@@ -486,10 +519,11 @@ impl PyModel {
             } else {
                 feature_expect::Granularity::for_features(&[phi])
             };
-            let mut forward = feature_expect::ForwardPass::new(Par::Rayon);
+            let mut forward = self.spare.take_forward();
             forward.set_granularity(granularity);
-            let occ = with_dynamics!(self, |t| forward.occupancy(t, pi, &refs, discount))
-                .map_err(|e| e.to_string())?;
+            let occ = with_dynamics!(self, |t| forward.occupancy(t, pi, &refs, discount));
+            self.spare.put_forward(forward);
+            let occ = occ.map_err(|e| e.to_string())?;
             let mu = feature_expect::feature_expectations(&occ, phi, Par::Rayon)
                 .map_err(|e| e.to_string())?;
             let visitation = if with_visitation {

@@ -116,6 +116,31 @@ def test_a_dropped_policys_buffers_serve_the_next_plan_and_only_then():
     assert model.spare_bytes == 0
 
 
+def test_the_kept_forward_workspace_gives_the_bits_of_a_fresh_one():
+    # The workspace's scatter buffers are zeroed only where the last pass
+    # wrote; a pass of another policy, another start count or another
+    # granularity in between must leave no trace.
+    P, F = random_mdp(S=40, A=3, K=4, seed=11)
+    model = irlf.Model(P, F, n_actions=3)
+    rng = np.random.default_rng(3)
+    pol_a = model.plan(rng.normal(size=4), horizon=7)
+    pol_b = model.plan(rng.normal(size=4), horizon=9)
+    start = rng.dirichlet(np.ones(40))
+    starts = rng.dirichlet(np.ones(40), size=3)
+    model.release_memory()
+    fresh = model.feature_expectations(pol_a, start)
+    assert model.spare_bytes > 0
+    model.feature_expectations(pol_b, starts)
+    model.visitation(pol_b, starts[:2])
+    again = model.feature_expectations(pol_a, start)
+    np.testing.assert_array_equal(again, fresh)
+    model.release_memory()
+    assert model.spare_bytes == 0
+    fresh_many = model.feature_expectations(pol_b, starts)
+    model.feature_expectations(pol_a, start)
+    np.testing.assert_array_equal(model.feature_expectations(pol_b, starts), fresh_many)
+
+
 def test_input_forms_and_exact_dtype_conversion(mdp):
     P, F, model = mdp
     w = np.array([0.5, -1.0, 0.25, 1.0, -0.5])

@@ -253,18 +253,24 @@ class Model:
                                  float(discount), bool(stationary))
 
     def release_memory(self) -> None:
-        """Frees the buffers the model keeps from its last dropped policy.
+        """Frees the buffers the model keeps from its last dropped policy
+        and its last forward pass.
 
         When Python drops a policy of this model (its arrays keep it alive
         until they are gone too), the model keeps its buffers and the next
         ``plan`` of the same horizon writes into them instead of asking the
         system for ``h x S x A`` fresh values; at most one policy's buffers
-        (``spare_bytes``) are kept, for as long as the model lives."""
+        are kept, for as long as the model lives. The forward pass's
+        workspace (``4 x S x M`` scatter values for ``M`` start
+        distributions, and a few smaller buffers) is kept the same way
+        between calls of ``feature_expectations`` and ``visitation``. Both
+        count in ``spare_bytes``."""
         self._native.release_memory()
 
     @property
     def spare_bytes(self) -> int:
-        """Bytes held by the buffers kept from the last dropped policy."""
+        """Bytes held by the buffers kept from the last dropped policy and
+        the last forward pass."""
         return self._native.spare_bytes
 
     def _starts(self, start: Any) -> Tuple[np.ndarray, bool]:
