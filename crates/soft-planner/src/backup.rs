@@ -37,7 +37,7 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
     for q in row.iter_mut() {
         *q *= inv;
     }
-    m + sum.ln()
+    m + ln_normal(sum)
 }
 
 const LOG2E: f64 = std::f64::consts::LOG2_E;
@@ -83,6 +83,46 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// `ln(x)` for a positive, normal, finite `x` (the row sums of the backup,
+/// which lie in `[1, A]`), written without branches or calls so that a loop
+/// over a block's rows vectorises; fdlibm's method: `x = 2^k (1 + f)` with
+/// `1 + f` in `[sqrt(2)/2, sqrt(2))`, `s = f / (2 + f)`, and
+/// `ln(1 + f) = f - f^2/2 + s (f^2/2 + R(s^2))` with its degree-14 minimax
+/// `R` (error below 2^-58.45), within 1 ulp of the exact logarithm. The
+/// same bits on every machine: only IEEE additions, multiplications and a
+/// division, never contracted, and no call into the platform's libm (whose
+/// `log` differs between C libraries in the last bit).
+#[inline(always)]
+pub fn ln_normal(x: f64) -> f64 {
+    const LG1: f64 = f64::from_bits(0x3FE5_5555_5555_5593);
+    const LG2: f64 = f64::from_bits(0x3FD9_9999_9997_FA04);
+    const LG3: f64 = f64::from_bits(0x3FD2_4924_9422_9359);
+    const LG4: f64 = f64::from_bits(0x3FCC_71C5_1D8E_78AF);
+    const LG5: f64 = f64::from_bits(0x3FC7_4664_96CB_03DE);
+    const LG6: f64 = f64::from_bits(0x3FC3_9A09_D078_C69F);
+    const LG7: f64 = f64::from_bits(0x3FC2_F112_DF3E_5244);
+    // 2^52 + 1023 as a double, and its bits: `from_bits(TWO52_BITS | e)` is
+    // 2^52 + e for a biased exponent `e`, so subtracting this gives e - 1023.
+    const TWO52_BITS: u64 = 0x4330_0000_0000_0000;
+    const TWO52_PLUS_BIAS: f64 = (1u64 << 52) as f64 + 1023.0;
+    debug_assert!(x.is_normal() && x > 0.0, "ln_normal({x})");
+    let bits = x.to_bits();
+    // Shift the mantissa's range so that the exponent field counts from
+    // sqrt(2)/2 (fdlibm's 0x3fe6a09e high word) rather than from 1.
+    let hx = (bits >> 32) + (0x3FF0_0000 - 0x3FE6_A09E);
+    let k = f64::from_bits(TWO52_BITS | (hx >> 20)) - TWO52_PLUS_BIAS;
+    let m = f64::from_bits((((hx & 0x000F_FFFF) + 0x3FE6_A09E) << 32) | (bits & 0xFFFF_FFFF));
+    let f = m - 1.0;
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
 
 /// Values per group of [`exp_nonpositive_slice`]: four AVX2 vectors (two
@@ -156,8 +196,11 @@ fn exp_nonpositive_group(x: &mut [f64; EXP_LANES]) {
 /// computed into the sub-block's slice of `pi_out`, the row maxima into
 /// `v_out`, then one pass of [`exp_nonpositive`] runs over the whole
 /// sub-block (it vectorises; the scalar `f64::exp` per entry was the
-/// bottleneck of the pass), and a last pass normalises rows and writes
-/// `V = max + ln(sum)`. Sub-blocks are short enough (a few hundred
+/// bottleneck of the pass), a pass normalises rows, and a last one writes
+/// `V = max + ln(sum)` with [`ln_normal`] over the sub-block's sums (it
+/// vectorises too, where the libm `log` per row was 7% of a plan at 10^5
+/// states). Neither calls the platform's libm, so a plan's bits depend
+/// only on its inputs, not on the machine's C library. Sub-blocks are short enough (a few hundred
 /// instructions per phase) that the out-of-order core overlaps one
 /// sub-block's `exp` with the next one's loads from the transition.
 pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
@@ -354,13 +397,19 @@ fn sub_block<D: Dynamics + ?Sized>(
         }
     }
     exp_nonpositive_slice(pi);
-    for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
-        let sum: f64 = row.iter().sum();
-        let inv = 1.0 / sum;
+    // Normalise the rows, keeping their sums for one vectorised pass of
+    // `ln_normal` over the sub-block (each sum is at least 1: the row's
+    // largest term is exp(0)).
+    let mut sums = [1.0; SUB_BLOCK];
+    for ((row, sum), _) in pi.chunks_exact_mut(a_n).zip(sums.iter_mut()).zip(v.iter()) {
+        *sum = row.iter().sum();
+        let inv = 1.0 / *sum;
         for q in row.iter_mut() {
             *q *= inv;
         }
-        *vs += sum.ln();
+    }
+    for (vs, &sum) in v.iter_mut().zip(&sums) {
+        *vs += ln_normal(sum);
     }
 }
 
@@ -402,6 +451,43 @@ mod tests {
                 assert_eq!(exp_nonpositive(*a).to_bits(), b.to_bits(), "x = {a:e}");
             }
         }
+    }
+
+    #[test]
+    fn ln_is_within_one_ulp_of_std_over_the_normal_range() {
+        let mut worst_ulps: f64 = 0.0;
+        let mut check = |x: f64| {
+            let (a, b) = (ln_normal(x), x.ln());
+            let ulp = if b == 0.0 {
+                f64::MIN_POSITIVE
+            } else {
+                b.abs().next_up() - b.abs()
+            };
+            worst_ulps = worst_ulps.max((a - b).abs() / ulp);
+        };
+        // The backup's sums (1 to a few hundred), densely; then every
+        // binade of the normal range; then the edges.
+        for i in 0..=1_000_000 {
+            check(1.0 + i as f64 * 1e-4);
+        }
+        for e in -1022..1024 {
+            for j in 0..64 {
+                check(2f64.powi(e) * (1.0 + j as f64 / 64.0 + 1e-3 * (j % 5) as f64));
+            }
+        }
+        for x in [
+            1.0,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            2f64.sqrt(),
+            0.5f64.sqrt(),
+            std::f64::consts::E,
+        ] {
+            check(x);
+        }
+        assert!(worst_ulps <= 1.0, "worst error {worst_ulps} ulp");
+        assert_eq!(ln_normal(1.0), 0.0);
+        assert_eq!(ln_normal(2.0), std::f64::consts::LN_2);
     }
 
     #[test]

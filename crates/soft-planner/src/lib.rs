@@ -53,7 +53,7 @@ mod error;
 mod policy;
 mod spec;
 
-pub use backup::{exp_nonpositive, softmax_in_place, Isa};
+pub use backup::{exp_nonpositive, ln_normal, softmax_in_place, Isa};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use spec::{PlanMode, PlanSpec, Sweeps};
