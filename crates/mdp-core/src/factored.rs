@@ -371,6 +371,20 @@ impl FactoredTransition {
     }
 }
 
+/// `dst[k] += m[k * stride + a] * w` for every `k` of `dst`: one action's
+/// column of a run's mass, pushed along one controlled successor. Out of
+/// line so that its loop keeps the stride and pointers in registers whatever
+/// the register pressure of the caller it would be inlined into (inlined in
+/// the forward pass's block loop, the stride was reloaded from the stack at
+/// every element, a loop-carried chain through memory: measured 0.35 ->
+/// 0.40 s per navigation-scale forward pass at h = 30).
+#[inline(never)]
+fn add_column(dst: &mut [f64], m: &[f64], stride: usize, a: usize, w: f64) {
+    for (o, mm) in dst.iter_mut().zip(m.chunks_exact(stride)) {
+        *o += mm[a] * w;
+    }
+}
+
 impl Dynamics for FactoredTransition {
     fn n_states(&self) -> usize {
         self.n_states
@@ -619,9 +633,7 @@ impl Dynamics for FactoredTransition {
                     let base = (ci[q] as usize * n_p + p0) * m_n;
                     let dst = &mut out[base..base + len * m_n];
                     if m_n == 1 {
-                        for (o, mm) in dst.iter_mut().zip(m_run.chunks_exact(a_n)) {
-                            *o += mm[a] * w;
-                        }
+                        add_column(dst, m_run, a_n, a, w);
                     } else {
                         for (o, mm) in dst.chunks_exact_mut(m_n).zip(m_run.chunks_exact(row)) {
                             for (x, &y) in o.iter_mut().zip(&mm[a * m_n..(a + 1) * m_n]) {
