@@ -154,7 +154,9 @@ impl Occupancy {
 /// chunk order. Chunk boundaries depend only on the model and the chunk
 /// count, never on the thread count, so results are bit-identical for any
 /// number of threads; no atomics are used. Blocks are pushed with
-/// [`Dynamics::push_partial`] and the summed buffers finished once per step
+/// [`Dynamics::push_partial`] (with [`Dynamics::push_policy_partial`] when
+/// only state visitation is kept: the mass `d(s) pi(a|s)` is then pushed as
+/// it is computed, never stored) and the summed buffers finished once per step
 /// with [`Dynamics::finish_push`] (nothing for a CSR model; the passive
 /// factor for a factored one). Per-chunk buffers avoid both atomics (whose
 /// order would depend on the threads) and a gather over a stored transpose
