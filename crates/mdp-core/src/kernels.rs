@@ -184,28 +184,50 @@ unsafe fn push_fixed<const M: usize, P: RowPtr, V: Prob>(
         let hi = hi.get();
         prefetch_entries(indices, values, lo);
         let m: &[f64; M] = m.try_into().expect("chunks_exact gives M");
-        if lo < hi && m.iter().any(|&x| x != 0.0) {
-            // SAFETY: `lo < hi <= len` of both arrays (the contract).
-            let (first, last) =
-                unsafe { (*indices.get_unchecked(lo), *indices.get_unchecked(hi - 1)) };
-            span.add(first as usize, last as usize);
-            for q in lo..hi {
-                debug_assert!((indices[q] as usize + 1) * M <= out.len());
-                // SAFETY: `q < hi <= len` of both arrays, and the successor's
-                // `M` slots `j..j + M` lie inside `out` (the contract).
-                unsafe {
-                    let j = *indices.get_unchecked(q) as usize * M;
-                    let p: f64 = (*values.get_unchecked(q)).into();
-                    let o = out.as_mut_ptr().add(j);
-                    for (k, &x) in m.iter().enumerate() {
-                        *o.add(k) += x * p;
-                    }
-                }
-            }
-        }
+        // SAFETY: `lo <= hi <= len` of both arrays and the successors' slots
+        // lie inside `out` (the contract).
+        unsafe { push_row(indices, values, lo, hi, m, out, &mut span) };
         lo = hi;
     }
     span.range()
+}
+
+/// Adds `m[k] * values[q]` to `out[indices[q] * M + k]` for the entries
+/// `lo..hi` of one row and notes its successors in `span`; a row without
+/// mass or entries is skipped.
+///
+/// # Safety
+/// `lo <= hi <= ` the length of both arrays, and `(indices[q] + 1) * M <=
+/// out.len()` for each entry `q` of the row.
+#[inline(always)]
+#[allow(unsafe_code)]
+unsafe fn push_row<const M: usize, V: Prob>(
+    indices: &[u32],
+    values: &[V],
+    lo: usize,
+    hi: usize,
+    m: &[f64; M],
+    out: &mut [f64],
+    span: &mut Span,
+) {
+    if lo < hi && m.iter().any(|&x| x != 0.0) {
+        // SAFETY: `lo < hi <= len` of both arrays (the contract).
+        let (first, last) = unsafe { (*indices.get_unchecked(lo), *indices.get_unchecked(hi - 1)) };
+        span.add(first as usize, last as usize);
+        for q in lo..hi {
+            debug_assert!((indices[q] as usize + 1) * M <= out.len());
+            // SAFETY: `q < hi <= len` of both arrays, and the successor's
+            // `M` slots `j..j + M` lie inside `out` (the contract).
+            unsafe {
+                let j = *indices.get_unchecked(q) as usize * M;
+                let p: f64 = (*values.get_unchecked(q)).into();
+                let o = out.as_mut_ptr().add(j);
+                for (k, &x) in m.iter().enumerate() {
+                    *o.add(k) += x * p;
+                }
+            }
+        }
+    }
 }
 
 /// The push of the mass a policy sends on from a state distribution, for
@@ -249,24 +271,8 @@ pub(crate) unsafe fn push_policy<const M: usize, P: RowPtr, V: Prob>(
             for (x, &dk) in m.iter_mut().zip(dm) {
                 *x = dk * pa;
             }
-            if lo < hi && m.iter().any(|&x| x != 0.0) {
-                // SAFETY: `lo < hi <= len` of both arrays (the contract).
-                let (first, last) =
-                    unsafe { (*indices.get_unchecked(lo), *indices.get_unchecked(hi - 1)) };
-                span.add(first as usize, last as usize);
-                for q in lo..hi {
-                    debug_assert!((indices[q] as usize + 1) * M <= out.len());
-                    // SAFETY: as in `push_fixed`.
-                    unsafe {
-                        let j = *indices.get_unchecked(q) as usize * M;
-                        let p: f64 = (*values.get_unchecked(q)).into();
-                        let o = out.as_mut_ptr().add(j);
-                        for (k, &x) in m.iter().enumerate() {
-                            *o.add(k) += x * p;
-                        }
-                    }
-                }
-            }
+            // SAFETY: as in `push_fixed`.
+            unsafe { push_row(indices, values, lo, hi, &m, out, &mut span) };
             lo = hi;
         }
     }
@@ -304,6 +310,17 @@ impl Span {
             self.min..self.max + 1
         }
     }
+}
+
+/// Panics unless a push's output holds `n_states * n_dists` values (what
+/// the unchecked kernels rely on; a caller bug otherwise).
+#[inline]
+#[track_caller]
+pub(crate) fn assert_push_output(len: usize, n_states: usize, n_dists: usize) {
+    assert!(
+        len >= n_states * n_dists,
+        "out has {len} values for {n_states} states x {n_dists} distributions"
+    );
 }
 
 /// `impl Dynamics` for a CSR type with fields `n_states`, `n_actions`,
@@ -350,12 +367,7 @@ macro_rules! csr_dynamics {
             ) -> std::ops::Range<usize> {
                 let a_n = self.n_actions;
                 debug_assert_eq!(mass.len(), states.len() * a_n * n_dists);
-                assert!(
-                    out.len() >= self.n_states * n_dists,
-                    "out has {} values for {} states x {n_dists} distributions",
-                    out.len(),
-                    self.n_states
-                );
+                $crate::kernels::assert_push_output(out.len(), self.n_states, n_dists);
                 let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
                 // SAFETY: as in `expected_next`, with `out` holding
                 // `n_states * n_dists` values.
@@ -383,12 +395,7 @@ macro_rules! csr_dynamics {
                     pi.len(),
                     states.len()
                 );
-                assert!(
-                    out.len() >= self.n_states * n_dists,
-                    "out has {} values for {} states x {n_dists} distributions",
-                    out.len(),
-                    self.n_states
-                );
+                $crate::kernels::assert_push_output(out.len(), self.n_states, n_dists);
                 let ptr = &self.indptr[states.start * a_n..=states.end * a_n];
                 let (ix, vals) = (&self.indices[..], &self.values[..]);
                 // SAFETY: as in `push`; `ptr` holds `A` rows for each of the
