@@ -401,7 +401,7 @@ fn sub_block<D: Dynamics + ?Sized>(
     // `ln_normal` over the sub-block (each sum is at least 1: the row's
     // largest term is exp(0)).
     let mut sums = [1.0; SUB_BLOCK];
-    for ((row, sum), _) in pi.chunks_exact_mut(a_n).zip(sums.iter_mut()).zip(v.iter()) {
+    for (row, sum) in pi.chunks_exact_mut(a_n).zip(sums.iter_mut()) {
         *sum = row.iter().sum();
         let inv = 1.0 / *sum;
         for q in row.iter_mut() {
