@@ -4,22 +4,18 @@
 //!
 //! The gridworld's dual is badly conditioned: the paper's step 0.08 leaves a
 //! mismatch of 1.5e-4 after 20,000 iterations (step 1.0, about the largest
-//! that converges, 4e-6 after 5,000), and a mismatch of 1e-8 still leaves
-//! the policies of L-BFGS, Adam and the fixed step up to 1.3e-5 apart in
-//! rarely visited states (L-BFGS against Adam: 6.6e-6 over all `(t, s)`,
-//! 5.4e-6 over the 14,750 of 46,875 that the starts reach, and at most
-//! 4.9e-9 once weighted by the probability `D_t(s)` of being there). The
-//! tests therefore run to a mismatch of 1e-10, where they agree within
-//! 1e-6; the fixed step's run to it takes about a minute and is the ignored
-//! test.
-
+//! that converges, 4e-6 after 5,000). At a mismatch of 1e-8 the rewards
+//! L-BFGS and Adam reach still differ along directions that only rarely
+//! visited states feel: their policies are up to 6.6e-6 apart over all
+//! `(t, s)`, but the probability that their trajectories from the starts
+//! ever part is below 1e-6. The tests assert that at 1e-8, and the max-norm
+//! agreement within 1e-6 at a mismatch of 1e-10; the fixed step's run to it
+//! takes about a minute and is the ignored test.
 use domains_grid::{weights, Grid, HORIZON};
 use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{Adam, Demonstrations, Fit, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
 use mdp_core::{Mdp, Par, StartDistribution};
 use soft_planner::{PlanSpec, SoftPlanner};
-
-const TOL: f64 = 1e-10;
 
 fn setup() -> (Mdp, Demonstrations) {
     let mdp = Grid::default().build().unwrap();
@@ -40,12 +36,19 @@ fn setup() -> (Mdp, Demonstrations) {
     (mdp, demos)
 }
 
-fn fit(mdp: &Mdp, demos: &Demonstrations, optimizer: Optimizer, step: f64, n: usize) -> Fit {
+fn fit(
+    mdp: &Mdp,
+    demos: &Demonstrations,
+    optimizer: Optimizer,
+    step: f64,
+    n: usize,
+    tol: f64,
+) -> Fit {
     let config = LearnConfig {
         learning_rate: step,
         optimizer,
         max_iterations: n,
-        tolerance: TOL,
+        tolerance: tol,
         ..LearnConfig::new(HORIZON)
     };
     let f = MaxEntIrl::new(config)
@@ -69,22 +72,70 @@ fn max_pi_difference(a: &Fit, b: &Fit) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// An upper bound on the probability that trajectories of `a`'s and `b`'s
+/// policies from `start` part within the horizon: coupled to act alike
+/// while they can, they part at `(t, s)` with probability at most the total
+/// variation between `pi_t(. | s)` and `pi'_t(. | s)`, and reach `(t, s)`
+/// unparted with at most `D_t(s)` under `a`'s policy. The visitation is
+/// pushed here row by row, apart from the forward pass.
+fn parting_probability(mdp: &Mdp, start: &StartDistribution, a: &Fit, b: &Fit) -> f64 {
+    let t = mdp.transition();
+    let (n, a_n) = (t.n_states(), t.n_actions());
+    let mut d = start.probs().to_vec();
+    let mut next = vec![0.0; n];
+    let mut bound = 0.0;
+    for step in 0..a.policy.horizon() {
+        let (pa, pb) = (a.policy.at(step), b.policy.at(step));
+        next.iter_mut().for_each(|x| *x = 0.0);
+        for s in (0..n).filter(|&s| d[s] > 0.0) {
+            let row = s * a_n..(s + 1) * a_n;
+            let tv: f64 = pa[row.clone()]
+                .iter()
+                .zip(&pb[row.clone()])
+                .map(|(x, y)| (x - y).abs())
+                .sum::<f64>()
+                / 2.0;
+            bound += d[s] * tv;
+            for (act, &p) in pa[row].iter().enumerate() {
+                let (succ, prob) = t.row(s, act);
+                for (&s2, &q) in succ.iter().zip(prob) {
+                    next[s2 as usize] += d[s] * p * q;
+                }
+            }
+        }
+        std::mem::swap(&mut d, &mut next);
+        let total: f64 = d.iter().sum();
+        assert!(
+            (total - 1.0).abs() < 1e-12,
+            "visitation at {step} sums to {total}"
+        );
+    }
+    bound
+}
+
 #[test]
 fn adam_and_lbfgs_reach_the_same_policy_on_the_gridworld() {
     // The rewards they reach differ along the features' null directions
     // (each block of four one-hot features sums to one), the policy does not.
     let (mdp, demos) = setup();
-    let lbfgs = fit(&mdp, &demos, Optimizer::Lbfgs(Lbfgs::default()), 0.1, 1000);
     let adam = Optimizer::Adam(Adam {
         step: 0.5,
         ..Adam::default()
     });
-    let adam = fit(&mdp, &demos, adam, 0.1, 10_000);
-    let d = max_pi_difference(&lbfgs, &adam);
-    assert!(d < 1e-6, "max |pi difference| {d:e}");
-    for pair in lbfgs.history.windows(2) {
-        let (a, b) = (pair[0].dual, pair[1].dual);
-        assert!(b <= a + 1e-10 * a.abs().max(1.0), "{a} -> {b}");
+    let lbfgs = Optimizer::Lbfgs(Lbfgs::default());
+    for tol in [1e-8, 1e-10] {
+        let l = fit(&mdp, &demos, lbfgs, 0.1, 1000, tol);
+        let a = fit(&mdp, &demos, adam, 0.1, 10_000, tol);
+        let parting = parting_probability(&mdp, demos.start(), &l, &a);
+        assert!(parting < 1e-6, "mismatch {tol:e}: parting {parting:e}");
+        if tol == 1e-10 {
+            let d = max_pi_difference(&l, &a);
+            assert!(d < 1e-6, "max |pi difference| {d:e}");
+        }
+        for pair in l.history.windows(2) {
+            let (a, b) = (pair[0].dual, pair[1].dual);
+            assert!(b <= a + 1e-10 * a.abs().max(1.0), "{a} -> {b}");
+        }
     }
 }
 
@@ -92,8 +143,15 @@ fn adam_and_lbfgs_reach_the_same_policy_on_the_gridworld() {
 #[ignore = "the fixed step needs about a minute at step 1.0; run with --ignored"]
 fn the_fixed_step_reaches_the_lbfgs_policy_on_the_gridworld() {
     let (mdp, demos) = setup();
-    let lbfgs = fit(&mdp, &demos, Optimizer::Lbfgs(Lbfgs::default()), 0.1, 1000);
-    let fixed = fit(&mdp, &demos, Optimizer::Fixed, 1.0, 200_000);
+    let lbfgs = fit(
+        &mdp,
+        &demos,
+        Optimizer::Lbfgs(Lbfgs::default()),
+        0.1,
+        1000,
+        1e-10,
+    );
+    let fixed = fit(&mdp, &demos, Optimizer::Fixed, 1.0, 200_000, 1e-10);
     let d = max_pi_difference(&lbfgs, &fixed);
     assert!(d < 1e-6, "max |pi difference| {d:e}");
 }
