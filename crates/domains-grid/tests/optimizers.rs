@@ -9,8 +9,9 @@
 //! visited states feel: their policies are up to 6.6e-6 apart over all
 //! `(t, s)`, but the probability that their trajectories from the starts
 //! ever part is below 1e-6. The tests assert that at 1e-8, and the max-norm
-//! agreement within 1e-6 at a mismatch of 1e-10; the fixed step's run to it
-//! takes about a minute and is the ignored test.
+//! agreement within 1e-6 with a long fixed-step run (step 1.0) at a
+//! mismatch of 1e-10.
+
 use domains_grid::{weights, Grid, HORIZON};
 use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{Adam, Demonstrations, Fit, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
@@ -114,7 +115,7 @@ fn parting_probability(mdp: &Mdp, start: &StartDistribution, a: &Fit, b: &Fit) -
 }
 
 #[test]
-fn adam_and_lbfgs_reach_the_same_policy_on_the_gridworld() {
+fn adam_lbfgs_and_a_long_fixed_step_run_reach_the_same_policy_on_the_gridworld() {
     // The rewards they reach differ along the features' null directions
     // (each block of four one-hot features sums to one), the policy does not.
     let (mdp, demos) = setup();
@@ -128,30 +129,16 @@ fn adam_and_lbfgs_reach_the_same_policy_on_the_gridworld() {
         let a = fit(&mdp, &demos, adam, 0.1, 10_000, tol);
         let parting = parting_probability(&mdp, demos.start(), &l, &a);
         assert!(parting < 1e-6, "mismatch {tol:e}: parting {parting:e}");
-        if tol == 1e-10 {
-            let d = max_pi_difference(&l, &a);
-            assert!(d < 1e-6, "max |pi difference| {d:e}");
-        }
         for pair in l.history.windows(2) {
             let (a, b) = (pair[0].dual, pair[1].dual);
             assert!(b <= a + 1e-10 * a.abs().max(1.0), "{a} -> {b}");
         }
+        if tol == 1e-10 {
+            let fixed = fit(&mdp, &demos, Optimizer::Fixed, 1.0, 200_000, tol);
+            for (what, f) in [("L-BFGS", &l), ("Adam", &a)] {
+                let d = max_pi_difference(f, &fixed);
+                assert!(d < 1e-6, "{what}: max |pi difference| {d:e}");
+            }
+        }
     }
-}
-
-#[test]
-#[ignore = "the fixed step needs about a minute at step 1.0; run with --ignored"]
-fn the_fixed_step_reaches_the_lbfgs_policy_on_the_gridworld() {
-    let (mdp, demos) = setup();
-    let lbfgs = fit(
-        &mdp,
-        &demos,
-        Optimizer::Lbfgs(Lbfgs::default()),
-        0.1,
-        1000,
-        1e-10,
-    );
-    let fixed = fit(&mdp, &demos, Optimizer::Fixed, 1.0, 200_000, 1e-10);
-    let d = max_pi_difference(&lbfgs, &fixed);
-    assert!(d < 1e-6, "max |pi difference| {d:e}");
 }
