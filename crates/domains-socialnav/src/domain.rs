@@ -343,10 +343,22 @@ pub fn ground_truth_of(
         plan: s.plan(),
         par: Par::Rayon,
         forward_chunks: feature_expect_chunks(),
+        l2: 0.0,
+        // The ground truth is the weights after a fixed number of steps.
+        returned: irl_maxent::Returned::Last,
+        on_failure: irl_maxent::OnFailure::Continue,
     };
     let mut fit = |data: &Dataset, name: &str| -> Result<(Vec<f64>, f64), Error> {
-        let demos =
-            Demonstrations::from_dataset(data.clone(), input.features, s_n, N_ACTIONS, 1.0)?;
+        // Unchecked: the model is counted from the generated runs with each
+        // row capped at its most frequent successors, so some recorded
+        // steps have probability zero in it.
+        let demos = Demonstrations::from_dataset_unchecked(
+            data.clone(),
+            input.features,
+            s_n,
+            N_ACTIONS,
+            1.0,
+        )?;
         progress.phase(name, s.ground_truth_iterations as u64);
         let mut observer = Ticks {
             progress,

@@ -469,13 +469,7 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                         }
                         Some(n) => {
                             let data = sample_dataset(model.dynamics, pi, states, n, rng)?;
-                            Demonstrations::from_dataset(
-                                data,
-                                phi,
-                                s_n,
-                                model.dynamics.n_actions(),
-                                expert_gamma,
-                            )
+                            Demonstrations::from_dataset(data, phi, model.dynamics, expert_gamma)
                         }
                     }
                 };
@@ -492,6 +486,12 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                 plan,
                 par: Par::Rayon,
                 forward_chunks: feature_expect::DEFAULT_CHUNKS,
+                l2: 0.0,
+                // The paper's protocol: a fixed number of steps, the policy
+                // read after the last; a fit found unbounded or diverged
+                // still says so in its stop reason.
+                returned: irl_maxent::Returned::Last,
+                on_failure: irl_maxent::OnFailure::Continue,
             };
             let mut out = Vec::with_capacity(3);
             for (li, learner) in LEARNERS.into_iter().enumerate() {

@@ -72,12 +72,39 @@ impl InitialWeights {
     }
 }
 
+/// Which iterate a fit returns ([`LearnConfig::returned`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Returned {
+    /// The iterate of smallest gradient (max-norm of `mu_pi|D - mu~D + l2
+    /// w^D`, the feature mismatch when `l2 = 0`), the earliest on a tie.
+    #[default]
+    Best,
+    /// The last iterate (the paper's protocol, which reads the policy after a
+    /// fixed number of steps).
+    Last,
+}
+
+/// What the loop does once it has shown that the fit cannot succeed
+/// ([`crate::StopReason::Unbounded`], [`crate::StopReason::Diverged`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OnFailure {
+    /// Stop there (the default).
+    #[default]
+    Stop,
+    /// Go on to the other stopping rules (an experiment that runs a fixed
+    /// number of iterations); the stop reason still names the failure and
+    /// the iterate where it was found.
+    Continue,
+}
+
 /// Configuration of the gradient loop on `w^D` (eq. 19), shared by MCE IRL
 /// and IRLF.
 ///
-/// A run stops at the first of: the feature mismatch (max-norm) below
-/// `tolerance`, the dual's relative change below `dual_tolerance`, the
-/// planner-call budget spent, `max_iterations` iterates; the reason is
+/// A run stops at the first of: the gradient (max-norm; the feature
+/// mismatch when `l2 = 0`) below `tolerance`, the dual's relative change
+/// below `dual_tolerance`, a proof that the dual is unbounded below or that
+/// the iteration diverges (unless `on_failure` is [`OnFailure::Continue`]),
+/// the planner-call budget spent, `max_iterations` iterates; the reason is
 /// [`crate::Fit::stop`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnConfig {
@@ -111,12 +138,26 @@ pub struct LearnConfig {
     pub par: Par,
     /// Scatter chunks of the forward pass (results depend on it, not on threads).
     pub forward_chunks: usize,
+    /// An L2 penalty `(l2 / 2) ||w^D||^2` added to the dual (0: none). With
+    /// `l2 > 0` the dual is strongly convex and always has a minimiser,
+    /// where `mu_pi|D - mu~D = -l2 w^D`; use it when the demonstrations'
+    /// feature expectations may be out of the model's reach (sampled
+    /// trajectories under stochastic dynamics).
+    #[serde(default)]
+    pub l2: f64,
+    /// Which iterate the fit returns (the best by default).
+    #[serde(default)]
+    pub returned: Returned,
+    /// Whether a fit that cannot succeed stops (the default) or goes on.
+    #[serde(default)]
+    pub on_failure: OnFailure,
 }
 
 impl LearnConfig {
     /// Defaults for horizon `h`: the fixed step 0.1, 100 iterations,
     /// tolerance 1e-6, no dual tolerance or planner budget, zero start,
-    /// exact time-indexed undiscounted planning.
+    /// exact time-indexed undiscounted planning, no L2 penalty, the best
+    /// iterate returned, a stop on a fit that cannot succeed.
     pub fn new(horizon: usize) -> Self {
         LearnConfig {
             learning_rate: 0.1,
@@ -129,6 +170,9 @@ impl LearnConfig {
             plan: PlanSpec::time_indexed(horizon),
             par: Par::Rayon,
             forward_chunks: feature_expect::DEFAULT_CHUNKS,
+            l2: 0.0,
+            returned: Returned::Best,
+            on_failure: OnFailure::Stop,
         }
     }
 
@@ -170,6 +214,13 @@ impl LearnConfig {
                 name: "max_planner_calls",
                 value: "0".into(),
                 expected: "at least 1",
+            });
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            return Err(IrlError::InvalidConfig {
+                name: "l2",
+                value: self.l2.to_string(),
+                expected: "finite and non-negative",
             });
         }
         self.optimizer.check()?;

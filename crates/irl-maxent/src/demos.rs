@@ -1,6 +1,6 @@
 //! [`Demonstrations`]: what a learner matches.
 
-use mdp_core::{Dataset, Features, MdpError, StartDistribution};
+use mdp_core::{Dataset, Dynamics, Features, MdpError, StartDistribution};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{IrlError, Result};
@@ -18,12 +18,40 @@ pub struct Demonstrations {
 
 impl Demonstrations {
     /// From trajectories: `mu~` by eq. (5) (discounted by `gamma^(t-1)` if
-    /// `discount < 1`) and `P(s_1) = N_1(s) / N`.
+    /// `discount < 1`) and `P(s_1) = N_1(s) / N`, after checking every step
+    /// against the model: a trajectory that takes a transition of
+    /// probability zero (an index off by one, data from another model) has
+    /// feature expectations no policy of this model produces, and is
+    /// refused.
+    ///
+    /// # Errors
+    /// [`mdp_core::MdpError`] if the features do not fit the model, an index
+    /// is out of range, or a step has probability zero
+    /// ([`mdp_core::MdpError::ImpossibleStep`], naming trajectory, step,
+    /// state, action and successor).
+    pub fn from_dataset<D: Dynamics + ?Sized>(
+        data: Dataset,
+        features: &Features,
+        dynamics: &D,
+        discount: f64,
+    ) -> Result<Self> {
+        let (s_n, a_n) = (dynamics.n_states(), dynamics.n_actions());
+        let demos = Self::from_dataset_unchecked(data, features, s_n, a_n, discount)?;
+        if let Some(d) = &demos.dataset {
+            d.check_transitions(dynamics)?;
+        }
+        Ok(demos)
+    }
+
+    /// As [`Demonstrations::from_dataset`] without the check of each step
+    /// against the model: for data the model is known not to cover (a
+    /// model counted from part of the data, a deliberately misspecified
+    /// model). Indices are still checked against `n_states x n_actions`.
     ///
     /// # Errors
     /// [`mdp_core::MdpError`] if the features do not fit the model or the
     /// dataset's indices are out of range.
-    pub fn from_dataset(
+    pub fn from_dataset_unchecked(
         data: Dataset,
         features: &Features,
         n_states: usize,

@@ -5,11 +5,12 @@ use mdp_core::{Dynamics, Features, StartDistribution};
 use serde::{Deserialize, Serialize};
 use soft_planner::Policy;
 
-use crate::config::LearnConfig;
+use crate::config::{LearnConfig, OnFailure, Returned};
 use crate::demos::Demonstrations;
 use crate::error::{IrlError, Result};
 use crate::evaluator::Evaluator;
 use crate::optim::{accept, backtrack, AdamState, Lbfgs, LbfgsMemory, Optimizer};
+use crate::watch::{Current, FitFailure, Tests, Verdict, Watch};
 
 /// What one iteration saw: the weights it planned with and the statistics of
 /// the resulting policy.
@@ -24,20 +25,28 @@ pub struct IterationRecord {
     /// The `lambda` that produced this iteration's `w^F` by eq. (38), the
     /// initial one at iteration 0 (IRLF only); the dual uses it too.
     pub lambda: Option<f64>,
-    /// `||mu_pi|D - mu~D||_2`, the norm of the gradient of eq. (19)/(36).
+    /// `||mu_pi|D - mu~D + l2 w^D||_2`, the norm of the gradient of eq.
+    /// (19)/(36) (with the L2 penalty's term, zero when `l2 = 0`).
     pub gradient_norm: f64,
     /// `max_k |mu_pi|D,k - mu~D,k|`.
     pub feature_mismatch: f64,
+    /// `max_k |mu_pi|D,k - mu~D,k + l2 w^D_k|`, the max-norm of the gradient
+    /// (the feature mismatch when `l2 = 0`): what the tolerance and the
+    /// choice of the best iterate look at.
+    #[serde(default)]
+    pub gradient_max: f64,
     /// The dual objective: MCE IRL `g(w) = sum_s P_D(s) V_1(s) - w . mu~D`;
     /// IRLF adds `- w^F . mu~F - (lambda/2) ||w^F||^2` (eq. 35 in its
-    /// consistent form, exact when `P_D = P_F`).
+    /// consistent form, exact when `P_D = P_F`); both add `(l2/2)
+    /// ||w^D||^2`.
     pub dual: f64,
     /// Mean log-likelihood of the successful demonstrations under the policy
     /// (when trajectories are known).
     pub log_likelihood: Option<f64>,
     /// Planner calls made so far, this iterate's included (equal to
     /// `iteration + 1` except with L-BFGS, whose line search plans at every
-    /// trial point).
+    /// trial point, and after probes of an unbounded dual, see
+    /// [`crate::FitFailure`]).
     #[serde(default)]
     pub planner_calls: usize,
 }
@@ -88,9 +97,10 @@ impl Observer for NoObserver {
 /// Why a run stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum StopReason {
-    /// The feature mismatch (max-norm) fell below the tolerance.
+    /// The gradient (max-norm; the feature mismatch when `l2 = 0`) fell
+    /// below the tolerance.
     Converged {
-        /// The mismatch reached.
+        /// The gradient's max-norm reached.
         mismatch: f64,
     },
     /// The dual's relative change between iterates fell to the dual
@@ -107,15 +117,53 @@ pub enum StopReason {
     Interrupted,
     /// L-BFGS's line search found no acceptable step within its trials
     /// (at the last iterate the dual cannot decrease measurably along the
-    /// direction); the run returns the last accepted iterate.
+    /// direction).
     LineSearchFailed,
+    /// The dual is unbounded below: no policy of the model produces the
+    /// successful demonstrations' feature expectations, so no fit matches
+    /// them ([`Fit::failure`] holds the proof and the features involved).
+    Unbounded {
+        /// The iterate at which it was shown.
+        iteration: usize,
+    },
+    /// The iteration diverged ([`Fit::failure`] says by which test).
+    Diverged {
+        /// The iterate at which it was found.
+        iteration: usize,
+    },
+}
+
+impl StopReason {
+    /// Whether the fit failed: unbounded or diverged.
+    pub fn is_failure(&self) -> bool {
+        matches!(
+            self,
+            StopReason::Unbounded { .. } | StopReason::Diverged { .. }
+        )
+    }
+
+    /// A short name for tables and files: `converged`, `dual_stalled`,
+    /// `planner_budget`, `max_iterations`, `interrupted`,
+    /// `line_search_failed`, `unbounded`, `diverged`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StopReason::Converged { .. } => "converged",
+            StopReason::DualStalled { .. } => "dual_stalled",
+            StopReason::PlannerBudget => "planner_budget",
+            StopReason::MaxIterations => "max_iterations",
+            StopReason::Interrupted => "interrupted",
+            StopReason::LineSearchFailed => "line_search_failed",
+            StopReason::Unbounded { .. } => "unbounded",
+            StopReason::Diverged { .. } => "diverged",
+        }
+    }
 }
 
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             StopReason::Converged { mismatch } => {
-                write!(f, "converged (feature mismatch {mismatch:.3e})")
+                write!(f, "converged (gradient max-norm {mismatch:.3e})")
             }
             StopReason::DualStalled { relative_change } => {
                 write!(f, "dual stalled (relative change {relative_change:.3e})")
@@ -124,6 +172,14 @@ impl std::fmt::Display for StopReason {
             StopReason::MaxIterations => f.write_str("iteration budget spent"),
             StopReason::LineSearchFailed => f.write_str("line search found no decrease"),
             StopReason::Interrupted => f.write_str("interrupted"),
+            StopReason::Unbounded { iteration } => write!(
+                f,
+                "unbounded dual (shown at iteration {iteration}): no policy of the model \
+                 matches the demonstrations"
+            ),
+            StopReason::Diverged { iteration } => {
+                write!(f, "diverged (found at iteration {iteration})")
+            }
         }
     }
 }
@@ -131,16 +187,27 @@ impl std::fmt::Display for StopReason {
 /// The result of a run.
 #[derive(Clone, Debug)]
 pub struct Fit {
-    /// `w^D` of the last planned policy.
+    /// `w^D` of the returned iterate ([`Fit::returned_iteration`]).
     pub weights: Vec<f64>,
-    /// `w^F` of the last planned policy (IRLF only).
+    /// `w^F` of the returned iterate (IRLF only).
     pub weights_failure: Option<Vec<f64>>,
-    /// The last planned policy.
+    /// The policy of the returned iterate.
     pub policy: Policy,
     /// One record per iteration.
     pub history: Vec<IterationRecord>,
     /// Why the run stopped.
     pub stop: StopReason,
+    /// The iterate of smallest gradient max-norm (the earliest on a tie).
+    pub best_iteration: usize,
+    /// The iterate whose weights and policy are returned: the best, or the
+    /// last with [`Returned::Last`].
+    pub returned_iteration: usize,
+    /// Why the fit cannot succeed, with what shows it, when it was found
+    /// (with [`OnFailure::Continue`] the run went on after it).
+    pub failure: Option<FitFailure>,
+    /// Planner calls made in all: the history's, probes, and the one that
+    /// plans the returned iterate again when the loop ended elsewhere.
+    pub planner_calls: usize,
 }
 
 /// A second block of Lagrange multipliers solved in closed form each
@@ -173,8 +240,12 @@ struct Point {
     wf: Option<Vec<f64>>,
     grad: Vec<f64>,
     gradient_norm: f64,
+    gradient_max: f64,
     feature_mismatch: f64,
     dual: f64,
+    /// The MCE dual `g(w)` and its rounding scale, when the point planned
+    /// with `w . phi^D` alone (no auxiliary) and no penalty.
+    certificate: Option<(f64, f64)>,
     mu: Vec<f64>,
     mu_failure: Option<Vec<f64>>,
     extra_mu: Vec<Vec<f64>>,
@@ -187,6 +258,16 @@ struct Objective<'a, 'm, D: Dynamics + ?Sized> {
     demos: &'a Demonstrations,
     extra_starts: &'a [StartDistribution],
     calls: usize,
+    l2: f64,
+    /// The iterate whose policy the evaluator holds (`None` after a trial
+    /// point or a probe).
+    holds: Option<usize>,
+}
+
+/// The watch over a run and what it found.
+struct Control {
+    watch: Watch,
+    failure: Option<FitFailure>,
 }
 
 impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
@@ -196,6 +277,7 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         let features = self.features;
         let wf = aux.map(|x| x.weights().to_vec());
         self.calls += 1;
+        self.holds = None;
         {
             let mut terms: Vec<(&Features, &[f64])> = vec![(features, w)];
             if let (Some(x), Some(wf)) = (aux, wf.as_deref()) {
@@ -222,41 +304,76 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         };
         let extra_mu = mu_all.split_off(first_extra);
         let mu = mu_all.swap_remove(0);
+        let feature_mismatch = mu
+            .iter()
+            .zip(self.demos.mu_tilde())
+            .fold(0.0f64, |a, (m, t)| a.max((m - t).abs()));
         let grad: Vec<f64> = mu
             .iter()
             .zip(self.demos.mu_tilde())
-            .map(|(m, t)| m - t)
+            .zip(w)
+            .map(|((m, t), wk)| m - t + self.l2 * wk)
             .collect();
         let gradient_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-        let feature_mismatch = grad.iter().fold(0.0f64, |a, g| a.max(g.abs()));
-        let dual = self
+        let gradient_max = grad.iter().fold(0.0f64, |a, g| a.max(g.abs()));
+        let value = self
             .ev
             .policy()
-            .expected_start_value(self.demos.start().probs())
-            - feature_expect::value(w, self.demos.mu_tilde())
-            + aux.map_or(0.0, |x| x.dual_term());
+            .expected_start_value(self.demos.start().probs());
+        let lin = feature_expect::value(w, self.demos.mu_tilde());
+        let penalty = if self.l2 > 0.0 {
+            0.5 * self.l2 * w.iter().map(|x| x * x).sum::<f64>()
+        } else {
+            0.0
+        };
+        let dual = value - lin + penalty + aux.map_or(0.0, |x| x.dual_term());
+        let certificate =
+            (aux.is_none() && self.l2 == 0.0).then(|| (value - lin, value.abs() + lin.abs() + 1.0));
         Ok(Point {
             w: w.to_vec(),
             wf,
             grad,
             gradient_norm,
+            gradient_max,
             feature_mismatch,
             dual,
+            certificate,
             mu,
             mu_failure,
             extra_mu,
         })
     }
 
+    /// The MCE dual `g(w)` of the successful demonstrations at `w` (no
+    /// auxiliary, no penalty) and its rounding scale: one planner call, no
+    /// forward pass. `None` where the soft values overflow.
+    fn probe(&mut self, w: &[f64]) -> Result<Option<(f64, f64)>> {
+        self.calls += 1;
+        self.holds = None;
+        match self.ev.plan(&[(self.features, w)]) {
+            Ok(_) => {}
+            Err(e) if is_overflow(&e) => return Ok(None),
+            Err(e) => return Err(e),
+        }
+        let value = self
+            .ev
+            .policy()
+            .expected_start_value(self.demos.start().probs());
+        let lin = feature_expect::value(w, self.demos.mu_tilde());
+        let g = value - lin;
+        Ok(g.is_finite().then(|| (g, value.abs() + lin.abs() + 1.0)))
+    }
+
     /// Records `point` (the last one evaluated, so the evaluator's policy is
     /// its policy) as iterate `iteration` and shows it to `observer`.
     fn record<O: Observer + ?Sized>(
-        &self,
+        &mut self,
         iteration: usize,
         point: &Point,
         aux: Option<&dyn Auxiliary>,
         observer: &mut O,
     ) -> Result<IterationRecord> {
+        self.holds = Some(iteration);
         let policy = self.ev.policy();
         let log_likelihood = match self.demos.dataset() {
             Some(d) => Some(policy.log_likelihood(d)?),
@@ -269,6 +386,7 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
             lambda: aux.map(|x| x.lambda()),
             gradient_norm: point.gradient_norm,
             feature_mismatch: point.feature_mismatch,
+            gradient_max: point.gradient_max,
             dual: point.dual,
             log_likelihood,
             planner_calls: self.calls,
@@ -284,51 +402,99 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
     }
 
     /// The tests every optimizer makes after an iterate, in order: the
-    /// observer's interrupt, the feature mismatch, the dual's relative
-    /// change, the planner budget, the iteration budget.
+    /// observer's interrupt, the gradient, the watch (unbounded, diverged;
+    /// a probe is one planner call), the dual's relative change, the planner
+    /// budget, the iteration budget. Once a failure is found, every stop but
+    /// convergence and an interrupt reports the failure.
     fn stop_after<O: Observer + ?Sized>(
-        &self,
+        &mut self,
         config: &LearnConfig,
+        control: &mut Control,
         history: &[IterationRecord],
         point: &Point,
         observer: &mut O,
-    ) -> Option<StopReason> {
+    ) -> Result<Option<StopReason>> {
         if observer.interrupted() {
-            return Some(StopReason::Interrupted);
+            return Ok(Some(StopReason::Interrupted));
         }
-        if point.feature_mismatch < config.tolerance {
-            return Some(StopReason::Converged {
-                mismatch: point.feature_mismatch,
-            });
+        if point.gradient_max < config.tolerance {
+            return Ok(Some(StopReason::Converged {
+                mismatch: point.gradient_max,
+            }));
         }
+        if control.failure.is_none() {
+            let cur = Current {
+                grad: &point.grad,
+                mu: &point.mu,
+                mu_tilde: self.demos.mu_tilde(),
+                certificate: point.certificate,
+            };
+            let k = history.len() - 1;
+            control.failure = match control.watch.after(history, &cur) {
+                Verdict::Fine => None,
+                Verdict::Failed(f) => Some(f),
+                Verdict::Probe { weights, direction } => {
+                    if config.max_planner_calls.is_some_and(|b| self.calls >= b) {
+                        None
+                    } else {
+                        let g = self.probe(&weights)?;
+                        control.watch.probe_result(k, weights, direction, g, &cur)
+                    }
+                }
+            };
+            if control.failure.is_some() && config.on_failure == OnFailure::Stop {
+                return Ok(control.failure.as_ref().map(failure_stop));
+            }
+        }
+        let failed = control.failure.as_ref().map(failure_stop);
         if config.dual_tolerance > 0.0 && history.len() >= 2 {
             let prev = history[history.len() - 2].dual;
             let relative_change = (prev - point.dual).abs() / prev.abs().max(f64::MIN_POSITIVE);
             if relative_change <= config.dual_tolerance {
-                return Some(StopReason::DualStalled { relative_change });
+                return Ok(Some(
+                    failed.unwrap_or(StopReason::DualStalled { relative_change }),
+                ));
             }
         }
         if config.max_planner_calls.is_some_and(|b| self.calls >= b) {
-            return Some(StopReason::PlannerBudget);
+            return Ok(Some(failed.unwrap_or(StopReason::PlannerBudget)));
         }
         if history.len() >= config.max_iterations {
-            return Some(StopReason::MaxIterations);
+            return Ok(Some(failed.unwrap_or(StopReason::MaxIterations)));
         }
-        None
+        Ok(None)
+    }
+}
+
+/// The stop reason of a failure.
+fn failure_stop(f: &FitFailure) -> StopReason {
+    match f {
+        FitFailure::Unbounded(u) => StopReason::Unbounded {
+            iteration: u.iteration,
+        },
+        FitFailure::Diverged(d) => StopReason::Diverged {
+            iteration: d.iteration,
+        },
     }
 }
 
 /// The loop: plan with `w^D . phi^D (+ w^F . phi^F)`, push `P_D` (`P_F`, the
 /// extra starts) in one pass, record, observe, stop or move `w^D` by the
 /// configured [`Optimizer`] and update the auxiliary.
-/// The last iterate does not move, so the returned weights are those of the
-/// returned policy.
+/// The last iterate does not move. The fit returns the best iterate (or the
+/// last, [`Returned::Last`]) with its policy, planned again if the loop
+/// ended on another.
 ///
-/// With the fixed step, `w^D <- w^D - alpha (mu_pi|D - mu~D)` (eq. 19 and
-/// 36); with Adam, Adam's step on the same gradient; both make one planner
-/// call per iterate. L-BFGS (MCE IRL only) takes the quasi-Newton direction
-/// and backtracks along it until the dual decreases enough, one planner call
-/// per trial; only accepted points become iterates.
+/// With the fixed step, `w^D <- w^D - alpha (mu_pi|D - mu~D + l2 w^D)` (eq. 19
+/// and 36); with Adam, Adam's step on the same gradient; both make one
+/// planner call per iterate. L-BFGS (MCE IRL only) takes the quasi-Newton
+/// direction and backtracks along it until the dual decreases enough, one
+/// planner call per trial; only accepted points become iterates.
+///
+/// After every iterate the loop looks for a fit that cannot succeed (the
+/// tests and their thresholds are those of [`crate::FitFailure`]'s module
+/// docs, [`crate::watch`]): a proof that the dual is unbounded below
+/// ([`StopReason::Unbounded`]), or a divergence ([`StopReason::Diverged`]).
 ///
 /// # Errors
 /// Invalid config (L-BFGS with an auxiliary among them) or any mismatch
@@ -338,7 +504,7 @@ pub fn run<D, O>(
     features: &Features,
     config: &LearnConfig,
     demos: &Demonstrations,
-    aux: Option<&mut dyn Auxiliary>,
+    mut aux: Option<&mut dyn Auxiliary>,
     extra_starts: &[StartDistribution],
     observer: &mut O,
 ) -> Result<Fit>
@@ -371,12 +537,30 @@ where
         demos,
         extra_starts,
         calls: 0,
+        l2: config.l2,
+        holds: None,
+    };
+    let first_order_step = !matches!(config.optimizer, Optimizer::Lbfgs(_));
+    let mut control = Control {
+        watch: Watch::new(Tests {
+            unbounded: config.l2 == 0.0,
+            dual_is_mce: aux.is_none(),
+            gradient_grew: first_order_step,
+            dual_rose: aux.is_none() && config.optimizer == Optimizer::Fixed,
+        }),
+        failure: None,
     };
     let mut history = Vec::with_capacity(config.max_iterations.min(1 << 16));
     let stop = match config.optimizer {
-        Optimizer::Fixed | Optimizer::Adam(_) => {
-            first_order(&mut obj, config, w, aux, observer, &mut history)?
-        }
+        Optimizer::Fixed | Optimizer::Adam(_) => first_order(
+            &mut obj,
+            config,
+            &mut control,
+            w,
+            aux.as_deref_mut(),
+            observer,
+            &mut history,
+        )?,
         Optimizer::Lbfgs(params) => {
             if aux.is_some() {
                 return Err(IrlError::InvalidConfig {
@@ -386,16 +570,51 @@ where
                                (w^F and lambda change the objective every iteration)",
                 });
             }
-            lbfgs(&mut obj, config, params, w, observer, &mut history)?
+            lbfgs(
+                &mut obj,
+                config,
+                &mut control,
+                params,
+                w,
+                observer,
+                &mut history,
+            )?
         }
     };
-    let last = history.last().expect("at least one iterate is recorded");
+    let best_iteration = history
+        .iter()
+        .enumerate()
+        .fold((0, f64::INFINITY), |(bi, bv), (i, r)| {
+            if r.gradient_max < bv {
+                (i, r.gradient_max)
+            } else {
+                (bi, bv)
+            }
+        })
+        .0;
+    let returned_iteration = match config.returned {
+        Returned::Best => best_iteration,
+        Returned::Last => history.len() - 1,
+    };
+    let chosen = &history[returned_iteration];
+    if obj.holds != Some(returned_iteration) {
+        let mut terms: Vec<(&Features, &[f64])> = vec![(features, &chosen.weights)];
+        if let (Some(x), Some(wf)) = (aux.as_deref(), chosen.weights_failure.as_deref()) {
+            terms.push((x.features(), wf));
+        }
+        obj.calls += 1;
+        obj.ev.plan(&terms)?;
+    }
     Ok(Fit {
-        weights: last.weights.clone(),
-        weights_failure: last.weights_failure.clone(),
+        weights: chosen.weights.clone(),
+        weights_failure: chosen.weights_failure.clone(),
         policy: obj.ev.into_policy(),
-        history,
         stop,
+        best_iteration,
+        returned_iteration,
+        failure: control.failure,
+        planner_calls: obj.calls,
+        history,
     })
 }
 
@@ -404,8 +623,9 @@ where
 fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     obj: &mut Objective<'_, '_, D>,
     config: &LearnConfig,
+    control: &mut Control,
     mut w: Vec<f64>,
-    mut aux: Option<&mut dyn Auxiliary>,
+    mut aux: Option<&mut (dyn Auxiliary + '_)>,
     observer: &mut O,
     history: &mut Vec<IterationRecord>,
 ) -> Result<StopReason> {
@@ -415,8 +635,9 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     };
     for it in 0.. {
         let point = obj.evaluate(&w, aux.as_deref())?;
-        history.push(obj.record(it, &point, aux.as_deref(), observer)?);
-        if let Some(stop) = obj.stop_after(config, history, &point, observer) {
+        let record = obj.record(it, &point, aux.as_deref(), observer)?;
+        history.push(record);
+        if let Some(stop) = obj.stop_after(config, control, history, &point, observer)? {
             return Ok(stop);
         }
         match adam.as_mut() {
@@ -448,6 +669,7 @@ fn is_overflow(e: &IrlError) -> bool {
 fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     obj: &mut Objective<'_, '_, D>,
     config: &LearnConfig,
+    control: &mut Control,
     params: Lbfgs,
     w: Vec<f64>,
     observer: &mut O,
@@ -456,8 +678,9 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let mut memory = LbfgsMemory::new(params.memory);
     let mut point = obj.evaluate(&w, None)?;
-    history.push(obj.record(0, &point, None, observer)?);
-    if let Some(stop) = obj.stop_after(config, history, &point, observer) {
+    let record = obj.record(0, &point, None, observer)?;
+    history.push(record);
+    if let Some(stop) = obj.stop_after(config, control, history, &point, observer)? {
         return Ok(stop);
     }
     for it in 1.. {
@@ -477,7 +700,6 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
             1.0
         };
         let mut accepted = None;
-        let mut rejected = false;
         let mut out_of_budget = false;
         for _ in 0..params.max_line_search {
             if config.max_planner_calls.is_some_and(|b| obj.calls >= b) {
@@ -494,21 +716,15 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
                 accepted = candidate;
                 break;
             }
-            rejected = true;
             alpha = backtrack(point.dual, slope0, alpha, f);
         }
         let Some(next) = accepted else {
-            // The evaluator holds a refused trial's policy: plan the last
-            // iterate again so the returned policy is its policy (one more
-            // planner call, counted).
-            if rejected {
-                obj.evaluate(&point.w, None)?;
-            }
-            return Ok(if out_of_budget {
+            let failed = control.failure.as_ref().map(failure_stop);
+            return Ok(failed.unwrap_or(if out_of_budget {
                 StopReason::PlannerBudget
             } else {
                 StopReason::LineSearchFailed
-            });
+            }));
         };
         let s = next.w.iter().zip(&point.w).map(|(a, b)| a - b).collect();
         let y = next
@@ -519,8 +735,9 @@ fn lbfgs<D: Dynamics + ?Sized, O: Observer + ?Sized>(
             .collect();
         memory.push(s, y);
         point = next;
-        history.push(obj.record(it, &point, None, observer)?);
-        if let Some(stop) = obj.stop_after(config, history, &point, observer) {
+        let record = obj.record(it, &point, None, observer)?;
+        history.push(record);
+        if let Some(stop) = obj.stop_after(config, control, history, &point, observer)? {
             return Ok(stop);
         }
     }

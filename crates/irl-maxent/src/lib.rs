@@ -80,8 +80,9 @@ mod error;
 mod evaluator;
 mod learner;
 mod optim;
+pub mod watch;
 
-pub use config::{InitialWeights, LearnConfig};
+pub use config::{InitialWeights, LearnConfig, OnFailure, Returned};
 pub use demos::Demonstrations;
 pub use error::{IrlError, Result};
 pub use evaluator::Evaluator;
@@ -89,6 +90,7 @@ pub use learner::{
     run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
 };
 pub use optim::{Adam, Lbfgs, Optimizer};
+pub use watch::{Divergence, DivergenceTest, FitFailure, Unbounded, UnboundedFeature};
 
 use mdp_core::{Dynamics, Features, StartDistribution};
 

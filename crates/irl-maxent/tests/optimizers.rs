@@ -4,7 +4,8 @@
 
 use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{
-    Adam, Demonstrations, Fit, IrlError, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason,
+    Adam, Demonstrations, Fit, IrlError, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, Returned,
+    StopReason,
 };
 use mdp_core::{Mdp, Par, StartDistribution, SyntheticMdp};
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
@@ -155,8 +156,8 @@ fn fixed_and_adam_make_one_planner_call_per_iterate() {
 #[test]
 fn the_returned_policy_is_the_returned_weights_policy_whatever_the_stop() {
     // A planner budget can end L-BFGS in the middle of a line search, after
-    // refused trials; the run must still return the last accepted iterate
-    // with its own policy.
+    // refused trials; the run must still return the iterate it names (the
+    // best by gradient, or the last) with that iterate's own policy.
     let c = &cases()[0];
     let mut stops = std::collections::BTreeSet::new();
     for budget in 1..40 {
@@ -165,27 +166,43 @@ fn the_returned_policy_is_the_returned_weights_policy_whatever_the_stop() {
             Optimizer::Adam(Adam::default()),
             Optimizer::Lbfgs(Lbfgs::default()),
         ] {
-            let config = LearnConfig {
-                optimizer: o,
-                max_iterations: 1000,
-                tolerance: 0.0,
-                max_planner_calls: Some(budget),
-                par: Par::Seq,
-                ..LearnConfig::new(c.h)
-            };
-            let f = MaxEntIrl::new(config)
-                .fit(c.mdp.transition(), c.mdp.features(), &c.demos)
-                .unwrap();
-            assert_eq!(f.stop, StopReason::PlannerBudget, "{o:?}, budget {budget}");
-            let last = f.history.last().unwrap();
-            assert!(last.planner_calls <= budget);
-            assert_eq!(f.weights, last.weights);
-            assert_eq!(
-                f.policy.probs(),
-                plan(c, &f.weights).probs(),
-                "{o:?}, budget {budget}"
-            );
-            stops.insert((o.name(), f.history.len() < budget));
+            for returned in [Returned::Best, Returned::Last] {
+                let config = LearnConfig {
+                    optimizer: o,
+                    max_iterations: 1000,
+                    tolerance: 0.0,
+                    max_planner_calls: Some(budget),
+                    par: Par::Seq,
+                    returned,
+                    ..LearnConfig::new(c.h)
+                };
+                let f = MaxEntIrl::new(config)
+                    .fit(c.mdp.transition(), c.mdp.features(), &c.demos)
+                    .unwrap();
+                assert_eq!(f.stop, StopReason::PlannerBudget, "{o:?}, budget {budget}");
+                let last = f.history.last().unwrap();
+                assert!(last.planner_calls <= budget);
+                let best = (0..f.history.len())
+                    .min_by(|&a, &b| {
+                        f.history[a]
+                            .gradient_max
+                            .total_cmp(&f.history[b].gradient_max)
+                    })
+                    .unwrap();
+                assert_eq!(f.best_iteration, best);
+                let want = match returned {
+                    Returned::Best => best,
+                    Returned::Last => f.history.len() - 1,
+                };
+                assert_eq!(f.returned_iteration, want);
+                assert_eq!(f.weights, f.history[want].weights);
+                assert_eq!(
+                    f.policy.probs(),
+                    plan(c, &f.weights).probs(),
+                    "{o:?}, budget {budget}, {returned:?}"
+                );
+                stops.insert((o.name(), f.history.len() < budget));
+            }
         }
     }
     // L-BFGS stopped with fewer iterates than calls at some budget: the

@@ -96,7 +96,8 @@ fn gradient_equals_finite_differences_of_the_dual() {
     let w = [0.3, -0.2, 0.8, -0.6, 0.1];
     for gamma in [1.0, 0.9] {
         let demos =
-            Demonstrations::from_dataset(data.clone(), mdp.features(), 20, 3, gamma).unwrap();
+            Demonstrations::from_dataset(data.clone(), mdp.features(), mdp.transition(), gamma)
+                .unwrap();
         let spec = PlanSpec::time_indexed(h).with_discount(gamma);
         let mut ev = Evaluator::new(mdp.transition(), spec, Par::Seq, 4);
         let (_, grad) = dual_and_gradient(&mut ev, mdp.features(), &demos, &w).unwrap();
@@ -127,7 +128,8 @@ fn on_a_deterministic_mdp_the_dual_is_the_negative_log_likelihood() {
     .unwrap();
     let h = 5;
     let data = sample(&mdp, &[0.5, -1.0, 1.0, 0.2], h, 30, 9);
-    let demos = Demonstrations::from_dataset(data.clone(), mdp.features(), 15, 3, 1.0).unwrap();
+    let demos =
+        Demonstrations::from_dataset(data.clone(), mdp.features(), mdp.transition(), 1.0).unwrap();
     let mut ev = Evaluator::new(mdp.transition(), PlanSpec::time_indexed(h), Par::Seq, 4);
     let w = [0.1, 0.4, -0.3, 0.7];
     let mut nll = |x: &[f64]| -> f64 {
@@ -305,7 +307,7 @@ fn same_seed_same_bits_for_any_thread_count() {
 fn log_likelihood_is_recorded_when_trajectories_are_known() {
     let mdp = SyntheticMdp::small(10, 2, 3, 2).build().unwrap();
     let data = sample(&mdp, &[1.0, 0.0, -1.0], 4, 10, 1);
-    let demos = Demonstrations::from_dataset(data, mdp.features(), 10, 2, 1.0).unwrap();
+    let demos = Demonstrations::from_dataset(data, mdp.features(), mdp.transition(), 1.0).unwrap();
     let fit = MaxEntIrl::new(LearnConfig {
         max_iterations: 3,
         ..LearnConfig::new(4)
@@ -408,7 +410,7 @@ fn bad_configs_and_data_are_errors() {
     ));
     // Demonstrations of length 3 for a horizon-4 learner.
     let data = Dataset::new(vec![Trajectory::new(vec![0, 1, 2], vec![0, 1, 0])], 10, 2).unwrap();
-    let short = Demonstrations::from_dataset(data, phi, 10, 2, 1.0).unwrap();
+    let short = Demonstrations::from_dataset_unchecked(data, phi, 10, 2, 1.0).unwrap();
     let e = MaxEntIrl::new(base.clone())
         .fit(t, phi, &short)
         .unwrap_err();
@@ -422,7 +424,7 @@ fn bad_configs_and_data_are_errors() {
     ));
     // A dataset validated against a bigger model is re-checked.
     let big = Dataset::new(vec![Trajectory::new(vec![50], vec![0])], 100, 2).unwrap();
-    let e = Demonstrations::from_dataset(big, phi, 10, 2, 1.0).unwrap_err();
+    let e = Demonstrations::from_dataset(big, phi, t, 1.0).unwrap_err();
     assert!(matches!(
         e,
         IrlError::Model(mdp_core::MdpError::StateOutOfRange { state: 50, .. })

@@ -10,6 +10,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{
     Adam, Demonstrations, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl, Optimizer,
+    Returned,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
@@ -121,9 +122,20 @@ enum Command {
         lambda_decay: Option<f64>,
         #[arg(long)]
         lambda_min: Option<f64>,
-        /// Stop when the feature mismatch (max-norm) is below this.
+        /// Stop when the gradient (max-norm; the feature mismatch without --l2) is below this.
         #[arg(long, default_value_t = 1e-6)]
         tolerance: f64,
+        /// L2 penalty (l2/2)|w^D|^2 on the dual: a minimiser always exists, where
+        /// mu_pi - mu~ = -l2 w (for demonstrations no policy of the model matches exactly).
+        #[arg(long, default_value_t = 0.0)]
+        l2: f64,
+        /// Return the last iterate rather than the one of smallest gradient.
+        #[arg(long)]
+        last: bool,
+        /// Do not check the demonstrations' steps against the model (a step of probability
+        /// zero is otherwise an error).
+        #[arg(long)]
+        unchecked_demos: bool,
         /// Stop when the dual's relative change between iterates is at most this.
         #[arg(long, default_value_t = 0.0)]
         dual_tolerance: f64,
@@ -375,6 +387,9 @@ fn run(cli: Cli) -> Result<()> {
             lambda_decay,
             lambda_min,
             tolerance,
+            l2,
+            last,
+            unchecked_demos,
             dual_tolerance,
             max_planner_calls,
             seed,
@@ -397,21 +412,21 @@ fn run(cli: Cli) -> Result<()> {
             let model = Model::new(m.transition(), &storage)?;
             let (s_n, a_n) = (m.n_states(), m.n_actions());
             let phi = m.features();
-            let d = Demonstrations::from_dataset(
-                read_demos(&success, s_n, a_n, &limits)?,
-                phi,
-                s_n,
-                a_n,
-                1.0,
-            )?;
+            let demos = |path: &Path| -> Result<Demonstrations, CliError> {
+                let data = read_demos(path, s_n, a_n, &limits)?;
+                let built = if unchecked_demos {
+                    Demonstrations::from_dataset_unchecked(data, phi, s_n, a_n, 1.0)
+                } else {
+                    Demonstrations::from_dataset(data, phi, model.get(), 1.0)
+                };
+                built.map_err(|e| CliError::Input {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                })
+            };
+            let d = demos(&success)?;
             let f = match &failure {
-                Some(p) => Some(Demonstrations::from_dataset(
-                    read_demos(p, s_n, a_n, &limits)?,
-                    phi,
-                    s_n,
-                    a_n,
-                    1.0,
-                )?),
+                Some(p) => Some(demos(p)?),
                 None => None,
             };
             if matches!(algo, Algo::Irlf) && f.is_none() {
@@ -437,6 +452,8 @@ fn run(cli: Cli) -> Result<()> {
                 tolerance,
                 dual_tolerance,
                 max_planner_calls,
+                l2,
+                returned: if last { Returned::Last } else { Returned::Best },
                 initial_weights: match seed {
                     Some(seed) => InitialWeights::Random { seed, scale: 0.1 },
                     None => InitialWeights::Zeros,
@@ -496,9 +513,15 @@ fn run(cli: Cli) -> Result<()> {
             let summary = json!({
                 "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
                 "optimizer": learn_optimizer.to_string(),
-                "stop": format!("{:?}", fit.stop),
+                "stop": fit.stop.name(),
+                "stop_detail": fit.stop,
+                "failure": fit.failure,
+                "failure_message": fit.failure.as_ref().map(|f| f.to_string()),
+                "best_iteration": fit.best_iteration,
+                "returned_iteration": fit.returned_iteration,
+                "l2": l2,
                 "iterations": fit.history.len(),
-                "planner_calls": fit.history.last().map_or(0, |r| r.planner_calls),
+                "planner_calls": fit.planner_calls,
                 "weights": fit.weights,
                 "weights_failure": fit.weights_failure,
                 "mu_tilde_success": d.mu_tilde(),
@@ -510,18 +533,24 @@ fn run(cli: Cli) -> Result<()> {
                 (&out, Output::Npz(&arrays)),
                 (&summary_path, Output::Bytes(summary.as_bytes())),
             ])?;
-            let last = fit.history.last().expect("at least one iteration");
+            let chosen = &fit.history[fit.returned_iteration];
+            if let Some(failure) = &fit.failure {
+                if !cli.quiet || json {
+                    eprintln!("warning: {failure}");
+                }
+            }
             emit(
                 json,
-                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "planner_calls": last.planner_calls, "feature_mismatch": last.feature_mismatch, "stop": format!("{:?}", fit.stop)}),
+                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "planner_calls": fit.planner_calls, "best_iteration": fit.best_iteration, "returned_iteration": fit.returned_iteration, "feature_mismatch": chosen.feature_mismatch, "stop": fit.stop.name(), "failure": fit.failure.as_ref().map(|f| f.to_string())}),
                 format!(
-                    "wrote {} and {} after {} iterations and {} planner calls ({}; feature mismatch {:.3e})",
+                    "wrote {} and {} after {} iterations and {} planner calls ({}; returned iteration {}, feature mismatch {:.3e})",
                     out.display(),
                     summary_path.display(),
                     fit.history.len(),
-                    last.planner_calls,
+                    fit.planner_calls,
                     fit.stop,
-                    last.feature_mismatch
+                    fit.returned_iteration,
+                    chosen.feature_mismatch
                 ),
             );
         }

@@ -678,13 +678,17 @@ impl PyDemos {
     }
 
     /// From trajectories: int64 `states` and `actions` of shape `(N, T)`
-    /// (`mu~` by eq. 5, the start distribution of their first states).
+    /// (`mu~` by eq. 5, the start distribution of their first states). With
+    /// `check`, a step the model gives probability zero is an error naming
+    /// trajectory, step, state, action and successor.
     #[staticmethod]
+    #[pyo3(signature = (model, states, actions, discount, check = true))]
     fn from_trajectories(
         model: &PyModel,
         states: PyReadonlyArray2<'_, i64>,
         actions: PyReadonlyArray2<'_, i64>,
         discount: f64,
+        check: bool,
     ) -> PyResult<Self> {
         let (s, a) = (states.as_array(), actions.as_array());
         if s.shape() != a.shape() {
@@ -702,8 +706,17 @@ impl PyDemos {
             trajectories.push(Trajectory::new(sv, av));
         }
         let data = Dataset::new(trajectories, s_n, a_n).map_err(model_error)?;
-        let demos = Demonstrations::from_dataset(data, &model.features, s_n, a_n, discount)
-            .map_err(irl_error)?;
+        let demos = if check {
+            with_dynamics!(model, |t| Demonstrations::from_dataset(
+                data,
+                &model.features,
+                t,
+                discount
+            ))
+        } else {
+            Demonstrations::from_dataset_unchecked(data, &model.features, s_n, a_n, discount)
+        }
+        .map_err(irl_error)?;
         Ok(PyDemos { demos })
     }
 
@@ -771,10 +784,13 @@ impl Observer for PyObserver {
 
 /// MCE IRL (`failures = None`) or IRLF. `optimizer` is `"fixed"`, `"adam"`
 /// or `"lbfgs"`; `lam` is `(initial, decay, min)` (decay 1: fixed
-/// `lambda = initial`). Returns a dict: `weights`, `weights_failure`,
-/// `history` (a dict of arrays), `stop`, `policy`.
+/// `lambda = initial`); `l2` the L2 penalty on `w^D`; `return_last` returns
+/// the last iterate rather than the best. Returns a dict: `weights`,
+/// `weights_failure`, `history` (a dict of arrays), `stop` (a sentence),
+/// `stop_reason` (a short name), `failure` (a sentence, or `None`),
+/// `best_iteration`, `returned_iteration`, `planner_calls`, `policy`.
 #[pyfunction]
-#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback))]
+#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false))]
 #[allow(clippy::too_many_arguments)]
 fn fit<'py>(
     py: Python<'py>,
@@ -792,6 +808,8 @@ fn fit<'py>(
     lam: (f64, f64, f64),
     discount: f64,
     callback: Option<Py<PyAny>>,
+    l2: f64,
+    return_last: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let optimizer = match optimizer {
         "fixed" => Optimizer::Fixed,
@@ -815,6 +833,12 @@ fn fit<'py>(
         tolerance: tol,
         dual_tolerance: dual_tol,
         max_planner_calls,
+        l2,
+        returned: if return_last {
+            irl_maxent::Returned::Last
+        } else {
+            irl_maxent::Returned::Best
+        },
         initial_weights: InitialWeights::Zeros,
         plan: PlanSpec::time_indexed(horizon).with_discount(discount),
         ..LearnConfig::new(horizon)
@@ -876,6 +900,7 @@ fn fit<'py>(
         col(&|r| r.feature_mismatch).into_pyarray(py),
     )?;
     history.set_item("gradient_norm", col(&|r| r.gradient_norm).into_pyarray(py))?;
+    history.set_item("gradient_max", col(&|r| r.gradient_max).into_pyarray(py))?;
     history.set_item("dual", col(&|r| r.dual).into_pyarray(py))?;
     history.set_item(
         "planner_calls",
@@ -906,6 +931,11 @@ fn fit<'py>(
     )?;
     out.set_item("history", history)?;
     out.set_item("stop", fit.stop.to_string())?;
+    out.set_item("stop_reason", fit.stop.name())?;
+    out.set_item("failure", fit.failure.as_ref().map(|f| f.to_string()))?;
+    out.set_item("best_iteration", fit.best_iteration)?;
+    out.set_item("returned_iteration", fit.returned_iteration)?;
+    out.set_item("planner_calls", fit.planner_calls)?;
     out.set_item(
         "policy",
         Py::new(

@@ -395,7 +395,7 @@ fn failed_trajectories_of_another_length_are_an_error() {
         3,
     )
     .unwrap();
-    let f = Demonstrations::from_dataset(data, phi, 30, 3, 1.0).unwrap();
+    let f = Demonstrations::from_dataset_unchecked(data, phi, 30, 3, 1.0).unwrap();
     let e = Irlf::new(config(s.h, Lambda::Fixed(1.0)))
         .fit(t, phi, &s.d, Some(Failures::new(phi, &f)))
         .unwrap_err();

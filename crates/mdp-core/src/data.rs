@@ -117,6 +117,51 @@ impl Dataset {
         }
     }
 
+    /// Checks every step against the model: each trajectory's index in
+    /// range and each transition `(s_t, a_t) -> s_{t+1}` of positive
+    /// probability.
+    ///
+    /// # Errors
+    /// [`MdpError::StateOutOfRange`] or [`MdpError::ActionOutOfRange`] for
+    /// an index the model does not have, and [`MdpError::ImpossibleStep`]
+    /// naming the first transition of probability zero (trajectory, step,
+    /// state, action and successor).
+    pub fn check_transitions<D: crate::Dynamics + ?Sized>(&self, dynamics: &D) -> Result<()> {
+        let (s_n, a_n) = (dynamics.n_states(), dynamics.n_actions());
+        for (i, t) in self.trajectories.iter().enumerate() {
+            for (step, (&s, &a)) in t.states.iter().zip(&t.actions).enumerate() {
+                if s as usize >= s_n {
+                    return Err(MdpError::StateOutOfRange {
+                        context: format!("trajectory {i}, step {step}"),
+                        state: s as u64,
+                        n_states: s_n,
+                    });
+                }
+                if a as usize >= a_n {
+                    return Err(MdpError::ActionOutOfRange {
+                        context: format!("trajectory {i}, step {step}"),
+                        action: a as u64,
+                        n_actions: a_n,
+                    });
+                }
+            }
+            for (step, w) in t.states.windows(2).enumerate() {
+                let (s, s2, a) = (w[0], w[1], t.actions[step]);
+                let p = dynamics.probability(s as usize, a as usize, s2 as usize);
+                if !(p > 0.0) {
+                    return Err(MdpError::ImpossibleStep {
+                        trajectory: i,
+                        step,
+                        state: s,
+                        action: a,
+                        successor: s2,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The maximum-likelihood start distribution of eq. (6),
     /// `P(s_1 = s) = N_1(s) / N`.
     pub fn start_distribution(&self, n_states: usize) -> StartDistribution {

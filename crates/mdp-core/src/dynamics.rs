@@ -114,6 +114,27 @@ pub trait Dynamics: Sync {
         out: &mut [f64],
     ) -> Range<usize>;
 
+    /// `P(s' | s, a)`, zero where the model has no entry.
+    ///
+    /// The default backs up the indicator vector of `s'` (one state-sized
+    /// vector per call); the CSR and factored storages look the entry up
+    /// directly.
+    ///
+    /// # Panics
+    /// If `s`, `a` or `s_next` is out of range (a caller bug).
+    fn probability(&self, s: usize, a: usize, s_next: usize) -> f64 {
+        let (s_n, a_n) = (self.n_states(), self.n_actions());
+        assert!(
+            s < s_n && a < a_n && s_next < s_n,
+            "({s}, {a}, {s_next}) out of range"
+        );
+        let mut v = vec![0.0; s_n];
+        v[s_next] = 1.0;
+        let mut out = vec![0.0; a_n];
+        self.expected_next(&v, s..s + 1, &mut out);
+        out[a]
+    }
+
     /// Draws a successor of `(s, a)` from `P(. | s, a)` with `rng`.
     ///
     /// # Panics

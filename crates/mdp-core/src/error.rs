@@ -170,6 +170,20 @@ pub enum MdpError {
         /// Number of actions.
         n_actions: usize,
     },
+    /// A demonstration takes a transition the model gives probability zero.
+    #[error("trajectory {trajectory}, step {step}: state {state} under action {action} cannot reach the next state {successor} (probability 0 in the model); check the trajectory's indices against the model, or build the demonstrations unchecked if the model is known to miss transitions")]
+    ImpossibleStep {
+        /// The trajectory, from 0.
+        trajectory: usize,
+        /// The step, from 0: the transition from step `step` to `step + 1`.
+        step: usize,
+        /// The state at that step.
+        state: u32,
+        /// The action taken there.
+        action: u32,
+        /// The state at the next step.
+        successor: u32,
+    },
     /// A feature matrix has the wrong number of rows for the model.
     #[error("feature matrix has {found} rows, expected {expected} ({support} features for {n_states} states x {n_actions} actions)")]
     FeatureRows {

@@ -390,6 +390,14 @@ impl Dynamics for FactoredTransition {
         self.n_states
     }
 
+    fn probability(&self, s: usize, a: usize, s_next: usize) -> f64 {
+        assert!(
+            s < self.n_states && a < self.n_actions && s_next < self.n_states,
+            "({s}, {a}, {s_next}) out of range"
+        );
+        self.prob(s, a, s_next)
+    }
+
     fn n_actions(&self) -> usize {
         self.n_actions
     }

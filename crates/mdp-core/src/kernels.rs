@@ -357,6 +357,22 @@ macro_rules! csr_dynamics {
                 };
             }
 
+            fn probability(&self, s: usize, a: usize, s_next: usize) -> f64 {
+                assert!(
+                    s < self.n_states && a < self.n_actions && s_next < self.n_states,
+                    "({s}, {a}, {s_next}) out of range"
+                );
+                let r = s * self.n_actions + a;
+                let (lo, hi) = (
+                    $crate::kernels::RowPtr::get(self.indptr[r]),
+                    $crate::kernels::RowPtr::get(self.indptr[r + 1]),
+                );
+                match self.indices[lo..hi].binary_search(&(s_next as u32)) {
+                    Ok(k) => self.values[lo + k].into(),
+                    Err(_) => 0.0,
+                }
+            }
+
             #[inline]
             fn push(
                 &self,

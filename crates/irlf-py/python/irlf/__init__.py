@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
+import warnings
+
 import numpy as np
 
 from . import _irlf
@@ -32,6 +34,7 @@ __all__ = [
     "ConfigError",
     "Demonstrations",
     "Error",
+    "FitFailureWarning",
     "IRLF",
     "MaxEntIRL",
     "Model",
@@ -386,12 +389,14 @@ class SocialNav:
 
     def demonstrations(self) -> "Demonstrations":
         """D as :class:`Demonstrations` (``mu~`` by eq. 5 and the runs'
-        start distribution)."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("d"))
+        start distribution). Unchecked against the model: the model is
+        counted from the runs with each row capped at its most frequent
+        successors, so a few recorded steps have probability zero in it."""
+        return Demonstrations.from_trajectories(self.model, *self.runs("d"), check=False)
 
     def failures(self) -> "Demonstrations":
         """F as :class:`Demonstrations`."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("f"))
+        return Demonstrations.from_trajectories(self.model, *self.runs("f"), check=False)
 
     def draw_starts(self, n: int, seed: Optional[int] = None) -> np.ndarray:
         """``n`` start states (int64) from the simulator's start distribution
@@ -453,14 +458,17 @@ class Demonstrations:
 
     @classmethod
     def from_trajectories(cls, model: Model, states: Any, actions: Any,
-                          discount: float = 1.0) -> "Demonstrations":
+                          discount: float = 1.0, check: bool = True) -> "Demonstrations":
         """From integer ``states`` and ``actions`` of shape ``(N, T)`` (or
         lists of equal-length lists): ``mu~`` by eq. (5), the start
-        distribution of the first states."""
+        distribution of the first states. With ``check`` (the default) a
+        step the model gives probability zero raises :class:`ModelError`
+        naming trajectory, step, state, action and successor; pass
+        ``check=False`` for data the model is known not to cover."""
         d = cls.__new__(cls)
         d._native = _irlf.Demonstrations.from_trajectories(
             model._native, _index_array(states, "states", 2),
-            _index_array(actions, "actions", 2), float(discount))
+            _index_array(actions, "actions", 2), float(discount), bool(check))
         d._mu = d._native.feature_expectations
         d._start = d._native.start
         return d
@@ -492,12 +500,20 @@ class Annealed:
 Callback = Callable[[Dict[str, Any]], Optional[bool]]
 
 
+class FitFailureWarning(UserWarning):
+    """A fit stopped because it cannot succeed: the demonstrations' feature
+    expectations are out of the model's reach (the dual is unbounded
+    below), or the iteration diverged. The message names the cause and the
+    remedy; the learner's ``failure_`` holds it too."""
+
+
 class _Learner:
     def __init__(self, horizon: int = 15, learning_rate: float = 0.08, max_iter: int = 60,
                  tol: float = 0.0, optimizer: str = "fixed", discount: float = 1.0,
                  dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
                  adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
-                 callback: Optional[Callback] = None):
+                 callback: Optional[Callback] = None, l2: float = 0.0,
+                 return_last: bool = False):
         self.horizon = horizon
         self.learning_rate = learning_rate
         self.max_iter = max_iter
@@ -508,6 +524,8 @@ class _Learner:
         self.max_planner_calls = max_planner_calls
         self.adam = adam
         self.callback = callback
+        self.l2 = l2
+        self.return_last = return_last
 
     def _fit(self, model: Model, demos: Demonstrations, failures: Optional[Demonstrations],
              lam: Tuple[float, float, float]) -> Any:
@@ -519,12 +537,20 @@ class _Learner:
             int(self.horizon), float(self.learning_rate), int(self.max_iter), float(self.tol),
             float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
             tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
+            float(self.l2), bool(self.return_last),
         )
         self.weights_ = out["weights"]
         self.history_ = out["history"]
         self.stop_ = out["stop"]
+        self.stop_reason_ = out["stop_reason"]
+        self.failure_ = out["failure"]
+        self.best_iter_ = out["best_iteration"]
+        self.returned_iter_ = out["returned_iteration"]
+        self.planner_calls_ = out["planner_calls"]
         self.policy_ = out["policy"]
         self.n_iter_ = len(self.history_["iteration"])
+        if self.failure_ is not None:
+            warnings.warn(self.failure_, FitFailureWarning, stacklevel=3)
         return out
 
 
@@ -534,7 +560,13 @@ class MaxEntIRL(_Learner):
     ``feature_mismatch``, ``gradient_norm``, ``dual``, ``planner_calls``,
     ``weights``). ``optimizer``: ``"fixed"`` (the paper's step
     ``learning_rate``), ``"adam"`` or ``"lbfgs"``. ``callback(info)`` is
-    called after every iteration; returning ``False`` stops the fit."""
+    called after every iteration; returning ``False`` stops the fit.
+    ``l2 > 0`` adds ``(l2/2)|w|^2`` to the dual (a minimiser always exists,
+    where ``mu_pi - mu~ = -l2 w``). The fit returns its best iterate by
+    gradient (``best_iter_``; ``return_last=True`` for the last);
+    ``stop_`` says why it stopped (``stop_reason_`` in one word), and a fit
+    that cannot succeed (``"unbounded"``, ``"diverged"``) sets ``failure_``
+    and warns with :class:`FitFailureWarning`."""
 
     def fit(self, model: Model, demos: Demonstrations) -> "MaxEntIRL":
         self._fit(model, demos, None, (float("inf"), 1.0, float("inf")))

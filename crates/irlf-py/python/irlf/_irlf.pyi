@@ -79,6 +79,7 @@ class Demonstrations:
         states: npt.NDArray[np.int64],
         actions: npt.NDArray[np.int64],
         discount: float,
+        check: bool = True,
     ) -> Demonstrations: ...
     @property
     def feature_expectations(self) -> npt.NDArray[np.float64]: ...
@@ -102,6 +103,8 @@ def fit(
     lam: Tuple[float, float, float],
     discount: float,
     callback: Optional[Callable[[Dict[str, Any]], Optional[bool]]],
+    l2: float = 0.0,
+    return_last: bool = False,
 ) -> Dict[str, Any]: ...
 def builtin(
     name: str, scenario: Optional[str] = None
