@@ -89,8 +89,16 @@ impl std::fmt::Display for Optimizer {
             Optimizer::Fixed => f.write_str("fixed step"),
             Optimizer::Adam(a) => write!(
                 f,
-                "Adam (step {}, betas {} / {}, epsilon {:e})",
-                a.step, a.beta1, a.beta2, a.epsilon
+                "Adam (step {}{}, betas {} / {}, epsilon {:e})",
+                a.step,
+                if a.relative {
+                    " x the initial gradient's max-norm"
+                } else {
+                    ""
+                },
+                a.beta1,
+                a.beta2,
+                a.epsilon
             ),
             Optimizer::Lbfgs(l) => write!(
                 f,
@@ -102,9 +110,29 @@ impl std::fmt::Display for Optimizer {
 }
 
 /// Adam's parameters.
+///
+/// Adam moves every weight by about `step` per iteration whatever the
+/// gradient's size, so the step that suits a model depends on how large its
+/// weights must grow, which grows as its features' scale falls. By default
+/// (`relative`) the step is therefore measured in units of the initial
+/// gradient: the weights move by `step * ||g_0||_inf`, so Adam's first move
+/// of the steepest weight equals the fixed step's `step * g_0` there, on
+/// features of any scale. With `relative = false` they move by `step`, as in
+/// most Adam implementations.
+///
+/// Why it matters for IRLF: `w^F` is eq. (38)'s closed form at every
+/// iteration, as large as the failures' feature mismatch, while `w^D` moves
+/// by Adam's step. On features that count visits over a long horizon
+/// (FrozenLake with one-hot states, `h = 60`, `||g_0||_inf = 18`), an
+/// absolute step of 0.1 leaves `w^D` near zero for dozens of iterations, and
+/// in that time `w^F` locks onto the failures' own states (a policy that
+/// visits the holes more than the failures did makes eq. 38 reward the holes,
+/// which makes it visit them more): success 0.002, 97 % in a hole. The fixed
+/// step fails the same way at `alpha = 0.01` and works at 0.03-0.3; Adam
+/// works from an absolute step of 0.3, and at its relative default.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adam {
-    /// Step size.
+    /// Step size (times `||g_0||_inf` when `relative`).
     pub step: f64,
     /// Decay of the first moment.
     pub beta1: f64,
@@ -112,16 +140,41 @@ pub struct Adam {
     pub beta2: f64,
     /// Added to the square root of the second moment.
     pub epsilon: f64,
+    /// Whether `step` is in units of the initial gradient's max-norm.
+    #[serde(default)]
+    pub relative: bool,
 }
 
 impl Default for Adam {
-    /// Step 0.1, betas 0.9 / 0.999, epsilon 1e-8.
+    /// Step 0.1 relative to the initial gradient's max-norm, betas 0.9 /
+    /// 0.999, epsilon 1e-8.
     fn default() -> Self {
         Adam {
             step: 0.1,
             beta1: 0.9,
             beta2: 0.999,
             epsilon: 1e-8,
+            relative: true,
+        }
+    }
+}
+
+impl Adam {
+    /// Adam with an absolute step: the weights move by about `step` per
+    /// iteration.
+    pub fn absolute(step: f64) -> Self {
+        Adam {
+            step,
+            relative: false,
+            ..Adam::default()
+        }
+    }
+
+    /// Adam with a step relative to the initial gradient's max-norm.
+    pub fn relative(step: f64) -> Self {
+        Adam {
+            step,
+            ..Adam::default()
         }
     }
 }
@@ -156,6 +209,8 @@ pub(crate) struct AdamState {
     m: Vec<f64>,
     v: Vec<f64>,
     t: i32,
+    /// The step in weight units, fixed at the first step.
+    step: f64,
 }
 
 impl AdamState {
@@ -165,17 +220,27 @@ impl AdamState {
             m: vec![0.0; k],
             v: vec![0.0; k],
             t: 0,
+            step: params.step,
         }
     }
 
-    /// `w <- w - step * m^ / (sqrt(v^) + epsilon)`.
+    /// `w <- w - step * m^ / (sqrt(v^) + epsilon)`, with `step` times
+    /// `||g_0||_inf` when relative (1 if the first gradient is zero).
     pub(crate) fn step(&mut self, w: &mut [f64], g: &[f64]) {
         let Adam {
-            step,
             beta1,
             beta2,
             epsilon,
+            relative,
+            ..
         } = self.params;
+        if self.t == 0 && relative {
+            let scale = g.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if scale > 0.0 && scale.is_finite() {
+                self.step = self.params.step * scale;
+            }
+        }
+        let step = self.step;
         self.t = self.t.saturating_add(1);
         let c1 = 1.0 - beta1.powi(self.t);
         let c2 = 1.0 - beta2.powi(self.t);
@@ -403,14 +468,30 @@ mod tests {
     #[test]
     fn adam_first_step_moves_each_weight_by_the_step() {
         // Bias correction makes the first step exactly step * sign(g)
-        // (up to epsilon).
-        let mut st = AdamState::new(Adam::default(), 3);
-        let mut w = vec![0.0, 1.0, -1.0];
-        st.step(&mut w, &[2.0, -0.5, 1e-3]);
-        let want = [-0.1, 1.1, -1.1];
-        for (a, b) in w.iter().zip(want) {
-            assert!((a - b).abs() < 1e-5, "{w:?}");
+        // (up to epsilon); relative, step * ||g_0||_inf * sign(g), and the
+        // scale stays that of the first gradient.
+        for (params, unit) in [(Adam::absolute(0.1), 0.1), (Adam::relative(0.1), 0.2)] {
+            let mut st = AdamState::new(params, 3);
+            let mut w = vec![0.0, 1.0, -1.0];
+            st.step(&mut w, &[2.0, -0.5, 1e-3]);
+            let want = [-unit, 1.0 + unit, -1.0 - unit];
+            for (a, b) in w.iter().zip(want) {
+                assert!((a - b).abs() < 1e-5, "{params:?}: {w:?}");
+            }
+            let before = w.clone();
+            st.step(&mut w, &[2e3, -0.5e3, 1.0]);
+            // The second step is bounded by the first step's length times
+            // the bias-corrected ratio (< 2 here), not by the new gradient.
+            for (a, b) in w.iter().zip(&before) {
+                assert!((a - b).abs() < 2.0 * unit, "{params:?}: {w:?}");
+            }
         }
+        // A zero first gradient leaves the step as given.
+        let mut st = AdamState::new(Adam::relative(0.1), 2);
+        let mut w = vec![0.0, 0.0];
+        st.step(&mut w, &[0.0, 0.0]);
+        st.step(&mut w, &[1.0, -1.0]);
+        assert!(w[0] < 0.0 && w[0] > -0.11, "{w:?}");
     }
 
     #[test]

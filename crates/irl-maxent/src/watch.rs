@@ -446,7 +446,7 @@ impl Watch {
         }
         let (d1, d2) = (diff(&b.weights, &a.weights), diff(&c.weights, &b.weights));
         let cos = dot(&d1, &d2) / (norm(&d1) * norm(&d2));
-        if !(cos >= 0.9) {
+        if cos.is_nan() || cos < 0.9 {
             return None;
         }
         let d = unit(&d2)?;
@@ -456,7 +456,7 @@ impl Watch {
                 return None;
             }
             let slope = dot(cur.grad, &d);
-            if !(slope < 0.0) {
+            if slope.is_nan() || slope >= 0.0 {
                 return None;
             }
             let g = cur.certificate.map_or(c.dual, |(g, _)| g);

@@ -75,7 +75,12 @@ fn plan(t: &Transition, phi: &Features, w: &[f64]) -> Policy {
         .unwrap()
 }
 
-fn expectations(t: &Transition, phi: &Features, pi: &Policy, start: &StartDistribution) -> Vec<f64> {
+fn expectations(
+    t: &Transition,
+    phi: &Features,
+    pi: &Policy,
+    start: &StartDistribution,
+) -> Vec<f64> {
     let occ = ForwardPass::new(Par::Seq)
         .occupancy(t, pi, &[start], 1.0)
         .unwrap();
@@ -99,9 +104,18 @@ fn demonstrations_that_never_visit_a_reachable_state_stop_unbounded_naming_it() 
             .fit(&t, &phi, &demos)
             .unwrap();
         let u = unbounded(&fit);
-        assert_eq!(fit.stop, StopReason::Unbounded { iteration: u.iteration });
+        assert_eq!(
+            fit.stop,
+            StopReason::Unbounded {
+                iteration: u.iteration
+            }
+        );
         assert!(fit.stop.is_failure());
-        assert_eq!(fit.history.len(), u.iteration + 1, "it stops where it was shown");
+        assert_eq!(
+            fit.history.len(),
+            u.iteration + 1,
+            "it stops where it was shown"
+        );
         // The proof checks: the MCE dual at the certificate is negative,
         // recomputed here from a separate plan.
         let pi = plan(&t, &phi, &u.certificate);
@@ -117,14 +131,11 @@ fn demonstrations_that_never_visit_a_reachable_state_stop_unbounded_naming_it() 
         assert_eq!(first.mu_tilde, 0.0);
         assert!(first.mu_pi > 0.0);
         let message = fit.failure.as_ref().unwrap().to_string();
-        assert!(message.contains("feature 5 (weight to minus infinity"), "{message}");
-        assert!(message.contains("l2"), "{message}");
-        eprintln!(
-            "{}: shown at iteration {} ({} planner calls)",
-            optimizer.name(),
-            u.iteration,
-            fit.planner_calls
+        assert!(
+            message.contains("feature 5 (weight to minus infinity"),
+            "{message}"
         );
+        assert!(message.contains("l2"), "{message}");
     }
 }
 
@@ -138,7 +149,12 @@ fn going_on_after_an_unbounded_dual_still_names_it() {
     let u = unbounded(&fit);
     assert_eq!(fit.history.len(), 2000);
     assert!(u.iteration < 1999);
-    assert_eq!(fit.stop, StopReason::Unbounded { iteration: u.iteration });
+    assert_eq!(
+        fit.stop,
+        StopReason::Unbounded {
+            iteration: u.iteration
+        }
+    );
 }
 
 #[test]
@@ -224,7 +240,10 @@ fn unnormalised() -> (mdp_core::Mdp, Features, Demonstrations) {
     let phi = Features::dense(Support::State, rows, 6, values).unwrap();
     let start = StartDistribution::uniform(40);
     let expert = SoftPlanner::new(PlanSpec::time_indexed(H), Par::Seq)
-        .plan(mdp.transition(), &phi.reward(&[0.1, -0.1, 0.05, 0.0, 0.02, -0.05]))
+        .plan(
+            mdp.transition(),
+            &phi.reward(&[0.1, -0.1, 0.05, 0.0, 0.02, -0.05]),
+        )
         .unwrap();
     let mu = expectations(mdp.transition(), &phi, &expert, &start);
     let demos = Demonstrations::from_expectations(mu, start, &phi).unwrap();
@@ -239,9 +258,17 @@ fn unnormalised_features_under_a_too_large_fixed_step_stop_diverged() {
         .fit(t, &phi, &demos)
         .unwrap();
     let Some(FitFailure::Diverged(d)) = &fit.failure else {
-        panic!("expected a divergence, got {:?} ({})", fit.failure, fit.stop);
+        panic!(
+            "expected a divergence, got {:?} ({})",
+            fit.failure, fit.stop
+        );
     };
-    assert_eq!(fit.stop, StopReason::Diverged { iteration: d.iteration });
+    assert_eq!(
+        fit.stop,
+        StopReason::Diverged {
+            iteration: d.iteration
+        }
+    );
     // Left to run, it never gets below its initial mismatch: a real
     // divergence, not a slow start.
     let mut c = config(Optimizer::Fixed, 0.1, 3000);
@@ -272,7 +299,10 @@ fn unnormalised_features_under_a_too_large_fixed_step_stop_diverged() {
             .fit(t, &phi, &demos)
             .unwrap();
         assert!(fit.failure.is_none(), "{optimizer:?}: {:?}", fit.failure);
-        assert!(fit.history.windows(2).all(|p| p[1].dual <= p[0].dual + 1e-9));
+        assert!(fit
+            .history
+            .windows(2)
+            .all(|p| p[1].dual <= p[0].dual + 1e-9));
     }
 }
 
@@ -297,14 +327,18 @@ fn a_trajectory_through_a_transition_of_probability_zero_is_refused_naming_the_s
             state,
             action,
             successor,
-        }) => assert_eq!((trajectory, step, state, action, successor), (1, 1, 2, 1, 4)),
+        }) => assert_eq!(
+            (trajectory, step, state, action, successor),
+            (1, 1, 2, 1, 4)
+        ),
         other => panic!("{other:?}"),
     }
     let message = Demonstrations::from_dataset(data.clone(), &phi, &t, 1.0)
         .unwrap_err()
         .to_string();
     assert!(
-        message.contains("trajectory 1, step 1: state 2 under action 1 cannot reach the next state 4"),
+        message
+            .contains("trajectory 1, step 1: state 2 under action 1 cannot reach the next state 4"),
         "{message}"
     );
     // The opt-out builds them.

@@ -112,9 +112,13 @@ enum Command {
         /// How w^D moves: the paper's fixed step, Adam, or L-BFGS (MCE IRL only).
         #[arg(long, value_enum, default_value_t = OptimizerArg::Fixed)]
         optimizer: OptimizerArg,
-        /// Step size of the fixed step and of Adam.
+        /// Step size of the fixed step and of Adam (Adam's in units of the initial
+        /// gradient's max-norm unless --adam-absolute).
         #[arg(long, default_value_t = 0.1)]
         step: f64,
+        /// Adam moves each weight by about --step per iteration, whatever the gradient's scale.
+        #[arg(long)]
+        adam_absolute: bool,
         #[arg(long, default_value_t = 1.0 / 0.9)]
         lambda: f64,
         /// Anneal lambda by this factor per iteration (IRLF).
@@ -383,6 +387,7 @@ fn run(cli: Cli) -> Result<()> {
             iterations,
             optimizer,
             step,
+            adam_absolute,
             lambda,
             lambda_decay,
             lambda_min,
@@ -419,9 +424,17 @@ fn run(cli: Cli) -> Result<()> {
                 } else {
                     Demonstrations::from_dataset(data, phi, model.get(), 1.0)
                 };
-                built.map_err(|e| CliError::Input {
-                    path: path.to_path_buf(),
-                    message: e.to_string(),
+                built.map_err(|e| {
+                    let hint = match e {
+                        irl_maxent::IrlError::Model(mdp_core::MdpError::ImpossibleStep {
+                            ..
+                        }) => " (--unchecked-demos skips this check)",
+                        _ => "",
+                    };
+                    CliError::Input {
+                        path: path.to_path_buf(),
+                        message: format!("{e}{hint}"),
+                    }
                 })
             };
             let d = demos(&success)?;
@@ -441,6 +454,7 @@ fn run(cli: Cli) -> Result<()> {
                 OptimizerArg::Fixed => Optimizer::Fixed,
                 OptimizerArg::Adam => Optimizer::Adam(Adam {
                     step,
+                    relative: !adam_absolute,
                     ..Adam::default()
                 }),
                 OptimizerArg::Lbfgs => Optimizer::Lbfgs(Lbfgs::default()),

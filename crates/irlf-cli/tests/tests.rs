@@ -379,6 +379,7 @@ fn commands_end_to_end() {
     let (code, _, e) = irlf(&[
         "learn",
         mdp_path.to_str().unwrap(),
+        "--unchecked-demos",
         "--success",
         demos.to_str().unwrap(),
         "--failure",
@@ -412,6 +413,7 @@ fn commands_end_to_end() {
         let (code, out_s, e) = irlf(&[
             "learn",
             mdp_path.to_str().unwrap(),
+            "--unchecked-demos",
             "--success",
             demos.to_str().unwrap(),
             "--horizon",
@@ -431,16 +433,29 @@ fn commands_end_to_end() {
                 .unwrap();
         assert!(summary["optimizer"].as_str().unwrap().starts_with(name));
         let history = summary["history"].as_array().unwrap();
+        // In all: the history's calls, and one more when the returned
+        // (best) iterate is not the last and is planned again.
         let calls = summary["planner_calls"].as_u64().unwrap() as usize;
-        assert_eq!(history.last().unwrap()["planner_calls"], calls);
+        let returned = summary["returned_iteration"].as_u64().unwrap() as usize;
+        let replan = usize::from(returned + 1 != history.len());
+        assert_eq!(
+            history.last().unwrap()["planner_calls"].as_u64().unwrap() as usize + replan,
+            calls
+        );
         assert!(calls >= history.len());
         if opt != "lbfgs" {
-            assert_eq!(calls, history.len());
+            assert_eq!(calls, history.len() + replan);
         }
+        assert_eq!(
+            summary["best_iteration"].as_u64().unwrap() as usize,
+            returned,
+            "{opt}"
+        );
     }
     let (code, _, e) = irlf(&[
         "learn",
         mdp_path.to_str().unwrap(),
+        "--unchecked-demos",
         "--success",
         demos.to_str().unwrap(),
         "--failure",
@@ -456,6 +471,24 @@ fn commands_end_to_end() {
     ]);
     assert_eq!(code, 2, "{e}");
     assert!(e.contains("optimizer = lbfgs"), "{e}");
+
+    // These made-up trajectories take steps the model cannot: checked (the
+    // default), they are refused naming the first such step.
+    let (code, _, e) = irlf(&[
+        "learn",
+        mdp_path.to_str().unwrap(),
+        "--success",
+        demos.to_str().unwrap(),
+        "--horizon",
+        "15",
+        "--out",
+        learned.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert!(
+        e.contains("d.jsonl: trajectory ") && e.contains("(probability 0 in the model)"),
+        "{e}"
+    );
 
     // Bad demonstrations and usage: exit code 2 with the reason.
     let bad = d.join("bad.jsonl");
@@ -479,6 +512,7 @@ fn commands_end_to_end() {
         let (code, _, e) = irlf(&[
             "learn",
             mdp_path.to_str().unwrap(),
+            "--unchecked-demos",
             "--success",
             bad.to_str().unwrap(),
             "--horizon",
@@ -492,6 +526,7 @@ fn commands_end_to_end() {
     let (code, _, e) = irlf(&[
         "learn",
         mdp_path.to_str().unwrap(),
+        "--unchecked-demos",
         "--success",
         demos.to_str().unwrap(),
         "--algo",

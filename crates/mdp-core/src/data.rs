@@ -148,7 +148,7 @@ impl Dataset {
             for (step, w) in t.states.windows(2).enumerate() {
                 let (s, s2, a) = (w[0], w[1], t.actions[step]);
                 let p = dynamics.probability(s as usize, a as usize, s2 as usize);
-                if !(p > 0.0) {
+                if p.is_nan() || p <= 0.0 {
                     return Err(MdpError::ImpossibleStep {
                         trajectory: i,
                         step,

@@ -513,7 +513,7 @@ class _Learner:
                  dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
                  adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
                  callback: Optional[Callback] = None, l2: float = 0.0,
-                 return_last: bool = False):
+                 return_last: bool = False, adam_relative: bool = True):
         self.horizon = horizon
         self.learning_rate = learning_rate
         self.max_iter = max_iter
@@ -526,6 +526,7 @@ class _Learner:
         self.callback = callback
         self.l2 = l2
         self.return_last = return_last
+        self.adam_relative = adam_relative
 
     def _fit(self, model: Model, demos: Demonstrations, failures: Optional[Demonstrations],
              lam: Tuple[float, float, float]) -> Any:
@@ -537,7 +538,7 @@ class _Learner:
             int(self.horizon), float(self.learning_rate), int(self.max_iter), float(self.tol),
             float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
             tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
-            float(self.l2), bool(self.return_last),
+            float(self.l2), bool(self.return_last), bool(self.adam_relative),
         )
         self.weights_ = out["weights"]
         self.history_ = out["history"]
@@ -559,7 +560,9 @@ class MaxEntIRL(_Learner):
     ``weights_``; ``history_`` holds one entry per iteration (arrays
     ``feature_mismatch``, ``gradient_norm``, ``dual``, ``planner_calls``,
     ``weights``). ``optimizer``: ``"fixed"`` (the paper's step
-    ``learning_rate``), ``"adam"`` or ``"lbfgs"``. ``callback(info)`` is
+    ``learning_rate``), ``"adam"`` (``adam = (step, beta1, beta2,
+    epsilon)``; the step is in units of the initial gradient's max-norm
+    unless ``adam_relative=False``) or ``"lbfgs"``. ``callback(info)`` is
     called after every iteration; returning ``False`` stops the fit.
     ``l2 > 0`` adds ``(l2/2)|w|^2`` to the dual (a minimiser always exists,
     where ``mu_pi - mu~ = -l2 w``). The fit returns its best iterate by
