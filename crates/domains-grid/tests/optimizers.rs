@@ -119,10 +119,7 @@ fn adam_lbfgs_and_a_long_fixed_step_run_reach_the_same_policy_on_the_gridworld()
     // The rewards they reach differ along the features' null directions
     // (each block of four one-hot features sums to one), the policy does not.
     let (mdp, demos) = setup();
-    let adam = Optimizer::Adam(Adam {
-        step: 0.5,
-        ..Adam::default()
-    });
+    let adam = Optimizer::Adam(Adam::absolute(0.5));
     let lbfgs = Optimizer::Lbfgs(Lbfgs::default());
     for tol in [1e-8, 1e-10] {
         let l = fit(&mdp, &demos, lbfgs, 0.1, 1000, tol);

@@ -23,13 +23,24 @@
 //!   mismatch of 1e-6 in about 80 planner calls, where the paper's step has
 //!   not after 20,000 (`cargo xtask bench --models convergence`).
 //! - [`Optimizer::Adam`]: Adam's step on the same gradient, one planner call
-//!   per iteration; also for IRLF's `w^D`, whose objective moves with `w^F`
-//!   and `lambda` every iteration (L-BFGS is refused there).
+//!   per iteration, its step in units of the first gradient's max-norm by
+//!   default ([`Adam`]); also for IRLF's `w^D`, whose objective moves with
+//!   `w^F` and `lambda` every iteration (L-BFGS is refused there).
 //! - [`Optimizer::Fixed`]: the paper's rule, which every reproduction uses.
 //!
-//! A run stops at the first of: the feature mismatch (max-norm) below
-//! `tolerance`, the dual's relative change at most `dual_tolerance`, the
-//! planner-call budget, the iteration budget ([`StopReason`]).
+//! [`LearnConfig::l2`] adds `(l2/2) ||w||^2` to the dual, which then always
+//! has a minimiser, where `mu_pi|D - mu~D = -l2 w`.
+//!
+//! A run stops at the first of: the gradient (max-norm; the feature
+//! mismatch when `l2 = 0`) below `tolerance`, a fit that cannot succeed
+//! ([`StopReason::Unbounded`]: a point with `g(w) < 0` proves that no policy
+//! of the model produces `mu~D`; [`StopReason::Diverged`]; see [`watch`] for
+//! the tests and [`FitFailure`] for what is reported), the dual's relative
+//! change at most `dual_tolerance`, the planner-call budget, the iteration
+//! budget ([`StopReason`]). The fit returns its best iterate by gradient
+//! ([`Fit::best_iteration`]) unless [`Returned::Last`] is asked for.
+//! [`Demonstrations::from_dataset`] checks every step of the trajectories
+//! against the model.
 //!
 //! Fourth in the stack (`mdp-core` ← `soft-planner` ← `feature-expect` ←
 //! **`irl-maxent`** ← `irlf`). The loop ([`run`]) is shared with IRLF, which
@@ -39,7 +50,7 @@
 //! planning again) are the same for both.
 //!
 //! Main types: [`MaxEntIrl`], [`LearnConfig`], [`Optimizer`],
-//! [`Demonstrations`], [`Fit`], [`Evaluator`].
+//! [`Demonstrations`], [`Fit`], [`FitFailure`], [`Evaluator`].
 //!
 //! ## Example
 //! ```

@@ -164,7 +164,7 @@ def test_input_forms_and_exact_dtype_conversion(mdp):
     model.plan([0.5, -1, 0.25, 1, -0.5], horizon=5)
     states = np.zeros((4, 5), dtype=np.int32)
     actions = np.ones((4, 5), dtype=np.uint8)
-    d = irlf.Demonstrations.from_trajectories(model, states, actions)
+    d = irlf.Demonstrations.from_trajectories(model, states, actions, check=False)
     assert d.feature_expectations.shape == (5,)
 
 
@@ -218,7 +218,13 @@ def test_maxent_irl_recovers_the_experts_expectations(mdp):
     assert np.all(np.diff(lbfgs.history_["dual"]) <= 1e-9)
     fixed = irlf.MaxEntIRL(horizon=8, learning_rate=0.1, max_iter=20).fit(model, demos)
     assert fixed.n_iter_ == 20 and fixed.history_["weights"].shape == (20, 5)
-    np.testing.assert_array_equal(fixed.weights_, fixed.history_["weights"][-1])
+    # The best iterate by gradient is returned, and says which it was.
+    assert fixed.best_iter_ == int(np.argmin(fixed.history_["gradient_max"]))
+    assert fixed.returned_iter_ == fixed.best_iter_ and fixed.failure_ is None
+    np.testing.assert_array_equal(fixed.weights_, fixed.history_["weights"][fixed.best_iter_])
+    last = irlf.MaxEntIRL(horizon=8, learning_rate=0.1, max_iter=20, return_last=True).fit(model, demos)
+    assert last.returned_iter_ == 19
+    np.testing.assert_array_equal(last.weights_, last.history_["weights"][-1])
     # The learned policy reproduces mu~.
     mu = model.feature_expectations(lbfgs.policy_, start)
     np.testing.assert_allclose(mu, demos.feature_expectations, atol=1e-8)
@@ -245,7 +251,7 @@ def test_irlf_fixed_and_annealed_lambda(mdp):
 
 def test_callback_sees_every_iteration_and_can_stop(mdp):
     _, _, model = mdp
-    d = irlf.Demonstrations(np.full(5, 2.0), np.full(40, 1 / 40))
+    d = expert(model, np.array([0.5, 0.0, -0.5, 1.0, 0.0]), np.full(40, 1 / 40), 4)
     seen = []
     fit = irlf.MaxEntIRL(horizon=4, max_iter=10, callback=lambda i: seen.append(i["iteration"])).fit(model, d)
     assert seen == list(range(10)) and fit.n_iter_ == 10
@@ -362,7 +368,8 @@ def test_socialnav_plans_on_its_factored_model_as_numpy_on_the_product(nav):
 def test_socialnav_ground_truth_is_mce_irl_on_d_and_on_f_and_is_cached(nav, tmp_path):
     w_d, w_f, info = nav.ground_truth(tmp_path, with_info=True)
     assert not info["cached"] and info["iterations"] == 3 == nav.ground_truth_iterations
-    learner = irlf.MaxEntIRL(horizon=nav.horizon, learning_rate=nav.learning_rate, max_iter=3)
+    learner = irlf.MaxEntIRL(horizon=nav.horizon, learning_rate=nav.learning_rate, max_iter=3,
+                             return_last=True)
     np.testing.assert_array_equal(w_d, learner.fit(nav.model, nav.demonstrations()).weights_)
     np.testing.assert_array_equal(w_f, learner.fit(nav.model, nav.failures()).weights_)
     assert info["mismatch_d"] > 0 and info["mismatch_f"] > 0
@@ -553,3 +560,59 @@ def test_empty_demonstrations_and_bad_lambda_are_errors(mdp):
             irlf.IRLF(horizon=3, max_iter=2, lam=lam).fit(model, d, d)
     with pytest.raises(irlf.ConfigError, match="learning_rate"):
         irlf.MaxEntIRL(horizon=3, learning_rate=-0.1).fit(model, d)
+
+
+def slippery_ring():
+    """Five states on a ring and a slip state 5 that every action of every
+    ring state reaches with probability 0.1 (one-hot state features)."""
+    P = np.zeros((6 * 2, 6))
+    for s in range(5):
+        P[s * 2 + 0, s] = 0.9
+        P[s * 2 + 1, (s + 1) % 5] = 0.9
+        P[s * 2 + 0, 5] = P[s * 2 + 1, 5] = 0.1
+    P[10, 0] = P[11, 0] = 1.0
+    return irlf.Model(sp.csr_matrix(P), np.eye(6), n_actions=2)
+
+
+def test_demonstrations_out_of_reach_warn_unbounded_and_l2_fixes_them():
+    model = slippery_ring()
+    # Trajectories that never slip: every step is possible, but no policy
+    # avoids state 5.
+    states = [[(s0 + t) % 5 for t in range(5)] for s0 in range(5)] + [[s0] * 5 for s0 in range(5)]
+    actions = [[1] * 5] * 5 + [[0] * 5] * 5
+    d = irlf.Demonstrations.from_trajectories(model, states, actions)
+    for optimizer in ["lbfgs", "fixed"]:
+        learner = irlf.MaxEntIRL(horizon=5, learning_rate=0.1, max_iter=2000, optimizer=optimizer)
+        with pytest.warns(irlf.FitFailureWarning, match=r"feature 5 \(weight to minus infinity"):
+            learner.fit(model, d)
+        assert learner.stop_reason_ == "unbounded", learner.stop_
+        assert learner.stop_.startswith("unbounded dual") and "l2" in learner.failure_
+        assert learner.n_iter_ < 2000
+    # With an L2 penalty the fit converges where mu_pi - mu~ = -l2 w.
+    pen = irlf.MaxEntIRL(horizon=5, max_iter=500, optimizer="lbfgs", tol=1e-10, l2=0.1).fit(model, d)
+    assert pen.stop_reason_ == "converged" and pen.failure_ is None
+    start = d.start
+    mu = model.feature_expectations(model.plan(pen.weights_, horizon=5), start)
+    np.testing.assert_allclose(mu - d.feature_expectations, -0.1 * pen.weights_, atol=1e-8)
+
+
+def test_a_step_of_probability_zero_is_refused_naming_it():
+    model = slippery_ring()
+    with pytest.raises(irlf.ModelError, match="trajectory 1, step 1: state 2 under action 1 cannot reach "
+                                              "the next state 4"):
+        irlf.Demonstrations.from_trajectories(model, [[0, 1, 2, 3, 4], [1, 2, 4, 0, 1]], [[1] * 5] * 2)
+    d = irlf.Demonstrations.from_trajectories(model, [[0, 1, 2, 3, 4], [1, 2, 4, 0, 1]], [[1] * 5] * 2,
+                                              check=False)
+    assert d.feature_expectations.shape == (6,)
+
+
+def test_adam_step_is_relative_to_the_first_gradient_unless_told_otherwise(mdp):
+    _, _, model = mdp
+    start = np.full(40, 1 / 40)
+    d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, 8)
+    rel = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam").fit(model, d)
+    ab = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam", adam_relative=False).fit(model, d)
+    g0 = rel.history_["gradient_max"][0]
+    # Adam's first step moves every weight by the step (times g0 if relative).
+    np.testing.assert_allclose(np.abs(ab.history_["weights"][1]), 0.1, rtol=1e-6)
+    np.testing.assert_allclose(np.abs(rel.history_["weights"][1]), 0.1 * g0, rtol=1e-6)

@@ -37,6 +37,17 @@
 //! eq. (38); L-BFGS is refused ([`IrlError::InvalidConfig`]), since `w^F` and
 //! `lambda` change the objective between its line-search trials.
 //!
+//! `w^D` must move about as fast as eq. (38) follows the policy: while `w^D`
+//! is near zero, a policy that visits the failures' states more than the
+//! failures did makes `w^F` reward them, and the policy visits them more.
+//! A fixed step of 0.01 or an Adam step of 0.1 per weight on features that
+//! count visits over a long horizon let that happen (FrozenLake, where the
+//! learned policy then falls into a hole 97 % of the time); the paper's
+//! step, or Adam's default step relative to the first gradient, do not
+//! (`tests/frozen_lake.rs`). The loop's stop reasons, best iterate and L2
+//! penalty ([`irl_maxent::LearnConfig`]) apply to IRLF as to MCE IRL, the
+//! penalty on `w^D`.
+//!
 //! ## Example
 //! ```
 //! use irl_maxent::{Demonstrations, LearnConfig};
