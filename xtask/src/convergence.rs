@@ -15,7 +15,10 @@
 //!   (`--quick`: 50,000 states).
 //!
 //! Each optimizer runs with its defaults: the fixed step at the paper's 0.08,
-//! Adam at step 0.1 (betas 0.9 / 0.999), L-BFGS with memory 10. Every run
+//! Adam at step 0.1 times the first gradient's max-norm (betas 0.9 /
+//! 0.999), L-BFGS with memory 10; planner calls include the probes of an
+//! unbounded dual (`irl_maxent::watch`) and the replan of the returned
+//! iterate. Every run
 //! has the same planner-call budget (20,000 on the simulated domains, 300
 //! at paper scale; `--quick` 2,000 and 100); a run that spends it has not
 //! converged, and the ratio of L-BFGS's calls to the fixed step's is then an
@@ -182,14 +185,14 @@ fn compare<D: Dynamics + Sync>(
         eprintln!(
             "{name} {}: {} planner calls, {seconds:.1} s, mismatch {:.3e} ({})",
             optimizer.name(),
-            last.planner_calls,
+            fit.planner_calls,
             last.feature_mismatch,
             fit.stop
         );
         out.insert(
             optimizer.name().into(),
             json!({
-                "planner_calls": last.planner_calls,
+                "planner_calls": fit.planner_calls,
                 "iterates": fit.history.len(),
                 "seconds": seconds,
                 "final_mismatch": last.feature_mismatch,

@@ -76,7 +76,8 @@ impl InitialWeights {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Returned {
     /// The iterate of smallest gradient (max-norm of `mu_pi|D - mu~D + l2
-    /// w^D`, the feature mismatch when `l2 = 0`), the earliest on a tie.
+    /// w^D`, the feature mismatch when `l2 = 0`), the earliest on a tie;
+    /// with IRLF, among the iterates of the final `lambda`.
     #[default]
     Best,
     /// The last iterate (the paper's protocol, which reads the policy after a

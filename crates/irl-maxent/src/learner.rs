@@ -197,7 +197,9 @@ pub struct Fit {
     pub history: Vec<IterationRecord>,
     /// Why the run stopped.
     pub stop: StopReason,
-    /// The iterate of smallest gradient max-norm (the earliest on a tie).
+    /// The iterate of smallest gradient max-norm (the earliest on a tie);
+    /// with IRLF, among the iterates planned with the final `lambda` (while
+    /// it anneals, each iterate solves another objective).
     pub best_iteration: usize,
     /// The iterate whose weights and policy are returned: the best, or the
     /// last with [`Returned::Last`].
@@ -581,10 +583,14 @@ where
             )?
         }
     };
+    // IRLF's iterates before lambda reached its final value solve another
+    // objective: the best is chosen among those that share the last one.
+    let final_lambda = history.last().and_then(|r| r.lambda);
     let best_iteration = history
         .iter()
         .enumerate()
-        .fold((0, f64::INFINITY), |(bi, bv), (i, r)| {
+        .filter(|(_, r)| r.lambda == final_lambda)
+        .fold((history.len() - 1, f64::INFINITY), |(bi, bv), (i, r)| {
             if r.gradient_max < bv {
                 (i, r.gradient_max)
             } else {

@@ -1,5 +1,5 @@
 //! Telling a fit that cannot succeed from one that is slow: the proof that
-//! the dual is unbounded below, and the two tests of divergence.
+//! the dual is unbounded below, and the three tests of divergence.
 //!
 //! ## Unbounded: a certificate, never a guess
 //!
@@ -53,12 +53,18 @@
 //! minus infinity. The remedies are `l2 > 0` (the dual then always has a
 //! minimiser) or more demonstrations. With `l2 > 0` nothing is tested.
 //!
-//! ## Diverged: two tests, `K =` [`DIVERGENCE_RUN`] `= 10`
+//! ## Diverged: three tests, `K =` [`DIVERGENCE_RUN`] `= 10`
 //!
 //! - **The gradient grew** (fixed step and Adam, MCE IRL and IRLF): its
 //!   2-norm rose, by more than rounding, at each of the last `K` iterates
 //!   and is now above its norm at iterate 0 (the fit is worse than where it
 //!   started, and getting worse).
+//! - **No progress** (fixed step and Adam, MCE IRL and IRLF): the gradient's
+//!   2-norm averaged over the last [`NO_PROGRESS_WINDOW`] `= 50` iterates,
+//!   all planned with the final `lambda`, is above its norm at iterate 0:
+//!   an iteration that oscillates without growing, on average further from
+//!   the demonstrations than where it started. A fit that converges, however
+//!   slowly, stays below its start once past its first iterates.
 //! - **The dual rose** (fixed step, MCE IRL): it stayed above the lowest
 //!   value seen so far by more than `1e-9 max(|g_min|, 1)` at each of the
 //!   last `K` iterates. A fixed step below `2 / L` (`L` the largest
@@ -68,6 +74,11 @@
 //!   not a descent method, so neither is judged by it.
 //!
 //! The remedy: a smaller step, or L-BFGS (MCE IRL), which finds its step.
+//! With IRLF the usual cause is eq. (38) itself: `w^F = (mu_pi|F - mu~F) /
+//! lambda` follows the policy, so when `lambda` is small against how fast
+//! `mu_pi|F` moves with the reward (its Jacobian, the features' covariance,
+//! grows with their scale and the horizon) the iteration oscillates with
+//! growing amplitude whatever the step; the remedy is a larger `lambda`.
 
 use serde::{Deserialize, Serialize};
 
@@ -78,6 +89,9 @@ pub const WINDOW: usize = 10;
 
 /// Consecutive iterates of growth that make a divergence.
 pub const DIVERGENCE_RUN: usize = 10;
+
+/// Iterates over which the no-progress test averages the gradient.
+pub const NO_PROGRESS_WINDOW: usize = 50;
 
 /// Relative rounding allowance of the certificate `g(w) < 0`.
 pub const CERTIFICATE_TOLERANCE: f64 = 1e-9;
@@ -131,6 +145,9 @@ pub enum DivergenceTest {
     /// The dual stayed above its lowest value at [`DIVERGENCE_RUN`]
     /// consecutive iterates under the fixed step.
     DualRose,
+    /// The gradient's norm, averaged over the last [`NO_PROGRESS_WINDOW`]
+    /// iterates (all with the final `lambda`), is above its initial norm.
+    NoProgress,
 }
 
 /// A divergence and where it was found.
@@ -142,12 +159,17 @@ pub struct Divergence {
     pub test: DivergenceTest,
     /// The gradient's 2-norm at iterate 0.
     pub initial_gradient_norm: f64,
-    /// The gradient's 2-norm at the iterate where it was found.
+    /// The gradient's 2-norm at the iterate where it was found (its mean
+    /// over the window for [`DivergenceTest::NoProgress`]).
     pub gradient_norm: f64,
     /// The lowest dual seen.
     pub lowest_dual: f64,
     /// The dual at the iterate where it was found.
     pub dual: f64,
+    /// Whether the run had failed demonstrations (IRLF), whose closed-form
+    /// `w^F` (eq. 38) is the usual cause.
+    #[serde(default)]
+    pub with_failures: bool,
 }
 
 impl FitFailure {
@@ -165,6 +187,11 @@ impl FitFailure {
             FitFailure::Unbounded(_) => {
                 "add an L2 penalty (l2 > 0), which always has a minimiser, or give more \
                  demonstrations"
+            }
+            FitFailure::Diverged(d) if d.with_failures => {
+                "use a larger lambda (eq. 38 is a stable iteration only while lambda exceeds how \
+                 fast the failures' feature expectations change with the reward, which grows with \
+                 the features' scale and the horizon), or a smaller step"
             }
             FitFailure::Diverged(_) => {
                 "use a smaller step, or L-BFGS, which finds its own step (MCE IRL)"
@@ -208,6 +235,13 @@ impl std::fmt::Display for FitFailure {
                     "diverged at iteration {}: the gradient's norm grew at each of the last {} \
                      iterates to {:.3e}, above its initial {:.3e}",
                     d.iteration, DIVERGENCE_RUN, d.gradient_norm, d.initial_gradient_norm
+                )?,
+                DivergenceTest::NoProgress => write!(
+                    f,
+                    "diverged at iteration {}: over the last {} iterates the gradient's norm \
+                     averaged {:.3e}, above its initial {:.3e}; the fit is not getting closer to \
+                     the demonstrations",
+                    d.iteration, NO_PROGRESS_WINDOW, d.gradient_norm, d.initial_gradient_norm
                 )?,
                 DivergenceTest::DualRose => write!(
                     f,
@@ -258,7 +292,7 @@ pub(crate) struct Tests {
     /// The dual is judged by its value (the certificate from iterates, the
     /// linear-fall trigger, the dual-rose test): MCE IRL.
     pub dual_is_mce: bool,
-    /// The gradient-grew test (first-order optimizers).
+    /// The gradient-grew and no-progress tests (first-order optimizers).
     pub gradient_grew: bool,
     /// The dual-rose test (fixed step, MCE IRL).
     pub dual_rose: bool,
@@ -401,6 +435,7 @@ impl Watch {
             gradient_norm: rec.gradient_norm,
             lowest_dual,
             dual: rec.dual,
+            with_failures: !self.tests.dual_is_mce,
         };
         if self.tests.gradient_grew && k > 0 {
             let prev = history[k - 1].gradient_norm;
@@ -411,6 +446,18 @@ impl Watch {
             }
             if self.grew >= DIVERGENCE_RUN && rec.gradient_norm > history[0].gradient_norm {
                 return Some(found(DivergenceTest::GradientGrew, self.lowest_dual));
+            }
+            if k >= NO_PROGRESS_WINDOW {
+                let window = &history[k + 1 - NO_PROGRESS_WINDOW..];
+                if window.iter().all(|r| r.lambda == rec.lambda) {
+                    let mean = window.iter().map(|r| r.gradient_norm).sum::<f64>()
+                        / NO_PROGRESS_WINDOW as f64;
+                    if mean > history[0].gradient_norm {
+                        let mut d = found(DivergenceTest::NoProgress, self.lowest_dual);
+                        d.gradient_norm = mean;
+                        return Some(d);
+                    }
+                }
             }
         }
         if self.tests.dual_rose {

@@ -280,7 +280,9 @@ fn unnormalised_features_under_a_too_large_fixed_step_stop_diverged() {
     assert!(fit.history.len() <= 100, "{} iterates", fit.history.len());
     match d.test {
         DivergenceTest::DualRose => assert!(d.dual > d.lowest_dual),
-        DivergenceTest::GradientGrew => assert!(d.gradient_norm > d.initial_gradient_norm),
+        DivergenceTest::GradientGrew | DivergenceTest::NoProgress => {
+            assert!(d.gradient_norm > d.initial_gradient_norm)
+        }
     }
     let message = fit.failure.as_ref().unwrap().to_string();
     assert!(message.contains("smaller step"), "{message}");

@@ -472,6 +472,52 @@ fn commands_end_to_end() {
     assert_eq!(code, 2, "{e}");
     assert!(e.contains("optimizer = lbfgs"), "{e}");
 
+    // They are also out of the model's reach: with an L2 penalty the fit
+    // converges where mu_pi - mu~ = -l2 w, read back from the summary.
+    let (code, _, e) = irlf(&[
+        "learn",
+        mdp_path.to_str().unwrap(),
+        "--unchecked-demos",
+        "--success",
+        demos.to_str().unwrap(),
+        "--horizon",
+        "15",
+        "--iterations",
+        "500",
+        "--optimizer",
+        "lbfgs",
+        "--l2",
+        "0.5",
+        "--tolerance",
+        "1e-10",
+        "--out",
+        learned.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(learned.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["stop"], "converged", "{}", summary["stop_detail"]);
+    assert!(summary["failure"].is_null());
+    let floats = |k: &str| -> Vec<f64> {
+        summary[k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (w, mu, mu_t) = (
+        floats("weights"),
+        floats("mu_policy_success"),
+        floats("mu_tilde_success"),
+    );
+    for k in 0..w.len() {
+        let r = mu[k] - mu_t[k] + 0.5 * w[k];
+        assert!(r.abs() < 1e-8, "feature {k}: {r:e}");
+    }
+
     // These made-up trajectories take steps the model cannot: checked (the
     // default), they are refused naming the first such step.
     let (code, _, e) = irlf(&[

@@ -272,11 +272,13 @@ def big_model():
 
 def test_ctrl_c_interrupts_a_long_fit_between_iterations():
     model = big_model()
-    d = irlf.Demonstrations(np.full(8, 3.0), np.full(20000, 1 / 20000))
+    # An expert's expectations (feasible, so the fit runs until stopped) and
+    # a step small enough not to diverge.
+    d = expert(model, np.linspace(-0.5, 0.5, 8), np.full(20000, 1 / 20000), 30)
     threading.Timer(0.5, _thread.interrupt_main).start()
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
-        irlf.MaxEntIRL(horizon=30, max_iter=100_000).fit(model, d)
+        irlf.MaxEntIRL(horizon=30, learning_rate=1e-3, max_iter=100_000).fit(model, d)
     assert time.perf_counter() - t0 < 30
 
 
@@ -477,6 +479,7 @@ def test_the_example_of_docs_python_md_runs(tmp_path, monkeypatch):
     exec(compile(rest[0], str(doc), "exec"), scope)
     assert scope["reward"].shape == (6, 6)
     assert scope["fit"].weights_failure_.shape == (12,)
+    assert scope["fit"].stop_reason_ == "converged" and scope["fit"].failure_ is None
     # The social-navigation example as written, on a 3 x 3 grid with a
     # 3-iteration ground truth (the quick preset's takes 19 s; docs/python.md
     # gives the timings).
@@ -515,10 +518,11 @@ def test_short_fits_agree_with_numpy(mdp):
     start = np.full(S, 1 / S)
     d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, h)
     f = expert(model, np.array([-1.0, 1.0, 0.0, 0.5, 0.5]), start, h)
-    mce = irlf.MaxEntIRL(horizon=h, learning_rate=0.08, max_iter=12).fit(model, d)
+    # The reference returns the last iterate.
+    mce = irlf.MaxEntIRL(horizon=h, learning_rate=0.08, max_iter=12, return_last=True).fit(model, d)
     w, _ = numpy_fit(P, F, S, A, h, d.feature_expectations, start, 12, 0.08)
     np.testing.assert_allclose(mce.weights_, w, rtol=0, atol=1e-9)
-    fit = irlf.IRLF(horizon=h, learning_rate=0.08, max_iter=12,
+    fit = irlf.IRLF(horizon=h, learning_rate=0.08, max_iter=12, return_last=True,
                     lam=irlf.Annealed(5.0, 0.9, 1 / 0.7)).fit(model, d, f)
     w, wf = numpy_fit(P, F, S, A, h, d.feature_expectations, start, 12, 0.08,
                       mu_f=f.feature_expectations, lam=(5.0, 0.9, 1 / 0.7))

@@ -523,3 +523,155 @@ fn lambda_reads_as_written_and_the_dual_term_is_finite_at_infinity() {
         0.0
     );
 }
+
+#[test]
+fn the_returned_iterate_is_the_best_among_those_of_the_final_lambda() {
+    let s = setup(5);
+    let (t, phi) = (s.mdp.transition(), s.mdp.features());
+    let mut c = config(
+        s.h,
+        Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.8,
+            min: 1.0,
+        },
+    );
+    c.learn.max_iterations = 30;
+    let fit = Irlf::new(c)
+        .fit(t, phi, &s.d, Some(Failures::new(phi, &s.f)))
+        .unwrap();
+    let last_lambda = fit.history.last().unwrap().lambda;
+    assert_eq!(last_lambda, Some(1.0));
+    let candidates: Vec<usize> = (0..fit.history.len())
+        .filter(|&i| fit.history[i].lambda == last_lambda)
+        .collect();
+    assert!(candidates.len() < fit.history.len());
+    let best = *candidates
+        .iter()
+        .min_by(|&&a, &&b| {
+            fit.history[a]
+                .gradient_max
+                .total_cmp(&fit.history[b].gradient_max)
+        })
+        .unwrap();
+    assert_eq!((fit.best_iteration, fit.returned_iteration), (best, best));
+    let rec = &fit.history[best];
+    assert_eq!(fit.weights, rec.weights);
+    assert_eq!(fit.weights_failure.as_ref(), rec.weights_failure.as_ref());
+    // Its policy is the plan of w^D . phi + w^F . phi.
+    let w: Vec<f64> = rec
+        .weights
+        .iter()
+        .zip(rec.weights_failure.as_ref().unwrap())
+        .map(|(a, b)| a + b)
+        .collect();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(s.h), Par::Rayon)
+        .plan(t, &phi.reward(&w))
+        .unwrap();
+    let d = fit
+        .policy
+        .probs()
+        .iter()
+        .zip(pi.probs())
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(d < 1e-12, "{d:e}");
+}
+
+/// A 6 x 6 slippery grid (0.8 as intended, 0.2 stay) with one-hot x and y
+/// features; D goes to x = 5 and F to y = 5 (docs/python.md's example).
+fn grid_example() -> (
+    mdp_core::Transition,
+    Features,
+    Demonstrations,
+    Demonstrations,
+) {
+    let (n, a_n) = (6usize, 4usize);
+    let moves: [(i64, i64); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
+    let mut b = mdp_core::TransitionBuilder::new(n * n, a_n);
+    for s in 0..n * n {
+        let (x, y) = ((s / n) as i64, (s % n) as i64);
+        for (a, (dx, dy)) in moves.iter().enumerate() {
+            let clamp = |v: i64| v.clamp(0, n as i64 - 1);
+            let t = (clamp(x + dx) * n as i64 + clamp(y + dy)) as usize;
+            if t == s {
+                b.add(s, a, s, 1.0).unwrap();
+            } else {
+                b.add(s, a, t, 0.8).unwrap();
+                b.add(s, a, s, 0.2).unwrap();
+            }
+        }
+    }
+    let t = b.build().unwrap();
+    let mut v = vec![0.0; n * n * 2 * n];
+    for s in 0..n * n {
+        v[s * 2 * n + s / n] = 1.0;
+        v[s * 2 * n + n + s % n] = 1.0;
+    }
+    let phi = Features::dense(Support::State, n * n, 2 * n, v).unwrap();
+    let start = StartDistribution::uniform(n * n);
+    let ramp: Vec<f64> = (0..n).map(|i| -1.0 + 0.4 * i as f64).collect();
+    let good: Vec<f64> = ramp.iter().copied().chain(vec![0.0; n]).collect();
+    let bad: Vec<f64> = vec![0.0; n]
+        .into_iter()
+        .chain(ramp.iter().copied())
+        .collect();
+    let ex = |w: &[f64]| {
+        let pi = SoftPlanner::new(PlanSpec::time_indexed(12), Par::Seq)
+            .plan(&t, &phi.reward(w))
+            .unwrap();
+        let occ = ForwardPass::new(Par::Seq)
+            .occupancy(&t, &pi, &[&start], 1.0)
+            .unwrap();
+        feature_expectations(&occ, &phi, Par::Seq)
+            .unwrap()
+            .remove(0)
+    };
+    let d = Demonstrations::from_expectations(ex(&good), start.clone(), &phi).unwrap();
+    let f = Demonstrations::from_expectations(ex(&bad), start, &phi).unwrap();
+    (t, phi, d, f)
+}
+
+#[test]
+fn a_lambda_too_small_for_the_features_scale_stops_diverged_and_a_larger_one_converges() {
+    // The counts over 12 steps change by several units per unit of reward,
+    // so eq. (38) at lambda = 1/0.7 overshoots at every iteration.
+    let (t, phi, d, f) = grid_example();
+    let learn = LearnConfig {
+        learning_rate: 0.1,
+        max_iterations: 600,
+        tolerance: 1e-3,
+        par: Par::Seq,
+        ..LearnConfig::new(12)
+    };
+    let small = Irlf::new(IrlfConfig {
+        learn: learn.clone(),
+        lambda: Lambda::Annealed {
+            initial: 5.0,
+            decay: 0.96,
+            min: 1.0 / 0.7,
+        },
+    })
+    .fit(&t, &phi, &d, Some(Failures::new(&phi, &f)))
+    .unwrap();
+    let Some(irl_maxent::FitFailure::Diverged(div)) = &small.failure else {
+        panic!("{:?} ({})", small.failure, small.stop);
+    };
+    assert!(div.with_failures);
+    assert!(small
+        .failure
+        .as_ref()
+        .unwrap()
+        .to_string()
+        .contains("larger lambda"));
+    let large = Irlf::new(IrlfConfig {
+        learn,
+        lambda: Lambda::Fixed(10.0),
+    })
+    .fit(&t, &phi, &d, Some(Failures::new(&phi, &f)))
+    .unwrap();
+    assert!(
+        matches!(large.stop, irl_maxent::StopReason::Converged { .. }),
+        "{}",
+        large.stop
+    );
+}
