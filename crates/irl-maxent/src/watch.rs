@@ -59,12 +59,14 @@
 //!   2-norm rose, by more than rounding, at each of the last `K` iterates
 //!   and is now above its norm at iterate 0 (the fit is worse than where it
 //!   started, and getting worse).
-//! - **No progress** (fixed step and Adam, MCE IRL and IRLF): the gradient's
-//!   2-norm averaged over the last [`NO_PROGRESS_WINDOW`] `= 50` iterates,
-//!   all planned with the final `lambda`, is above its norm at iterate 0:
-//!   an iteration that oscillates without growing, on average further from
-//!   the demonstrations than where it started. A fit that converges, however
-//!   slowly, stays below its start once past its first iterates.
+//! - **No progress** (fixed step and Adam, MCE IRL and IRLF): over the last
+//!   [`NO_PROGRESS_WINDOW`] `= 50` iterates, all planned with the final
+//!   `lambda`, the gradient's 2-norm averaged above its norm at iterate 0,
+//!   and its mean over the newer 25 is not below its mean over the older 25:
+//!   an iteration that oscillates without growing, further from the
+//!   demonstrations than where it started and not getting closer. IRLF's
+//!   `w^F` can hold the successes' mismatch above its start for a while on
+//!   the way to its fixed point, where it is zero; it is then falling.
 //! - **The dual rose** (fixed step, MCE IRL): it stayed above the lowest
 //!   value seen so far by more than `1e-9 max(|g_min|, 1)` at each of the
 //!   last `K` iterates. A fixed step below `2 / L` (`L` the largest
@@ -146,7 +148,8 @@ pub enum DivergenceTest {
     /// consecutive iterates under the fixed step.
     DualRose,
     /// The gradient's norm, averaged over the last [`NO_PROGRESS_WINDOW`]
-    /// iterates (all with the final `lambda`), is above its initial norm.
+    /// iterates (all with the final `lambda`), is above its initial norm
+    /// and not falling (the newer half's mean at least the older half's).
     NoProgress,
 }
 
@@ -239,8 +242,8 @@ impl std::fmt::Display for FitFailure {
                 DivergenceTest::NoProgress => write!(
                     f,
                     "diverged at iteration {}: over the last {} iterates the gradient's norm \
-                     averaged {:.3e}, above its initial {:.3e}; the fit is not getting closer to \
-                     the demonstrations",
+                     averaged {:.3e}, above its initial {:.3e}, and did not fall; the fit is not \
+                     getting closer to the demonstrations",
                     d.iteration, NO_PROGRESS_WINDOW, d.gradient_norm, d.initial_gradient_norm
                 )?,
                 DivergenceTest::DualRose => write!(
@@ -450,11 +453,15 @@ impl Watch {
             if k >= NO_PROGRESS_WINDOW {
                 let window = &history[k + 1 - NO_PROGRESS_WINDOW..];
                 if window.iter().all(|r| r.lambda == rec.lambda) {
-                    let mean = window.iter().map(|r| r.gradient_norm).sum::<f64>()
-                        / NO_PROGRESS_WINDOW as f64;
-                    if mean > history[0].gradient_norm {
+                    let half = NO_PROGRESS_WINDOW / 2;
+                    let mean = |w: &[IterationRecord]| {
+                        w.iter().map(|r| r.gradient_norm).sum::<f64>() / w.len() as f64
+                    };
+                    let (older, newer) = (mean(&window[..half]), mean(&window[half..]));
+                    let all = mean(window);
+                    if all > history[0].gradient_norm && newer >= older {
                         let mut d = found(DivergenceTest::NoProgress, self.lowest_dual);
-                        d.gradient_norm = mean;
+                        d.gradient_norm = all;
                         return Some(d);
                     }
                 }

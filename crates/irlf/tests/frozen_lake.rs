@@ -232,3 +232,63 @@ fn a_slow_w_d_lets_eq_38_reward_the_holes_under_adam_and_the_fixed_step_alike() 
     .unwrap();
     assert!(outcome(&t, &fit.policy).0 > 0.2);
 }
+
+/// The step sweep behind README's "Choosing an optimizer": IRLF and MCE IRL
+/// at each step, 100 iterations read at the last (as the paper's protocol
+/// does), at the defaults (the best iterate, stopping on a failure), and at
+/// the defaults with an L2 penalty of 0.01.
+/// Writes `target/bench/frozen_lake_steps.md`; `cargo test -p irlf --test
+/// frozen_lake -- --ignored`.
+#[test]
+#[ignore = "a measurement: writes target/bench/frozen_lake_steps.md"]
+fn step_sweep() {
+    use std::fmt::Write;
+    let (t, phi) = lake();
+    let mut table = String::from(
+        "| optimizer | read | lambda | MCE IRL goal | IRLF goal | IRLF hole | mean w^F on holes | IRLF stop |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut configs: Vec<Optimizer> = [0.01, 0.03, 0.08, 0.3].map(|_| Optimizer::Fixed).to_vec();
+    let steps = [0.01, 0.03, 0.08, 0.3];
+    configs.extend([0.1, 0.3, 1.0, 3.0].map(|s| Optimizer::Adam(Adam::absolute(s))));
+    configs.extend([0.03, 0.1, 0.3].map(|s| Optimizer::Adam(Adam::relative(s))));
+    let (d, f) = demonstrations(&t, &phi, 1);
+    for (i, optimizer) in configs.into_iter().enumerate() {
+        let lr = if i < 4 { steps[i] } else { 0.1 };
+        for mode in ["last of 100", "best, stop on failure", "best, l2 0.01"] {
+            let mut c = learn(optimizer, lr);
+            if mode == "last of 100" {
+                c.returned = Returned::Last;
+                c.on_failure = OnFailure::Continue;
+            }
+            if mode == "best, l2 0.01" {
+                c.l2 = 0.01;
+            }
+            let irl = MaxEntIrl::new(c.clone()).fit(&t, &phi, &d).unwrap();
+            for lambda in lambdas() {
+                let fit = Irlf::new(IrlfConfig {
+                    learn: c.clone(),
+                    lambda,
+                })
+                .fit(&t, &phi, &d, Some(Failures::new(&phi, &f)))
+                .unwrap();
+                let (goal, hole) = outcome(&t, &fit.policy);
+                let name = match optimizer {
+                    Optimizer::Fixed => format!("fixed {lr}"),
+                    o => o.to_string(),
+                };
+                writeln!(
+                    table,
+                    "| {name} | {mode} | {lambda} | {:.3} | {goal:.3} | {hole:.3} | {:.2} | {} (returned {}) |",
+                    outcome(&t, &irl.policy).0,
+                    mean_over_holes(fit.weights_failure.as_ref().unwrap()),
+                    fit.stop.name(),
+                    fit.returned_iteration
+                )
+                .unwrap();
+            }
+        }
+    }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("frozen_lake_steps.md"), table).unwrap();
+}
