@@ -15,8 +15,8 @@
 //!   (`--quick`: 50,000 states).
 //!
 //! Each optimizer runs with its defaults: the fixed step at the paper's 0.08,
-//! Adam at step 0.1 times the first gradient's max-norm (betas 0.9 /
-//! 0.999), L-BFGS with memory 10; planner calls include the probes of an
+//! Adam at step 0.1 (absolute, as `AdamScale::Auto` gives MCE IRL; betas 0.9
+//! / 0.999), L-BFGS with memory 10; planner calls include the probes of an
 //! unbounded dual (`irl_maxent::watch`) and the replan of the returned
 //! iterate. Every run
 //! has the same planner-call budget (20,000 on the simulated domains, 300

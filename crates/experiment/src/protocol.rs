@@ -151,6 +151,26 @@ pub struct LearnerResult {
     /// domain measures them, see [`Hooks::behaviour`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub behaviour: Vec<Behaviour>,
+    /// Each run's stop reason ([`irl_maxent::StopReason::name`]): the
+    /// protocol's iterations spent (`max_iterations`), or, when the fit was
+    /// shown unable to succeed on the way, `unbounded` or `diverged` (the
+    /// run still goes on to the protocol's last iteration).
+    pub stops: Vec<String>,
+}
+
+impl LearnerResult {
+    /// How many runs stopped for each reason other than the iteration
+    /// budget, as `(reason, runs)`.
+    pub fn failed_stops(&self) -> Vec<(String, usize)> {
+        let mut counts = std::collections::BTreeMap::<&str, usize>::new();
+        for s in self.stops.iter().filter(|s| s.as_str() != "max_iterations") {
+            *counts.entry(s.as_str()).or_default() += 1;
+        }
+        counts
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect()
+    }
 }
 
 /// Behavioural statistics of a policy, by name (for example
@@ -444,6 +464,7 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
             Vec<f64>,
             Option<Vec<f64>>,
             Option<Behaviour>,
+            &'static str,
         )>,
     );
     let runs: Vec<Result<RunOut>> = (0..protocol.runs)
@@ -553,7 +574,13 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                 if let Some(e) = eval_err {
                     return Err(e);
                 }
-                out.push((curve, fit.weights, fit.weights_failure, behaviour));
+                out.push((
+                    curve,
+                    fit.weights,
+                    fit.weights_failure,
+                    behaviour,
+                    fit.stop.name(),
+                ));
             }
             on_run();
             Ok((
@@ -612,6 +639,7 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                 final_weights: runs.iter().map(|(_, o)| o[li].1.clone()).collect(),
                 final_weights_failure: runs.iter().filter_map(|(_, o)| o[li].2.clone()).collect(),
                 behaviour: runs.iter().filter_map(|(_, o)| o[li].3.clone()).collect(),
+                stops: runs.iter().map(|(_, o)| o[li].4.to_string()).collect(),
                 curves,
             },
         );

@@ -98,6 +98,21 @@ pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>
             ));
         }
     }
+    let mut failed = Vec::new();
+    for (name, r) in results {
+        for l in LEARNERS {
+            let x = &r.learners[l];
+            for (reason, n) in x.failed_stops() {
+                failed.push(format!("{name} {l}: {n} of {} {reason}", x.stops.len()));
+            }
+        }
+    }
+    if !failed.is_empty() {
+        t.push_str(&format!(
+            "\nFits that cannot succeed (found on the way; each run still went on to the protocol's last iteration): {}. `unbounded`: no policy of the model produces the demonstrations' feature expectations (sampled demonstrations usually), so the learned weights grow without end; `diverged`: the step is too large for the features' scale (README, \"When a fit cannot succeed\").\n",
+            failed.join("; ")
+        ));
+    }
     t
 }
 

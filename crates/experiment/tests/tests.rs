@@ -284,3 +284,24 @@ fn sharper_experts_and_invalid_temperatures() {
         assert!(e.to_string().contains("expert_beta"), "{e}");
     }
 }
+
+#[test]
+fn every_run_names_its_stop_and_the_report_lists_the_failed_ones() {
+    let mdp = model();
+    let mut r = run_scenario(Model::of(&mdp), &scenario(), &protocol(2, 4), &|| {}).unwrap();
+    // Exact expectations: every fit runs the protocol's iterations.
+    for l in LEARNERS {
+        assert_eq!(r.learners[l].stops, vec!["max_iterations"; 2], "{l}");
+        assert!(r.learners[l].failed_stops().is_empty());
+    }
+    let results = [("factory".to_string(), r.clone())].into_iter().collect();
+    assert!(!experiment::finals_table(&results).contains("cannot succeed"));
+    r.learners.get_mut("irl").unwrap().stops[1] = "unbounded".into();
+    assert_eq!(
+        r.learners["irl"].failed_stops(),
+        vec![("unbounded".to_string(), 1)]
+    );
+    let results = [("factory".to_string(), r)].into_iter().collect();
+    let table = experiment::finals_table(&results);
+    assert!(table.contains("factory irl: 1 of 2 unbounded"), "{table}");
+}

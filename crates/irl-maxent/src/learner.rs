@@ -636,7 +636,7 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     history: &mut Vec<IterationRecord>,
 ) -> Result<StopReason> {
     let mut adam = match config.optimizer {
-        Optimizer::Adam(p) => Some(AdamState::new(p, w.len())),
+        Optimizer::Adam(p) => Some(AdamState::new(p, w.len(), p.is_relative(aux.is_some()))),
         _ => None,
     };
     for it in 0.. {

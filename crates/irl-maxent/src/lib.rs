@@ -23,9 +23,10 @@
 //!   mismatch of 1e-6 in about 80 planner calls, where the paper's step has
 //!   not after 20,000 (`cargo xtask bench --models convergence`).
 //! - [`Optimizer::Adam`]: Adam's step on the same gradient, one planner call
-//!   per iteration, its step in units of the first gradient's max-norm by
-//!   default ([`Adam`]); also for IRLF's `w^D`, whose objective moves with
-//!   `w^F` and `lambda` every iteration (L-BFGS is refused there).
+//!   per iteration, its step absolute for MCE IRL and in units of the first
+//!   gradient's max-norm for IRLF by default ([`Adam`], [`AdamScale`]); also
+//!   for IRLF's `w^D`, whose objective moves with `w^F` and `lambda` every
+//!   iteration (L-BFGS is refused there).
 //! - [`Optimizer::Fixed`]: the paper's rule, which every reproduction uses.
 //!
 //! [`LearnConfig::l2`] adds `(l2/2) ||w||^2` to the dual, which then always
@@ -100,7 +101,7 @@ pub use evaluator::Evaluator;
 pub use learner::{
     run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
 };
-pub use optim::{Adam, Lbfgs, Optimizer};
+pub use optim::{Adam, AdamScale, Lbfgs, Optimizer};
 pub use watch::{Divergence, DivergenceTest, FitFailure, Unbounded, UnboundedFeature};
 
 use mdp_core::{Dynamics, Features, StartDistribution};

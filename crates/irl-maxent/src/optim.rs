@@ -91,10 +91,10 @@ impl std::fmt::Display for Optimizer {
                 f,
                 "Adam (step {}{}, betas {} / {}, epsilon {:e})",
                 a.step,
-                if a.relative {
-                    " x the initial gradient's max-norm"
-                } else {
-                    ""
+                match a.scale {
+                    AdamScale::Auto => ", x the initial gradient's max-norm with failures",
+                    AdamScale::Absolute => "",
+                    AdamScale::Relative => " x the initial gradient's max-norm",
                 },
                 a.beta1,
                 a.beta2,
@@ -109,18 +109,29 @@ impl std::fmt::Display for Optimizer {
     }
 }
 
+/// What Adam's step is measured in ([`Adam::scale`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AdamScale {
+    /// Relative with failed demonstrations (IRLF), absolute without (MCE
+    /// IRL): the choice measured best for each.
+    #[default]
+    Auto,
+    /// Each weight moves by about `step` per iteration, as in most Adam
+    /// implementations.
+    Absolute,
+    /// Each weight moves by about `step * ||g_0||_inf` per iteration: Adam's
+    /// first move of the steepest weight equals the fixed step `step` there.
+    Relative,
+}
+
 /// Adam's parameters.
 ///
-/// Adam moves every weight by about `step` per iteration whatever the
-/// gradient's size, so the step that suits a model depends on how large its
-/// weights must grow, which grows as its features' scale falls. By default
-/// (`relative`) the step is therefore measured in units of the initial
-/// gradient: the weights move by `step * ||g_0||_inf`, so Adam's first move
-/// of the steepest weight equals the fixed step's `step * g_0` there, on
-/// features of any scale. With `relative = false` they move by `step`, as in
-/// most Adam implementations.
+/// Adam moves every weight by about the same amount per iteration whatever
+/// the gradient's size, so the step that suits a model depends on how large
+/// its weights must grow. [`AdamScale`] says whether `step` is that amount
+/// (absolute) or a multiple of the first gradient's max-norm (relative).
 ///
-/// Why it matters for IRLF: `w^F` is eq. (38)'s closed form at every
+/// IRLF needs the relative step: `w^F` is eq. (38)'s closed form at every
 /// iteration, as large as the failures' feature mismatch, while `w^D` moves
 /// by Adam's step. On features that count visits over a long horizon
 /// (FrozenLake with one-hot states, `h = 60`, `||g_0||_inf = 18`), an
@@ -129,10 +140,16 @@ impl std::fmt::Display for Optimizer {
 /// visits the holes more than the failures did makes eq. 38 reward the holes,
 /// which makes it visit them more): success 0.002, 97 % in a hole. The fixed
 /// step fails the same way at `alpha = 0.01` and works at 0.03-0.3; Adam
-/// works from an absolute step of 0.3, and at its relative default.
+/// works from an absolute step of 0.3, and at a relative step of 0.03-0.3.
+/// MCE IRL alone has no `w^F` to keep pace with, and there the absolute
+/// step of 0.1 was measured faster at paper scale (107 planner calls to a
+/// mismatch of 1e-4 at 837,808 states, where the relative step had not got
+/// there in 300), though slower on the gridworld (2,855 against 826). So by
+/// default ([`AdamScale::Auto`]) the step is relative for IRLF and absolute
+/// for MCE IRL.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adam {
-    /// Step size (times `||g_0||_inf` when `relative`).
+    /// Step size (times `||g_0||_inf` when relative).
     pub step: f64,
     /// Decay of the first moment.
     pub beta1: f64,
@@ -140,13 +157,13 @@ pub struct Adam {
     pub beta2: f64,
     /// Added to the square root of the second moment.
     pub epsilon: f64,
-    /// Whether `step` is in units of the initial gradient's max-norm.
+    /// What `step` is measured in.
     #[serde(default)]
-    pub relative: bool,
+    pub scale: AdamScale,
 }
 
 impl Default for Adam {
-    /// Step 0.1 relative to the initial gradient's max-norm, betas 0.9 /
+    /// Step 0.1 (relative for IRLF, absolute for MCE IRL), betas 0.9 /
     /// 0.999, epsilon 1e-8.
     fn default() -> Self {
         Adam {
@@ -154,7 +171,7 @@ impl Default for Adam {
             beta1: 0.9,
             beta2: 0.999,
             epsilon: 1e-8,
-            relative: true,
+            scale: AdamScale::Auto,
         }
     }
 }
@@ -165,7 +182,7 @@ impl Adam {
     pub fn absolute(step: f64) -> Self {
         Adam {
             step,
-            relative: false,
+            scale: AdamScale::Absolute,
             ..Adam::default()
         }
     }
@@ -174,7 +191,18 @@ impl Adam {
     pub fn relative(step: f64) -> Self {
         Adam {
             step,
+            scale: AdamScale::Relative,
             ..Adam::default()
+        }
+    }
+
+    /// Whether the step is relative, for a run with (`true`) or without
+    /// failed demonstrations.
+    pub fn is_relative(&self, with_failures: bool) -> bool {
+        match self.scale {
+            AdamScale::Auto => with_failures,
+            AdamScale::Absolute => false,
+            AdamScale::Relative => true,
         }
     }
 }
@@ -211,16 +239,19 @@ pub(crate) struct AdamState {
     t: i32,
     /// The step in weight units, fixed at the first step.
     step: f64,
+    relative: bool,
 }
 
 impl AdamState {
-    pub(crate) fn new(params: Adam, k: usize) -> Self {
+    /// Adam's state for `k` weights, its step relative or not.
+    pub(crate) fn new(params: Adam, k: usize, relative: bool) -> Self {
         AdamState {
             params,
             m: vec![0.0; k],
             v: vec![0.0; k],
             t: 0,
             step: params.step,
+            relative,
         }
     }
 
@@ -231,10 +262,9 @@ impl AdamState {
             beta1,
             beta2,
             epsilon,
-            relative,
             ..
         } = self.params;
-        if self.t == 0 && relative {
+        if self.t == 0 && self.relative {
             let scale = g.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             if scale > 0.0 && scale.is_finite() {
                 self.step = self.params.step * scale;
@@ -466,12 +496,20 @@ mod tests {
     }
 
     #[test]
+    fn adam_auto_is_relative_exactly_with_failures() {
+        let a = Adam::default();
+        assert!(a.is_relative(true) && !a.is_relative(false));
+        assert!(!Adam::absolute(0.1).is_relative(true));
+        assert!(Adam::relative(0.1).is_relative(false));
+    }
+
+    #[test]
     fn adam_first_step_moves_each_weight_by_the_step() {
         // Bias correction makes the first step exactly step * sign(g)
         // (up to epsilon); relative, step * ||g_0||_inf * sign(g), and the
         // scale stays that of the first gradient.
         for (params, unit) in [(Adam::absolute(0.1), 0.1), (Adam::relative(0.1), 0.2)] {
-            let mut st = AdamState::new(params, 3);
+            let mut st = AdamState::new(params, 3, params.is_relative(false));
             let mut w = vec![0.0, 1.0, -1.0];
             st.step(&mut w, &[2.0, -0.5, 1e-3]);
             let want = [-unit, 1.0 + unit, -1.0 - unit];
@@ -487,7 +525,7 @@ mod tests {
             }
         }
         // A zero first gradient leaves the step as given.
-        let mut st = AdamState::new(Adam::relative(0.1), 2);
+        let mut st = AdamState::new(Adam::relative(0.1), 2, true);
         let mut w = vec![0.0, 0.0];
         st.step(&mut w, &[0.0, 0.0]);
         st.step(&mut w, &[1.0, -1.0]);

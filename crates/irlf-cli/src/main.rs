@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use feature_expect::{feature_expectations, value, ForwardPass};
 use irl_maxent::{
-    Adam, Demonstrations, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl, Optimizer,
-    Returned,
+    Adam, AdamScale, Demonstrations, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl,
+    Optimizer, Returned,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
@@ -46,6 +46,14 @@ struct Cli {
 enum Algo {
     Maxent,
     Irlf,
+}
+
+/// What Adam's step is measured in (`--adam-scale`).
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum AdamScaleArg {
+    Auto,
+    Absolute,
+    Relative,
 }
 
 /// How `w^D` moves (`--optimizer`).
@@ -112,13 +120,14 @@ enum Command {
         /// How w^D moves: the paper's fixed step, Adam, or L-BFGS (MCE IRL only).
         #[arg(long, value_enum, default_value_t = OptimizerArg::Fixed)]
         optimizer: OptimizerArg,
-        /// Step size of the fixed step and of Adam (Adam's in units of the initial
-        /// gradient's max-norm unless --adam-absolute).
+        /// Step size of the fixed step and of Adam.
         #[arg(long, default_value_t = 0.1)]
         step: f64,
-        /// Adam moves each weight by about --step per iteration, whatever the gradient's scale.
-        #[arg(long)]
-        adam_absolute: bool,
+        /// What Adam's --step is measured in: absolute (each weight moves by about --step per
+        /// iteration), relative (times the first gradient's max-norm), or auto (relative for
+        /// IRLF, absolute for MCE IRL).
+        #[arg(long, value_enum, default_value_t = AdamScaleArg::Auto)]
+        adam_scale: AdamScaleArg,
         #[arg(long, default_value_t = 1.0 / 0.9)]
         lambda: f64,
         /// Anneal lambda by this factor per iteration (IRLF).
@@ -387,7 +396,7 @@ fn run(cli: Cli) -> Result<()> {
             iterations,
             optimizer,
             step,
-            adam_absolute,
+            adam_scale,
             lambda,
             lambda_decay,
             lambda_min,
@@ -454,7 +463,11 @@ fn run(cli: Cli) -> Result<()> {
                 OptimizerArg::Fixed => Optimizer::Fixed,
                 OptimizerArg::Adam => Optimizer::Adam(Adam {
                     step,
-                    relative: !adam_absolute,
+                    scale: match adam_scale {
+                        AdamScaleArg::Auto => AdamScale::Auto,
+                        AdamScaleArg::Absolute => AdamScale::Absolute,
+                        AdamScaleArg::Relative => AdamScale::Relative,
+                    },
                     ..Adam::default()
                 }),
                 OptimizerArg::Lbfgs => Optimizer::Lbfgs(Lbfgs::default()),

@@ -786,12 +786,13 @@ impl Observer for PyObserver {
 /// or `"lbfgs"`; `lam` is `(initial, decay, min)` (decay 1: fixed
 /// `lambda = initial`); `l2` the L2 penalty on `w^D`; `return_last` returns
 /// the last iterate rather than the best; `adam_relative` measures Adam's
-/// step in units of the initial gradient's max-norm. Returns a dict: `weights`,
+/// step in units of the initial gradient's max-norm (`None`: for IRLF
+/// only). Returns a dict: `weights`,
 /// `weights_failure`, `history` (a dict of arrays), `stop` (a sentence),
 /// `stop_reason` (a short name), `failure` (a sentence, or `None`),
 /// `best_iteration`, `returned_iteration`, `planner_calls`, `policy`.
 #[pyfunction]
-#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false, adam_relative = true))]
+#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false, adam_relative = None))]
 #[allow(clippy::too_many_arguments)]
 fn fit<'py>(
     py: Python<'py>,
@@ -811,7 +812,7 @@ fn fit<'py>(
     callback: Option<Py<PyAny>>,
     l2: f64,
     return_last: bool,
-    adam_relative: bool,
+    adam_relative: Option<bool>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let optimizer = match optimizer {
         "fixed" => Optimizer::Fixed,
@@ -820,7 +821,11 @@ fn fit<'py>(
             beta1: adam.1,
             beta2: adam.2,
             epsilon: adam.3,
-            relative: adam_relative,
+            scale: match adam_relative {
+                None => irl_maxent::AdamScale::Auto,
+                Some(true) => irl_maxent::AdamScale::Relative,
+                Some(false) => irl_maxent::AdamScale::Absolute,
+            },
         }),
         "lbfgs" => Optimizer::Lbfgs(Lbfgs::default()),
         other => {

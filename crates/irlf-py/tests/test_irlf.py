@@ -610,13 +610,18 @@ def test_a_step_of_probability_zero_is_refused_naming_it():
     assert d.feature_expectations.shape == (6,)
 
 
-def test_adam_step_is_relative_to_the_first_gradient_unless_told_otherwise(mdp):
+def test_adam_step_is_relative_for_irlf_and_absolute_for_mce_irl_unless_told(mdp):
     _, _, model = mdp
     start = np.full(40, 1 / 40)
     d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, 8)
-    rel = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam").fit(model, d)
-    ab = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam", adam_relative=False).fit(model, d)
+    f = expert(model, np.array([-1.0, 1.0, 0.0, 0.5, 0.5]), start, 8)
+    ab = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam").fit(model, d)
+    rel = irlf.MaxEntIRL(horizon=8, max_iter=2, optimizer="adam", adam_relative=True).fit(model, d)
     g0 = rel.history_["gradient_max"][0]
     # Adam's first step moves every weight by the step (times g0 if relative).
     np.testing.assert_allclose(np.abs(ab.history_["weights"][1]), 0.1, rtol=1e-6)
     np.testing.assert_allclose(np.abs(rel.history_["weights"][1]), 0.1 * g0, rtol=1e-6)
+    both = [irlf.IRLF(horizon=8, max_iter=2, optimizer="adam", lam=2.0, adam_relative=r).fit(model, d, f)
+            for r in (None, False)]
+    np.testing.assert_allclose(np.abs(both[0].history_["weights"][1]), 0.1 * g0, rtol=1e-6)
+    np.testing.assert_allclose(np.abs(both[1].history_["weights"][1]), 0.1, rtol=1e-6)

@@ -43,8 +43,8 @@
 //! A fixed step of 0.01 or an Adam step of 0.1 per weight on features that
 //! count visits over a long horizon let that happen (FrozenLake, where the
 //! learned policy then falls into a hole 97 % of the time); the paper's
-//! step, or Adam's default step relative to the first gradient, do not
-//! (`tests/frozen_lake.rs`). The loop's stop reasons, best iterate and L2
+//! step, or Adam's default step for IRLF, relative to the first gradient
+//! ([`irl_maxent::AdamScale`]), do not (`tests/frozen_lake.rs`). The loop's stop reasons, best iterate and L2
 //! penalty ([`irl_maxent::LearnConfig`]) apply to IRLF as to MCE IRL, the
 //! penalty on `w^D`.
 //!

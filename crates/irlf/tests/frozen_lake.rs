@@ -1,7 +1,7 @@
 //! IRLF with Adam on FrozenLake 8x8 (slippery, holes and goal absorbing,
 //! one-hot state features, h = 60) from 5 successes and 20 falls into a
 //! hole: at Adam's default step IRLF does at least as well as MCE IRL on
-//! the successes alone, and the failure of a slow `w^D` (an absolute Adam
+//! the successes alone (at either of Adam's scales), and the failure of a slow `w^D` (an absolute Adam
 //! step of 0.1, or a fixed step of 0.01), where eq. (38) comes to reward the
 //! holes, is reproduced.
 
@@ -178,8 +178,17 @@ fn irlf_with_adam_at_its_default_step_does_at_least_as_well_as_mce_irl_on_the_su
     for seed in 1..=3 {
         let (d, f) = demonstrations(&t, &phi, seed);
         let config = learn(Optimizer::Adam(Adam::default()), 0.1);
-        let irl = MaxEntIrl::new(config.clone()).fit(&t, &phi, &d).unwrap();
-        let (irl_goal, _) = outcome(&t, &irl.policy);
+        // MCE IRL at its default (absolute) Adam step and at IRLF's
+        // (relative) one: IRLF must do at least as well as the better.
+        let irl_goal = [Adam::default(), Adam::relative(0.1)]
+            .map(|a| {
+                let irl = MaxEntIrl::new(learn(Optimizer::Adam(a), 0.1))
+                    .fit(&t, &phi, &d)
+                    .unwrap();
+                outcome(&t, &irl.policy).0
+            })
+            .into_iter()
+            .fold(0.0f64, f64::max);
         for lambda in lambdas() {
             let fit = Irlf::new(IrlfConfig {
                 learn: config.clone(),

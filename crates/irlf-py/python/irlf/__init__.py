@@ -513,7 +513,7 @@ class _Learner:
                  dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
                  adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
                  callback: Optional[Callback] = None, l2: float = 0.0,
-                 return_last: bool = False, adam_relative: bool = True):
+                 return_last: bool = False, adam_relative: Optional[bool] = None):
         self.horizon = horizon
         self.learning_rate = learning_rate
         self.max_iter = max_iter
@@ -538,7 +538,8 @@ class _Learner:
             int(self.horizon), float(self.learning_rate), int(self.max_iter), float(self.tol),
             float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
             tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
-            float(self.l2), bool(self.return_last), bool(self.adam_relative),
+            float(self.l2), bool(self.return_last),
+            None if self.adam_relative is None else bool(self.adam_relative),
         )
         self.weights_ = out["weights"]
         self.history_ = out["history"]
@@ -562,7 +563,8 @@ class MaxEntIRL(_Learner):
     ``weights``). ``optimizer``: ``"fixed"`` (the paper's step
     ``learning_rate``), ``"adam"`` (``adam = (step, beta1, beta2,
     epsilon)``; the step is in units of the initial gradient's max-norm
-    unless ``adam_relative=False``) or ``"lbfgs"``. ``callback(info)`` is
+    for IRLF and absolute for MCE IRL, or as ``adam_relative=True`` /
+    ``False`` says) or ``"lbfgs"``. ``callback(info)`` is
     called after every iteration; returning ``False`` stops the fit.
     ``l2 > 0`` adds ``(l2/2)|w|^2`` to the dual (a minimiser always exists,
     where ``mu_pi - mu~ = -l2 w``). The fit returns its best iterate by

@@ -105,7 +105,7 @@ def fit(
     callback: Optional[Callable[[Dict[str, Any]], Optional[bool]]],
     l2: float = 0.0,
     return_last: bool = False,
-    adam_relative: bool = True,
+    adam_relative: Optional[bool] = None,
 ) -> Dict[str, Any]: ...
 def builtin(
     name: str, scenario: Optional[str] = None
