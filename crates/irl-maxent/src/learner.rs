@@ -636,7 +636,12 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
     history: &mut Vec<IterationRecord>,
 ) -> Result<StopReason> {
     let mut adam = match config.optimizer {
-        Optimizer::Adam(p) => Some(AdamState::new(p, w.len(), p.is_relative(aux.is_some()))),
+        // IRLF's failures count only at a finite lambda (infinity ignores
+        // them, and the iterates are MCE IRL's exactly).
+        Optimizer::Adam(p) => {
+            let with_failures = aux.as_deref().is_some_and(|x| x.lambda().is_finite());
+            Some(AdamState::new(p, w.len(), p.is_relative(with_failures)))
+        }
         _ => None,
     };
     for it in 0.. {

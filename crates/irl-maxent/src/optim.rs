@@ -112,8 +112,8 @@ impl std::fmt::Display for Optimizer {
 /// What Adam's step is measured in ([`Adam::scale`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AdamScale {
-    /// Relative with failed demonstrations (IRLF), absolute without (MCE
-    /// IRL): the choice measured best for each.
+    /// Relative with failed demonstrations (IRLF at a finite `lambda`),
+    /// absolute without (MCE IRL): the choice measured best for each.
     #[default]
     Auto,
     /// Each weight moves by about `step` per iteration, as in most Adam
