@@ -16,6 +16,8 @@ pub struct Curve<'a> {
     pub mean: &'a [f64],
     /// Standard error per iteration.
     pub sem: &'a [f64],
+    /// Each run's curve, drawn thin under the mean (may be empty).
+    pub runs: &'a [Vec<f64>],
 }
 
 /// One panel: curves over iterations and horizontal reference lines.
@@ -26,8 +28,11 @@ pub struct Panel<'a> {
     pub y_label: &'a str,
     /// Curves.
     pub curves: Vec<Curve<'a>>,
-    /// `(label, value)` lines drawn dashed.
+    /// `(label, value)` lines drawn dashed; outside `y_range`, an
+    /// annotation.
     pub references: Vec<(&'a str, f64)>,
+    /// The y-axis range (`None`: fitted to the curves and references).
+    pub y_range: Option<[f64; 2]>,
 }
 
 const COLORS: [RGBColor; 6] = [
@@ -136,7 +141,10 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
-        let pad = ((hi - lo) * 0.08).max(1e-6);
+        let mut pad = ((hi - lo) * 0.08).max(1e-6);
+        if let Some([a, b]) = panel.y_range {
+            (lo, hi, pad) = (a, b, 0.0);
+        }
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 20))
             .margin(12)
@@ -154,14 +162,24 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| err(&e))?;
+        let inside = |v: f64| (lo - pad..=hi + pad).contains(&v);
+        let clip = |v: f64| v.clamp(lo - pad, hi + pad);
         for (i, c) in panel.curves.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
+            for run in c.runs {
+                chart
+                    .draw_series(LineSeries::new(
+                        run.iter().enumerate().map(|(x, v)| (x as f64, clip(*v))),
+                        color.mix(0.35).stroke_width(1),
+                    ))
+                    .map_err(|e| err(&e))?;
+            }
             let mut band: Vec<(f64, f64)> = c
                 .mean
                 .iter()
                 .zip(c.sem)
                 .enumerate()
-                .map(|(x, (m, s))| (x as f64, m + s))
+                .map(|(x, (m, s))| (x as f64, clip(m + s)))
                 .collect();
             band.extend(
                 c.mean
@@ -169,21 +187,46 @@ pub fn curves_png(path: &Path, panels: &[Panel<'_>], rows: usize, cols: usize) -
                     .zip(c.sem)
                     .enumerate()
                     .rev()
-                    .map(|(x, (m, s))| (x as f64, m - s)),
+                    .map(|(x, (m, s))| (x as f64, clip(m - s))),
             );
             chart
                 .draw_series(std::iter::once(Polygon::new(band, color.mix(0.18))))
                 .map_err(|e| err(&e))?;
             chart
                 .draw_series(LineSeries::new(
-                    c.mean.iter().enumerate().map(|(x, m)| (x as f64, *m)),
+                    c.mean.iter().enumerate().map(|(x, m)| (x as f64, clip(*m))),
                     color.stroke_width(2),
                 ))
                 .map_err(|e| err(&e))?;
         }
-        for (j, (_, v)) in panel.references.iter().enumerate() {
+        let mut off_axis = 0;
+        for (j, (label, v)) in panel.references.iter().enumerate() {
             let color = COLORS[(panel.curves.len() + j) % COLORS.len()];
             let last = (n - 1) as f64;
+            if !inside(*v) {
+                // Off the axis: its level as a note at the panel's top or
+                // bottom edge.
+                let (y, pos) = if *v > hi {
+                    (
+                        hi + pad - (hi - lo + 2.0 * pad) * (0.04 + 0.06 * off_axis as f64),
+                        "above",
+                    )
+                } else {
+                    (
+                        lo - pad + (hi - lo + 2.0 * pad) * (0.04 + 0.06 * off_axis as f64),
+                        "below",
+                    )
+                };
+                off_axis += 1;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!("{label}: {v:.1} ({pos} the axis)"),
+                        (0.3, y),
+                        ("sans-serif", 14).into_font().color(&color),
+                    )))
+                    .map_err(|e| err(&e))?;
+                continue;
+            }
             chart
                 .draw_series((0..n - 1).step_by(2).map(|x| {
                     PathElement::new(
@@ -427,9 +470,11 @@ pub fn render(path: &Path, figure: &experiment::domain::Figure) -> Result<()> {
                             label: &c.label,
                             mean: &c.mean,
                             sem: &c.sem,
+                            runs: &c.runs,
                         })
                         .collect(),
                     references: p.references.iter().map(|(l, v)| (l.as_str(), *v)).collect(),
+                    y_range: p.y_range,
                 })
                 .collect();
             curves_png(path, &borrowed, *rows, *cols)

@@ -106,6 +106,10 @@ pub struct CurveData {
     pub mean: Vec<f64>,
     /// Standard error per iteration.
     pub sem: Vec<f64>,
+    /// Each run's curve, drawn as a thin line under the mean and its band
+    /// (empty: none drawn).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub runs: Vec<Vec<f64>>,
 }
 
 /// Curves over iterations and horizontal reference lines.
@@ -117,8 +121,12 @@ pub struct CurvePanel {
     pub y_label: String,
     /// Curves.
     pub curves: Vec<CurveData>,
-    /// `(label, value)` lines, drawn dashed.
+    /// `(label, value)` lines, drawn dashed; one outside `y_range` is
+    /// written as an annotation instead.
     pub references: Vec<(String, f64)>,
+    /// The y-axis range (`None`: fitted to the curves and references).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_range: Option<[f64; 2]>,
 }
 
 /// A path in the plane.

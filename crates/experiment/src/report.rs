@@ -174,6 +174,7 @@ pub fn value_panels(title: &str, r: &ScenarioResult) -> Vec<CurvePanel> {
                             label: label.to_string(),
                             mean: band.mean.clone(),
                             sem: band.sem.clone(),
+                            runs: Vec::new(),
                         }
                     })
                     .collect(),
@@ -181,6 +182,7 @@ pub fn value_panels(title: &str, r: &ScenarioResult) -> Vec<CurvePanel> {
                     ("success policy".to_string(), pick("success_policy")),
                     ("failure policy".to_string(), pick("failure_policy")),
                 ],
+                y_range: None,
             }
         })
         .collect()
