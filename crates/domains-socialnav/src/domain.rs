@@ -6,9 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
-use experiment::claims::{
-    evaluate, judge, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
-};
+use experiment::claims::judge;
 use experiment::domain::{
     Domain, DomainError, Figure, PathData, PathPanel, Preset, Progress, Reproduction, Request,
 };
@@ -16,20 +14,21 @@ use experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, value_panels,
     Behaviour, Hooks, Model, Protocol, Scenario, ScenarioResult, StartRole, Summary, LEARNERS,
 };
-use irl_maxent::{
-    Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, StopReason,
-};
+use irl_maxent::InitialWeights;
 use mdp_core::{Dataset, Dynamics, FactoredTransition, Features, Par, Trajectory};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
+use crate::behaviour::{behaviour, draw_start_states, CellStats, Validation};
+use crate::claims::claims;
 use crate::features::{self, person_at};
 use crate::generate::{generate, DataSpec, Run, RunKind};
 use crate::grid::Grid;
+use crate::ground_truth::{choose_step, ground_truth, GroundTruth, GroundTruthFit, StepChoice};
 use crate::model::{count, transition, Counts};
-use crate::sim::{dist, draw_start, CONTACT, N_ACTIONS, TARGET};
+use crate::sim::{N_ACTIONS, TARGET};
 use crate::Error;
 
 /// Every setting of the experiment.
@@ -39,10 +38,24 @@ pub struct Settings {
     pub grid: Grid,
     /// The generated demonstrations.
     pub data: DataSpec,
-    /// MCE IRL iterations of the ground truth (on D and on F).
+    /// Iterates at most of each ground-truth fit (MCE IRL with L-BFGS on D
+    /// and on F).
     pub ground_truth_iterations: usize,
-    /// Step size of every `w` update (ground truth and learners).
-    pub learning_rate: f64,
+    /// Planner calls at most of each ground-truth fit (line-search trials
+    /// included); a fit that spends them is reported as not converged.
+    pub ground_truth_planner_calls: usize,
+    /// A ground-truth fit has converged when its max-norm feature mismatch
+    /// (expected feature counts per episode) is at most this.
+    pub ground_truth_tolerance: f64,
+    /// L2 penalty of the ground-truth fits (0: none).
+    pub ground_truth_l2: f64,
+    /// The learners' fixed step on `w`; `None` chooses it from the data
+    /// ([`crate::choose_step`]).
+    pub learning_rate: Option<f64>,
+    /// The steps the rule chooses from.
+    pub step_candidates: Vec<f64>,
+    /// Iterations at each of which the chosen step must lower the dual.
+    pub step_iterations: usize,
     /// Independent runs.
     pub runs: usize,
     /// Learner iterations per run.
@@ -59,16 +72,35 @@ pub struct Settings {
     pub seed: u64,
 }
 
+/// L2 penalty of the ground-truth fits. Without one the MCE dual of D (and
+/// of F) is unbounded below: the generated runs come from a simulator whose
+/// robot knows where it is within a cell and whose successive moves are
+/// correlated, so no policy of the counted model reproduces D's feature
+/// counts (on the quick grid L-BFGS proves `g(w) < 0` at iteration 11, along
+/// "stop in R_T" up and "closer than 0.8 m to the person" down). The
+/// penalty makes the fit well posed; at its optimum `mu_pi - mu~ = -l2 w`,
+/// so the residual mismatch is `l2 |w|` and is reported. 0.01 keeps it near
+/// the quick grid's infeasibility (0.24 at |w| up to 30; 0.1 leaves 0.43).
+pub const GROUND_TRUTH_L2: f64 = 0.01;
+
 impl Settings {
     /// The spec's protocol: the 15 x 15 grid (810,000 states), h = 30,
-    /// 47 + 59 generated runs, 300 ground-truth iterations, 100 test
+    /// 47 + 59 generated runs, the ground truth to a max-norm mismatch of
+    /// 0.05 (at most 300 iterates and 400 planner calls per fit, no L2),
+    /// the learners' step from the data (the largest of 0.005, 0.01, 0.02,
+    /// 0.04, 0.08 that lowers the dual at each of 30 iterations), 100 test
     /// starts, 6 runs x 30 iterations with 47 D and 59 F starts.
     pub fn full(seed: u64) -> Self {
         Settings {
             grid: Grid::FULL,
             data: DataSpec::paper(seed),
             ground_truth_iterations: 300,
-            learning_rate: DEFAULT_LEARNING_RATE,
+            ground_truth_planner_calls: 400,
+            ground_truth_tolerance: 0.05,
+            ground_truth_l2: GROUND_TRUTH_L2,
+            learning_rate: None,
+            step_candidates: vec![0.005, 0.01, 0.02, 0.04, 0.08],
+            step_iterations: 30,
             runs: 6,
             iterations: 30,
             n_train_d: 47,
@@ -81,12 +113,11 @@ impl Settings {
 
     /// The quick preset: a 9 x 9 grid of 5/9 m cells (104,976 states; the
     /// target stays a cell centre on odd multiples of 3 cells per side),
-    /// the same data, horizon and features, 60 ground-truth iterations,
-    /// 4 runs x 15 iterations (about 100 s on 2 cores).
+    /// the same data sizes, horizon, features and ground-truth tolerance,
+    /// 4 runs x 15 iterations.
     pub fn quick(seed: u64) -> Self {
         Settings {
             grid: Grid { n: 9 },
-            ground_truth_iterations: 60,
             runs: 4,
             iterations: 15,
             ..Settings::full(seed)
@@ -119,15 +150,38 @@ impl Settings {
                 "at least 2 decisions",
             );
         }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if let Some(lr) = self.learning_rate.filter(|&x| !positive(x)) {
+            return bad("learning_rate", lr.to_string(), "finite and positive");
+        }
+        if self.step_candidates.is_empty() || !self.step_candidates.iter().all(|&x| positive(x)) {
             return bad(
-                "learning_rate",
-                self.learning_rate.to_string(),
-                "finite and positive",
+                "step_candidates",
+                format!("{:?}", self.step_candidates),
+                "at least one, each finite and positive",
+            );
+        }
+        if !(self.ground_truth_tolerance.is_finite() && self.ground_truth_tolerance >= 0.0) {
+            return bad(
+                "ground_truth_tolerance",
+                self.ground_truth_tolerance.to_string(),
+                "finite and at least 0",
+            );
+        }
+        if !(self.ground_truth_l2.is_finite() && self.ground_truth_l2 >= 0.0) {
+            return bad(
+                "ground_truth_l2",
+                self.ground_truth_l2.to_string(),
+                "finite and at least 0",
             );
         }
         for (name, v) in [
             ("ground_truth_iterations", self.ground_truth_iterations),
+            (
+                "ground_truth_planner_calls",
+                self.ground_truth_planner_calls,
+            ),
+            ("step_iterations", self.step_iterations),
             ("runs", self.runs),
             ("iterations", self.iterations),
             ("n_train_d", self.n_train_d),
@@ -147,12 +201,6 @@ impl Settings {
         PlanSpec::time_indexed(self.data.horizon)
     }
 }
-
-/// The step size on `w`: the authors' step for the simulated domains (the
-/// paper gives none for section 4.3). Of 0.02, 0.08 and 0.2 on the quick
-/// grid it reached the lowest ground-truth mismatch on D after 100
-/// iterations, with a lower dual than 0.02 on both D and F.
-pub const DEFAULT_LEARNING_RATE: f64 = Protocol::AUTHORS_LEARNING_RATE;
 
 /// The generated data, the counted model and the features.
 #[derive(Debug)]
@@ -192,6 +240,19 @@ impl Built {
             .collect();
         Ok(Dataset::new(trajs, g.n_states(), N_ACTIONS)?)
     }
+
+    /// The demonstrated steps of D and of F (cells and mode before and
+    /// after, action) that have probability zero in the counted model: 0
+    /// and 0 when the model supports its data.
+    ///
+    /// # Errors
+    /// A run that does not fit the model (not expected).
+    pub fn zero_probability_steps(&self) -> Result<[usize; 2], Error> {
+        Ok([
+            crate::model::zero_probability_steps(&self.transition, &self.dataset(&self.d)?),
+            crate::model::zero_probability_steps(&self.transition, &self.dataset(&self.f)?),
+        ])
+    }
 }
 
 /// Generates D and F, counts the transition and builds the features.
@@ -200,8 +261,8 @@ impl Built {
 /// An invalid setting, a generator that fails, or a model error.
 pub fn build(settings: &Settings) -> Result<Built, Error> {
     settings.check()?;
-    let d = generate(&settings.data, false)?;
-    let f = generate(&settings.data, true)?;
+    let d = generate(&settings.data, &settings.grid, false)?;
+    let f = generate(&settings.data, &settings.grid, true)?;
     let counts = count(&settings.grid, &d)?;
     let transition = transition(&settings.grid, &counts)?;
     let features = features::build(&settings.grid)?;
@@ -213,337 +274,6 @@ pub fn build(settings: &Settings) -> Result<Built, Error> {
         transition,
         features,
     })
-}
-
-/// The ground truth: MCE IRL on D and on F.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GroundTruth {
-    /// The configuration key it was learned under.
-    pub key: String,
-    /// `w^D*`.
-    pub w_d: Vec<f64>,
-    /// `w^F*`.
-    pub w_f: Vec<f64>,
-    /// Final max-norm feature mismatch of the fit on D.
-    pub mismatch_d: f64,
-    /// Final max-norm feature mismatch of the fit on F.
-    pub mismatch_f: f64,
-    /// Iterations of each fit.
-    pub iterations: usize,
-}
-
-/// Version of the ground-truth computation (part of the cache key).
-const GROUND_TRUTH_VERSION: u32 = 1;
-
-/// FNV-1a, 64 bits: a stable hash for the cache key.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
-fn ground_truth_key(s: &Settings) -> String {
-    let basis = serde_json::json!({
-        "version": GROUND_TRUTH_VERSION,
-        "grid": s.grid,
-        "data": s.data,
-        "iterations": s.ground_truth_iterations,
-        "learning_rate": s.learning_rate,
-    });
-    format!("{:016x}", fnv1a(basis.to_string().as_bytes()))
-}
-
-/// Learns `w^D*` and `w^F*` by MCE IRL on D and on F (from their start
-/// distributions, `w = 0`, the settings' iterations and step), or reads
-/// them from `cache_dir/ground-truth-<key>.json` when a previous run with the
-/// same configuration left them there. Returns whether the cache was used.
-///
-/// # Errors
-/// Learner errors; an unreadable or malformed cache file.
-pub fn ground_truth(
-    built: &Built,
-    cache_dir: Option<&Path>,
-    progress: &dyn Progress,
-) -> Result<(GroundTruth, bool), Error> {
-    let (d, f) = (built.dataset(&built.d)?, built.dataset(&built.f)?);
-    let input = GroundTruthInput {
-        settings: &built.settings,
-        transition: &built.transition,
-        features: &built.features,
-        d: &d,
-        f: &f,
-    };
-    ground_truth_of(&input, cache_dir, progress, &mut || false)
-}
-
-/// What the ground truth is learned from: the settings [`build`] was given,
-/// the model and features it built, and D and F as datasets
-/// ([`Built::dataset`]).
-#[derive(Clone, Copy, Debug)]
-pub struct GroundTruthInput<'a> {
-    /// The settings (they key the cache).
-    pub settings: &'a Settings,
-    /// The factored transition built from them.
-    pub transition: &'a FactoredTransition,
-    /// The features built from them.
-    pub features: &'a Features,
-    /// The successful runs D.
-    pub d: &'a Dataset,
-    /// The failed runs F.
-    pub f: &'a Dataset,
-}
-
-/// [`ground_truth`] from its parts, for a caller that holds the model and
-/// the datasets apart from a [`Built`] (the Python package). `interrupt`
-/// is asked after every iteration of both fits; `true` ends the computation
-/// with [`Error::Interrupted`], and nothing is cached.
-///
-/// # Errors
-/// As [`ground_truth`]; [`Error::Model`] for parts whose sizes do not fit
-/// the settings' grid.
-pub fn ground_truth_of(
-    input: &GroundTruthInput<'_>,
-    cache_dir: Option<&Path>,
-    progress: &dyn Progress,
-    interrupt: &mut dyn FnMut() -> bool,
-) -> Result<(GroundTruth, bool), Error> {
-    let s = input.settings;
-    let s_n = s.grid.n_states();
-    let n = input.transition.n_states();
-    if n != s_n {
-        return Err(Error::Model(format!(
-            "the transition has {n} states; the settings' grid has {s_n}"
-        )));
-    }
-    input.features.check_model(s_n, N_ACTIONS)?;
-    let key = ground_truth_key(s);
-    let path = cache_dir.map(|d| d.join(format!("ground-truth-{key}.json")));
-    if let Some(p) = path.as_ref().filter(|p| p.exists()) {
-        let cache_err = |source| Error::Cache {
-            path: p.clone(),
-            source,
-        };
-        let text = std::fs::read_to_string(p).map_err(cache_err)?;
-        let gt: GroundTruth = serde_json::from_str(&text)
-            .map_err(|e| cache_err(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-        input.features.check_weights("cached w_d", &gt.w_d)?;
-        input.features.check_weights("cached w_f", &gt.w_f)?;
-        if gt.key == key {
-            return Ok((gt, true));
-        }
-    }
-    let config = LearnConfig {
-        learning_rate: s.learning_rate,
-        optimizer: irl_maxent::Optimizer::Fixed,
-        dual_tolerance: 0.0,
-        max_planner_calls: None,
-        max_iterations: s.ground_truth_iterations,
-        tolerance: 0.0,
-        initial_weights: InitialWeights::Zeros,
-        plan: s.plan(),
-        par: Par::Rayon,
-        forward_chunks: feature_expect_chunks(),
-        l2: 0.0,
-        // The ground truth is the weights after a fixed number of steps.
-        returned: irl_maxent::Returned::Last,
-        on_failure: irl_maxent::OnFailure::Continue,
-    };
-    let mut fit = |data: &Dataset, name: &str| -> Result<(Vec<f64>, f64), Error> {
-        // Unchecked: the model is counted from the generated runs with each
-        // row capped at its most frequent successors, so some recorded
-        // steps have probability zero in it.
-        let demos = Demonstrations::from_dataset_unchecked(
-            data.clone(),
-            input.features,
-            s_n,
-            N_ACTIONS,
-            1.0,
-        )?;
-        progress.phase(name, s.ground_truth_iterations as u64);
-        let mut observer = Ticks {
-            progress,
-            interrupt: &mut *interrupt,
-        };
-        let out = MaxEntIrl::new(config.clone()).fit_with(
-            input.transition,
-            input.features,
-            &demos,
-            &[],
-            &mut observer,
-        )?;
-        progress.finish();
-        if out.stop == StopReason::Interrupted {
-            return Err(Error::Interrupted);
-        }
-        let mismatch = out
-            .history
-            .last()
-            .map(|r| r.feature_mismatch)
-            .unwrap_or(f64::NAN);
-        Ok((out.weights, mismatch))
-    };
-    let (w_d, mismatch_d) = fit(input.d, "ground truth w_D* (MCE IRL on D)")?;
-    let (w_f, mismatch_f) = fit(input.f, "ground truth w_F* (MCE IRL on F)")?;
-    let gt = GroundTruth {
-        key,
-        w_d,
-        w_f,
-        mismatch_d,
-        mismatch_f,
-        iterations: s.ground_truth_iterations,
-    };
-    if let Some(p) = path {
-        let io = |source| Error::Cache {
-            path: p.clone(),
-            source,
-        };
-        if let Some(dir) = p.parent() {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
-        let text = serde_json::to_string(&gt)
-            .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-        mdp_core::write_atomic(&p, text.as_bytes()).map_err(io)?;
-    }
-    Ok((gt, false))
-}
-
-/// The ground truth's observer: a progress tick per iteration, and the
-/// caller's interrupt.
-struct Ticks<'a> {
-    progress: &'a dyn Progress,
-    interrupt: &'a mut dyn FnMut() -> bool,
-}
-
-impl Observer for Ticks<'_> {
-    fn observe(&mut self, _: &IterationView<'_>) {
-        self.progress.tick();
-    }
-
-    fn interrupted(&mut self) -> bool {
-        (self.interrupt)()
-    }
-}
-
-fn feature_expect_chunks() -> usize {
-    // The forward pass's default scatter chunks (results depend on them,
-    // not on the thread count).
-    LearnConfig::new(1).forward_chunks
-}
-
-/// What seeded rollouts of a policy in the MDP did, per test start.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RolloutStats {
-    /// Per start: fraction of rollouts whose robot reached the target cell.
-    pub reach: Vec<f64>,
-    /// Per start: fraction with contact (cell centres closer than 0.5 m).
-    pub contact: Vec<f64>,
-    /// Per start: fraction that entered a walker's path.
-    pub path: Vec<f64>,
-    /// Per start: fraction that reached the target without contact.
-    pub reach_without_contact: Vec<f64>,
-    /// Per start: mean over rollouts of the minimum robot-person distance.
-    pub min_distance: Vec<f64>,
-}
-
-impl RolloutStats {
-    /// The means over starts, keyed as in `summary.json`.
-    pub fn summary(&self) -> Behaviour {
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        [
-            ("reach_rate", mean(&self.reach)),
-            ("contact_rate", mean(&self.contact)),
-            ("walker_path_rate", mean(&self.path)),
-            (
-                "reach_without_contact_rate",
-                mean(&self.reach_without_contact),
-            ),
-            ("mean_min_distance_m", mean(&self.min_distance)),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
-    }
-}
-
-/// `n` states drawn from the simulator's start distribution
-/// ([`draw_start`](crate::sim::draw_start), discretised) from `rng`: the
-/// protocol's test and training starts. The reproduction's test starts are
-/// the first `n_test` drawn from `ChaCha8Rng::seed_from_u64(settings.seed)`.
-pub fn draw_start_states(grid: &Grid, n: usize, rng: &mut ChaCha8Rng) -> Vec<u32> {
-    (0..n)
-        .map(|_| grid.state(&draw_start(rng, None)) as u32)
-        .collect()
-}
-
-/// Behaviour of `policy` from each of `starts`: `per_start` seeded
-/// rollouts in the MDP (the transition's own sampler), distances measured
-/// between cell centres, the target reached when the robot's cell holds it.
-/// Rollouts, not the occupancy: "ever reached" and "ever in contact" are
-/// first-passage events, which the occupancy does not give.
-pub fn behaviour<D: Dynamics + ?Sized>(
-    grid: &Grid,
-    dynamics: &D,
-    policy: &Policy,
-    starts: &[u32],
-    per_start: usize,
-    seed: u64,
-) -> RolloutStats {
-    let a_n = dynamics.n_actions();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let target = grid.target_cell();
-    let n_p = grid.n_person();
-    let mut out = RolloutStats {
-        reach: Vec::with_capacity(starts.len()),
-        contact: Vec::with_capacity(starts.len()),
-        path: Vec::with_capacity(starts.len()),
-        reach_without_contact: Vec::with_capacity(starts.len()),
-        min_distance: Vec::with_capacity(starts.len()),
-    };
-    for &s0 in starts {
-        let (mut reach, mut contact, mut path, mut rwc, mut dmin) = (0, 0, 0, 0, 0.0);
-        for _ in 0..per_start {
-            let mut s = s0 as usize;
-            let (mut reached, mut touched, mut crossed, mut closest) =
-                (false, false, false, f64::INFINITY);
-            for t in 0..=policy.horizon() {
-                let (r, p) = (s / n_p, s % n_p);
-                let person = person_at(grid, p);
-                let rc = grid.robot_centre(r);
-                let d = dist(rc, person.pos);
-                closest = closest.min(d);
-                touched |= d < CONTACT;
-                crossed |= person.in_path(rc);
-                reached |= r == target;
-                if t == policy.horizon() {
-                    break;
-                }
-                let row = &policy.at(t)[s * a_n..(s + 1) * a_n];
-                let u: f64 = rng.random();
-                let mut acc = 0.0;
-                let mut a = a_n - 1;
-                for (i, &q) in row.iter().enumerate() {
-                    acc += q;
-                    if u < acc {
-                        a = i;
-                        break;
-                    }
-                }
-                s = dynamics.sample_next(s, a, &mut rng);
-            }
-            reach += usize::from(reached);
-            contact += usize::from(touched);
-            path += usize::from(crossed);
-            rwc += usize::from(reached && !touched);
-            dmin += closest;
-        }
-        let n = per_start as f64;
-        out.reach.push(reach as f64 / n);
-        out.contact.push(contact as f64 / n);
-        out.path.push(path as f64 / n);
-        out.reach_without_contact.push(rwc as f64 / n);
-        out.min_distance.push(dmin / n);
-    }
-    out
 }
 
 /// Robot and person positions (cell centres) of one sampled trajectory.
@@ -594,25 +324,36 @@ fn arena_panel(title: String, paths: Vec<PathData>) -> PathPanel {
     }
 }
 
-/// Figure 6: a sample of the generated runs, robot and person paths.
+/// One run's robot (dots, darker later) and person (a thin line) in the
+/// hue of `series`.
+fn run_paths(robot: Vec<[f64; 2]>, person: Vec<[f64; 2]>, series: usize) -> [PathData; 2] {
+    [
+        PathData {
+            points: person,
+            series,
+            fade_dots: false,
+        },
+        PathData {
+            points: robot,
+            series,
+            fade_dots: true,
+        },
+    ]
+}
+
+/// Figure 6: three generated runs per kind, each in its own hue.
 fn fig6(built: &Built) -> Figure {
     let pick = |runs: &[Run], f: &dyn Fn(&Run) -> bool| -> Vec<PathData> {
         runs.iter()
             .filter(|r| f(r))
             .take(3)
-            .flat_map(|r| {
-                [
-                    PathData {
-                        points: r.worlds.iter().map(|w| w.robot).collect(),
-                        series: 0,
-                        fade_dots: false,
-                    },
-                    PathData {
-                        points: r.worlds.iter().map(|w| w.person.pos).collect(),
-                        series: 1,
-                        fade_dots: false,
-                    },
-                ]
+            .enumerate()
+            .flat_map(|(i, r)| {
+                run_paths(
+                    r.worlds.iter().map(|w| w.robot).collect(),
+                    r.worlds.iter().map(|w| w.person.pos).collect(),
+                    i,
+                )
             })
             .collect()
     };
@@ -636,12 +377,44 @@ fn fig6(built: &Built) -> Figure {
     Figure::Paths {
         panels,
         cols: 3,
-        legend: vec!["robot".into(), "person".into()],
+        legend: vec![
+            "run 1 (robot: dots, darker later; person: line)".into(),
+            "run 2".into(),
+            "run 3".into(),
+        ],
     }
 }
 
-/// Statistics of a generated set.
-fn data_stats(runs: &[Run]) -> serde_json::Value {
+/// Figure 7's starts: the first two test starts with a walker and the first
+/// two with a stander (fewer if the test starts lack them).
+fn fig7_starts(grid: &Grid, test: &[u32]) -> Vec<u32> {
+    let walking = |s: &u32| (*s as usize % grid.n_person()) % crate::grid::MODES < 8;
+    let mut v: Vec<u32> = test
+        .iter()
+        .filter(|s| walking(s))
+        .take(2)
+        .copied()
+        .collect();
+    v.extend(test.iter().filter(|s| !walking(s)).take(2));
+    v
+}
+
+/// A Figure 7 panel: one sampled rollout per start, one hue per start.
+fn fig7_panel(name: &str, paths: Vec<Paths>) -> PathPanel {
+    arena_panel(
+        format!("{name}'s policy (robot: dots, darker later)"),
+        paths
+            .into_iter()
+            .enumerate()
+            .flat_map(|(i, (robot, person))| run_paths(robot, person, i))
+            .collect(),
+    )
+}
+
+/// Statistics of a generated set: acceptance, continuous path length and
+/// closest distance from the simulator, and the cell-based rates
+/// ([`CellStats`], the same measure as every policy's).
+fn data_stats(grid: &Grid, runs: &[Run]) -> serde_json::Value {
     let mut by_kind: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
     for r in runs {
         let e = by_kind.entry(r.kind.key()).or_insert((0, 0));
@@ -662,92 +435,11 @@ fn data_stats(runs: &[Run]) -> serde_json::Value {
         "accepted_of_attempts": by_kind.iter().map(|(k, (n, a))| (k.to_string(), serde_json::json!({"accepted": n, "attempts": a}))).collect::<BTreeMap<_, _>>(),
         "walker_runs": runs.iter().filter(|r| r.worlds[0].person.walking).count(),
         "path_length_m": stat(&lengths),
-        "min_distance_m": stat(&mins),
-        "contact_runs": runs.iter().filter(|r| r.contact()).count(),
-        "walker_path_runs": runs.iter().filter(|r| r.entered_path).count(),
-        "reached_target_runs": runs.iter().filter(|r| r.reached_at.is_some()).count(),
+        "continuous_min_distance_m": stat(&mins),
+        "continuous_contact_runs": runs.iter().filter(|r| r.contact()).count(),
+        "continuous_walker_path_runs": runs.iter().filter(|r| r.entered_path).count(),
+        "cells": CellStats::of_runs(grid, runs),
     })
-}
-
-/// The claims of section 4.3, judged on the paired runs.
-fn claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>, Error> {
-    use Learner::{Irl, Irlf, IrlfAnnealed};
-    let gap =
-        (r.reference["success_policy"].v_f_test - r.reference["failure_policy"].v_f_test).abs();
-    let spec = |source: &str, statement: &str, metric, statistic, a, b, direction| ClaimSpec {
-        source: source.into(),
-        statement: statement.into(),
-        scenario: "socialnav".into(),
-        metric,
-        statistic,
-        a,
-        b: Opponent::Learner(b),
-        direction,
-    };
-    // "Similar": within a tenth of the distance between the two reference
-    // policies' V_F,test, the spread the metric can show (as for the
-    // gridworld).
-    let similar = Direction::Similar { margin: 0.1 * gap };
-    let specs = [
-        spec(
-            "4.3, Fig. 8a",
-            "IRLF substantially outperforms IRL with respect to w^D*",
-            Metric::VD,
-            Statistic::Final,
-            Irlf,
-            Irl,
-            Direction::Greater,
-        ),
-        spec(
-            "4.3, Fig. 8a",
-            "annealed IRLF substantially outperforms IRL with respect to w^D*",
-            Metric::VD,
-            Statistic::Final,
-            IrlfAnnealed,
-            Irl,
-            Direction::Greater,
-        ),
-        spec(
-            "4.3, Fig. 8b",
-            "IRLF and IRL perform similarly with respect to w^F*",
-            Metric::VF,
-            Statistic::Final,
-            Irlf,
-            Irl,
-            similar,
-        ),
-        spec(
-            "4.3, Fig. 8b",
-            "annealed IRLF and IRL perform similarly with respect to w^F*",
-            Metric::VF,
-            Statistic::Final,
-            IrlfAnnealed,
-            Irl,
-            similar,
-        ),
-        spec(
-            "4.3, Fig. 8a",
-            "IRLF without incremental updates clearly oscillates (more than IRL)",
-            Metric::VD,
-            Statistic::ExcessVariation,
-            Irlf,
-            Irl,
-            Direction::Greater,
-        ),
-        spec(
-            "4.3, Fig. 8a",
-            "IRLF with incremental updates is stable (oscillates less than without)",
-            Metric::VD,
-            Statistic::ExcessVariation,
-            IrlfAnnealed,
-            Irlf,
-            Direction::Less,
-        ),
-    ];
-    specs
-        .iter()
-        .map(|s| evaluate(s, r).map_err(Error::from))
-        .collect()
 }
 
 /// Markdown table of the behavioural metrics.
@@ -783,7 +475,7 @@ fn behaviour_table(result: &ScenarioResult) -> String {
 }
 
 impl SocialNav {
-    fn protocol(s: &Settings) -> Protocol {
+    fn protocol(s: &Settings, learning_rate: f64) -> Protocol {
         Protocol {
             runs: s.runs,
             iterations: s.iterations,
@@ -791,7 +483,7 @@ impl SocialNav {
             n_train_f: s.n_train_f,
             n_test: s.n_test,
             seed: s.seed,
-            learning_rate: s.learning_rate,
+            learning_rate,
             initial_weights: InitialWeights::Zeros,
             lambda_fixed: Protocol::AUTHORS_LAMBDA_FIXED,
             lambda_annealed: Protocol::AUTHORS_LAMBDA_ANNEALED,
@@ -827,7 +519,27 @@ impl SocialNav {
         progress.tick();
         progress.finish();
         lap("build", &mut phases);
-        let (gt, cached) = ground_truth(&built, Some(&dir.join("cache")), progress)?;
+        let zero = built.zero_probability_steps()?;
+        if zero != [0, 0] {
+            return Err(Error::Model(format!(
+                "{} of D's and {} of F's demonstrated steps have probability zero in the counted model",
+                zero[0], zero[1]
+            )));
+        }
+        let cache = dir.join("cache");
+        let (step, step_cached) = match settings.learning_rate {
+            Some(_) => (None, false),
+            None => {
+                let (c, cached) = choose_step(&built, Some(&cache), progress)?;
+                (Some(c), cached)
+            }
+        };
+        let learning_rate = settings
+            .learning_rate
+            .or(step.as_ref().map(|c| c.step))
+            .unwrap_or(Protocol::AUTHORS_LEARNING_RATE);
+        lap("step", &mut phases);
+        let (gt, cached) = ground_truth(&built, Some(&cache), progress)?;
         lap("ground_truth", &mut phases);
 
         let grid = settings.grid;
@@ -835,23 +547,69 @@ impl SocialNav {
             move |_: StartRole, n: usize, rng: &mut ChaCha8Rng| draw_start_states(&grid, n, rng);
         let dynamics = &built.transition;
         let per_start = settings.rollouts_per_start;
-        let test_states: std::sync::OnceLock<Vec<u32>> = std::sync::OnceLock::new();
-        let protocol = SocialNav::protocol(settings);
+        let protocol = SocialNav::protocol(settings, learning_rate);
+        // The protocol draws the test starts first from this stream.
+        let test = sampler(
+            StartRole::Test,
+            protocol.n_test,
+            &mut ChaCha8Rng::seed_from_u64(protocol.seed),
+        );
+
+        // Validation before learning, and Figure 7 with its claim: each
+        // ground-truth policy planned once, rolled out from its data's
+        // starts and from the test starts (with the seeds of the reference
+        // behaviour the runs measure, so the claim's differences are those
+        // rates').
+        progress.phase("validation of the ground truth, figure 7", 2);
+        let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
+        let firsts = |runs: &[Run]| -> Vec<u32> {
+            runs.iter()
+                .map(|r| grid.state(&r.worlds[0]) as u32)
+                .collect()
+        };
+        let mut fig7 = Vec::new();
+        let mut per_test_start = Vec::new();
+        let mut policy_stats = Vec::new();
+        let fig7_starts = fig7_starts(&grid, &test);
+        for (i, (name, w, runs)) in [("w_D*", &gt.w_d, &built.d), ("w_F*", &gt.w_f, &built.f)]
+            .into_iter()
+            .enumerate()
         {
-            let mut rng = ChaCha8Rng::seed_from_u64(protocol.seed);
-            // The protocol draws the test starts first from this stream.
-            let _ = test_states.set(sampler(StartRole::Test, protocol.n_test, &mut rng));
-        }
-        let probe = |pi: &Policy, seed: u64| -> Behaviour {
-            behaviour(
+            let pi = planner.plan(dynamics, &built.features.reward(w))?;
+            policy_stats.push(
+                behaviour(
+                    &grid,
+                    dynamics,
+                    &pi,
+                    &firsts(runs),
+                    per_start,
+                    protocol.seed ^ 0x5641_4c49_4441_5445 ^ i as u64,
+                )
+                .cell_stats(),
+            );
+            per_test_start.push(behaviour(
                 &grid,
                 dynamics,
-                pi,
-                &test_states.get().expect("set above")[..],
+                &pi,
+                &test,
                 per_start,
-                seed,
-            )
-            .summary()
+                behaviour_seed(protocol.seed, 0, LEARNERS.len() + i),
+            ));
+            let paths = sample_paths(&grid, dynamics, &pi, &fig7_starts, protocol.seed ^ 7)?;
+            fig7.push(fig7_panel(name, paths));
+            progress.tick();
+        }
+        progress.finish();
+        let validation = Validation::new(
+            CellStats::of_runs(&grid, &built.d),
+            policy_stats[0].clone(),
+            CellStats::of_runs(&grid, &built.f),
+            policy_stats[1].clone(),
+        );
+        lap("validation_and_figure_7", &mut phases);
+
+        let probe = |pi: &Policy, seed: u64| -> Behaviour {
+            behaviour(&grid, dynamics, pi, &test, per_start, seed).summary()
         };
         let hooks = Hooks {
             starts: Some(&sampler),
@@ -873,66 +631,11 @@ impl SocialNav {
         progress.finish();
         lap("runs", &mut phases);
 
-        // Figure 7 and its claim: the two ground-truth policies again, from
-        // the same test starts with the same rollout seeds as the reference
-        // behaviour above.
-        progress.phase("figure 7: rollouts of the ground-truth policies", 2);
-        let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
-        let test = &result.config.test_states;
-        let mut fig7 = Vec::new();
-        let mut per_start = Vec::new();
-        for (i, (name, w)) in [("w_D*", &gt.w_d), ("w_F*", &gt.w_f)]
-            .into_iter()
-            .enumerate()
-        {
-            let pi = planner.plan(dynamics, &built.features.reward(w))?;
-            let stats = behaviour(
-                &grid,
-                dynamics,
-                &pi,
-                test,
-                settings.rollouts_per_start,
-                behaviour_seed(protocol.seed, 0, LEARNERS.len() + i),
-            );
-            let paths = sample_paths(
-                &grid,
-                dynamics,
-                &pi,
-                &test[..test.len().min(8)],
-                protocol.seed ^ 7,
-            )?;
-            let data = paths
-                .into_iter()
-                .flat_map(|(robot, person)| {
-                    [
-                        PathData {
-                            points: person,
-                            series: 1,
-                            fade_dots: false,
-                        },
-                        PathData {
-                            points: robot,
-                            series: 0,
-                            fade_dots: true,
-                        },
-                    ]
-                })
-                .collect();
-            fig7.push(arena_panel(
-                format!("trajectories of the soft policy of {name}"),
-                data,
-            ));
-            per_start.push(stats);
-            progress.tick();
-        }
-        progress.finish();
-        lap("figure_7", &mut phases);
-
         let mut claims = claims(&result)?;
-        let diffs: Vec<f64> = per_start[0]
+        let diffs: Vec<f64> = per_test_start[0]
             .reach_without_contact
             .iter()
-            .zip(&per_start[1].reach_without_contact)
+            .zip(&per_test_start[1].reach_without_contact)
             .map(|(a, b)| a - b)
             .collect();
         claims.push(judge(
@@ -964,6 +667,14 @@ impl SocialNav {
                 serde_json::json!(built.features.memory_bytes()),
             ),
             ("grid_cells_per_side", serde_json::json!(grid.n)),
+            (
+                "zero_probability_steps",
+                serde_json::json!({"d": zero[0], "f": zero[1]}),
+            ),
+            (
+                "target_region_cells",
+                serde_json::json!(grid.target_region().len()),
+            ),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -999,7 +710,7 @@ impl SocialNav {
         );
         extra.insert(
             "data".to_string(),
-            serde_json::json!({ "d": data_stats(&built.d), "f": data_stats(&built.f) }),
+            serde_json::json!({ "d": data_stats(&grid, &built.d), "f": data_stats(&grid, &built.f) }),
         );
         extra.insert(
             "transition_counts".to_string(),
@@ -1008,17 +719,41 @@ impl SocialNav {
         extra.insert(
             "ground_truth".to_string(),
             serde_json::json!({
-                "iterations": gt.iterations,
-                "learning_rate": settings.learning_rate,
-                "final_mismatch_d": gt.mismatch_d,
-                "final_mismatch_f": gt.mismatch_f,
+                "optimizer": gt.fit_d.optimizer,
+                "tolerance": gt.tolerance,
+                "l2": settings.ground_truth_l2,
+                "converged": gt.converged(),
+                "planner_calls": {"d": gt.fit_d.planner_calls, "f": gt.fit_f.planner_calls},
+                "final_mismatch_d": gt.mismatch_d(),
+                "final_mismatch_f": gt.mismatch_f(),
+                "worst_feature_d": gt.fit_d.worst_feature,
+                "worst_feature_f": gt.fit_f.worst_feature,
+                "fit_d": gt.fit_d,
+                "fit_f": gt.fit_f,
                 "from_cache": cached,
                 "key": gt.key,
             }),
         );
         extra.insert(
+            "validation".to_string(),
+            serde_json::to_value(&validation).map_err(io_json)?,
+        );
+        extra.insert(
+            "step".to_string(),
+            serde_json::json!({
+                "learning_rate": learning_rate,
+                "from": if step.is_some() { "data" } else { "settings" },
+                "choice": step,
+                "from_cache": step_cached,
+            }),
+        );
+        let recorded = Settings {
+            learning_rate: Some(learning_rate),
+            ..settings.clone()
+        };
+        extra.insert(
             "settings".to_string(),
-            serde_json::to_value(settings).map_err(io_json)?,
+            serde_json::to_value(&recorded).map_err(io_json)?,
         );
         let summary = Summary {
             domain: "socialnav".to_string(),
@@ -1038,12 +773,20 @@ impl SocialNav {
             &claims,
         );
         report.push_str(&format!(
-            "\nThe model is a synthetic stand-in (the paper's recordings are private): {} states = {} robot cells x {} person states, {} actions, {} features; factored transition with {} + {} non-zeros ({} as CSR). Ground truth: MCE IRL, {} iterations on D and on F (final max-norm mismatch {:.3} and {:.3}{}).\n",
+            "\nWith {} runs the smallest one-sided p-value of a paired sign-flip test is 1/{}; `--runs N` makes more.\n",
+            protocol.runs,
+            1u64 << protocol.runs.min(63)
+        ));
+        report.push_str(&format!(
+            "\nThe model is a synthetic stand-in (the paper's recordings are private): {} states = {} robot cells x {} person states, {} actions, {} features; factored transition with {} + {} non-zeros ({} as CSR), counted from D; every demonstrated step of D and F has non-zero probability in it. The target region R_T is {} cell(s).\n",
             t.n_states(), n_r, n_p, t.n_actions(), built.features.n_features(),
             t.factor_nnz()[0], t.factor_nnz()[1], t.nnz_equivalent(),
-            gt.iterations, gt.mismatch_d, gt.mismatch_f,
-            if cached { ", read from the cache" } else { "" }
+            grid.target_region().len(),
         ));
+        report.push_str(&ground_truth_line(&gt, cached));
+        report.push_str(&step_line(learning_rate, step.as_ref()));
+        report.push_str(&validation.markdown());
+        report.push('\n');
         report.push_str(&settings_line(&protocol));
         report.push_str(&behaviour_table(&result));
         report.push_str(&finals_table(&summary.scenarios));
@@ -1062,14 +805,14 @@ impl SocialNav {
                 "fig7.png".to_string(),
                 Figure::Paths {
                     panels: fig7,
-                    cols: 2,
-                    legend: vec!["robot (darker: later)".into(), "person".into()],
+                    cols: 1,
+                    legend: (1..=4).map(|i| format!("start {i}")).collect(),
                 },
             ),
             (
                 "fig8.png".to_string(),
                 Figure::Curves {
-                    panels: value_panels("Social navigation", &result),
+                    panels: fig8_panels(&result),
                     rows: 1,
                     cols: 2,
                 },
@@ -1081,6 +824,90 @@ impl SocialNav {
             figures,
             folder: None,
         })
+    }
+}
+
+/// Figure 8: `V_D,test` and `V_F,test` of the learners, mean and standard
+/// error over runs with each run as a thin line, the y-axis spanning the
+/// learners' bands and the success policy's level (the failure policy's,
+/// far off on both, is written as an annotation when outside).
+fn fig8_panels(result: &ScenarioResult) -> Vec<experiment::domain::CurvePanel> {
+    let mut panels = value_panels("Social navigation", result);
+    for (i, panel) in panels.iter_mut().enumerate() {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for (curve, key) in panel.curves.iter_mut().zip(LEARNERS) {
+            curve.runs = result.learners[key]
+                .curves
+                .iter()
+                .map(|c| c.iter().map(|x| if i == 0 { x.0 } else { x.1 }).collect())
+                .collect();
+            for (m, e) in curve.mean.iter().zip(&curve.sem) {
+                lo = lo.min(m - e);
+                hi = hi.max(m + e);
+            }
+        }
+        if let Some((_, v)) = panel.references.iter().find(|(l, _)| l == "success policy") {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        if lo.is_finite() && hi.is_finite() {
+            let pad = ((hi - lo) * 0.06).max(1e-6);
+            panel.y_range = Some([lo - pad, hi + pad]);
+        }
+    }
+    panels
+}
+
+/// The report's sentence on the ground truth: how each fit ended.
+fn ground_truth_line(gt: &GroundTruth, cached: bool) -> String {
+    let fit = |name: &str, f: &GroundTruthFit| {
+        format!(
+            "on {name} {} after {} planner calls ({}): max-norm gradient {:.4}, feature mismatch left {:.4} (worst feature {}, {}: mu~ {:.3}, mu_pi {:.3}), largest |w| {:.2}",
+            if f.converged { "converged" } else { "**did not converge**" },
+            f.planner_calls,
+            f.stop_detail,
+            f.final_gradient,
+            f.final_mismatch,
+            f.worst_feature.index,
+            f.worst_feature.block,
+            f.worst_feature.mu_tilde,
+            f.worst_feature.mu_pi,
+            f.max_abs_weight,
+        )
+    };
+    format!(
+        "\nGround truth: MCE IRL with L-BFGS and an L2 penalty of {} to a max-norm gradient of {} (expected feature counts per episode){}: {}; {}. Without the penalty the dual is unbounded below (a proof, `g(w) < 0`, is found within a few iterations on the quick grid): no policy of the counted model reproduces the simulator's runs exactly, because the simulator's robot knows where it is within a cell. The feature mismatch left at the penalised optimum is `l2 |w|` feature by feature.\n",
+        gt.l2,
+        gt.tolerance,
+        if cached { ", read from the cache" } else { "" },
+        fit("D", &gt.fit_d),
+        fit("F", &gt.fit_f),
+    )
+}
+
+/// The report's sentence on the learners' step.
+fn step_line(learning_rate: f64, step: Option<&StepChoice>) -> String {
+    match step {
+        None => format!("\nThe learners' step is {learning_rate}, set by the caller.\n"),
+        Some(c) => format!(
+            "\nThe learners' step is {learning_rate}, chosen from the data: the largest of the candidates at which fixed-step MCE IRL on D lowers its dual at each of its first {} iterations ({}{}).\n",
+            c.iterations,
+            c.trials
+                .iter()
+                .map(|t| format!(
+                    "{}: {}",
+                    t.step,
+                    if t.passed {
+                        "falls throughout".to_string()
+                    } else {
+                        format!("rises at iteration {}", t.duals.len().saturating_sub(1))
+                    }
+                ))
+                .collect::<Vec<_>>()
+                .join("; "),
+            if c.rule_met { "" } else { "; no candidate met the rule, so the smallest is used" },
+        ),
     }
 }
 

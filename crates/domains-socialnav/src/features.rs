@@ -9,7 +9,7 @@
 //! | B4 heading | ring_P x S9(e) x w | 288 | 908 |
 //! | B5 context | ring_T x ring_P | 192 | 1196 |
 //! | B6 action | 9 | 9 | 1388 |
-//! | B7 flags | d_P < 0.4; d_P < 0.8; in a walker's path; at T and stop | 4 | 1397 |
+//! | B7 flags | d_P < 0.4; d_P < 0.8; in a walker's path; in `R_T` and stop | 4 | 1397 |
 //!
 //! With `d_T`, `d_P` the distances to the target and the person, `th_a` the
 //! action's heading and `psi` the person's: `g_T = angle(T - r) - th_a`,
@@ -82,7 +82,7 @@ pub fn s16(b: f64) -> usize {
 
 /// The active features of the pair `(robot at r, person, action a)`,
 /// increasing, written to `out` (cleared first); `at_target` is whether the
-/// robot's cell holds the target.
+/// robot's cell is in the target region ([`Grid::in_target_region`]).
 pub fn active(r: [f64; 2], person: &Person, a: usize, at_target: bool, out: &mut Vec<u32>) {
     out.clear();
     let p = person.pos;
@@ -145,7 +145,6 @@ pub fn person_at(grid: &Grid, p: usize) -> Person {
 /// Not expected (the construction is checked by [`Features::sparse_binary`]).
 pub fn build(grid: &Grid) -> mdp_core::Result<Features> {
     let n_p = grid.n_person();
-    let target = grid.target_cell();
     let blocks: Vec<(Vec<u8>, Vec<u32>)> = (0..grid.n_robot())
         .into_par_iter()
         .map(|r| {
@@ -156,7 +155,7 @@ pub fn build(grid: &Grid) -> mdp_core::Result<Features> {
             for p in 0..n_p {
                 let person = person_at(grid, p);
                 for a in 0..N_ACTIONS {
-                    active(rc, &person, a, r == target, &mut row);
+                    active(rc, &person, a, grid.in_target_region(r), &mut row);
                     lens.push(row.len() as u8);
                     idx.extend_from_slice(&row);
                 }

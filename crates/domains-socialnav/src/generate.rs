@@ -5,41 +5,45 @@
 //! run's index), so a redraw never shifts another run and the runs can be
 //! generated in parallel with the same result on any thread count.
 //!
-//! Choices the spec leaves open (and the constants that encode them):
-//! - the expert's pass-behind test simulates the straight path `r -> T` at
-//!   0.4 m/s in half-second steps up to 6 s against the walker's
-//!   constant-velocity prediction;
-//! - a follower aims 0.5 m behind the walker for the first
-//!   [`FOLLOW_STEPS`] decisions; the run counts as a failure when the robot
-//!   was behind the walker and within 1.2 m of it for at least 10 of them;
-//! - a blocker of a stander picks the front or one side (0.45 m from the
-//!   person), stops there for [`BLOCK_STEPS`] decisions and counts when it
-//!   was stopped within 0.7 m for at least 10; a blocker of a walker heads
-//!   for the walker's position in 2 s, stops as soon as it is in the
-//!   walker's path, waits 4 decisions and counts when it stopped there at
-//!   least once;
-//! - run-into aims at the person's position in 1 s with no social term,
-//!   pushes on for 3 decisions after the first contact, then heads for T.
+//! "At the target" is the grid's target region `R_T`
+//! ([`Grid::in_target_region`]): the expert stops once its cell is in it,
+//! and a run's arrival is its first decision there.
 //!
-//! After its script every failed run heads for the target like the expert
-//! but with no social term.
+//! A failed run violates the social norm for the whole episode and never
+//! aims at the target, so F does not share D's task (the paper: imitating
+//! D is "sufficient to score very low with respect to w^F*"). Choices the
+//! spec leaves open:
+//! - run-into aims at the person's position in 1 s with no social term at
+//!   every decision, contact or not;
+//! - a follower aims 0.5 m behind the walker (its position in 1 s) at every
+//!   decision; the run counts when the robot was behind the walker and
+//!   within 1.2 m of it for at least 10 decisions;
+//! - a blocker of a stander picks the front or one side (0.45 m from the
+//!   person), stops there and stays (going back if exploration moved it
+//!   more than 0.3 m away); it counts when it was stopped within 0.7 m of
+//!   the person for at least 10 decisions; a blocker of a walker heads for
+//!   the walker's position in 2 s, stops as soon as it is in the walker's
+//!   path and stays; it counts when it stopped there at least once.
+//!
+//! The expert's pass-behind test simulates the straight path `r -> T` at
+//! 0.4 m/s in half-second steps up to 6 s against the walker's
+//! constant-velocity prediction.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::grid::Grid;
 use crate::sim::{dist, draw_start, unit, World, CONTACT, N_ACTIONS, ROBOT_SPEED, STOP, TARGET};
 use crate::Error;
 
-/// Distance to the target at which the robot has arrived (and stops), m.
-pub const ARRIVED: f64 = 0.35;
 /// The expert never ends a move closer than this to the person, m.
 pub const EXPERT_CLEARANCE: f64 = 0.6;
-/// Decisions a follower spends following.
-pub const FOLLOW_STEPS: usize = 20;
-/// Decisions a blocker of a stander stays stopped.
-pub const BLOCK_STEPS: usize = 12;
+/// Decisions a follower must spend close behind the walker.
+pub const FOLLOW_DECISIONS: usize = 10;
+/// Decisions a blocker of a stander must spend stopped next to it.
+pub const BLOCK_DECISIONS: usize = 10;
 /// Attempts per run before generation gives up.
 pub const MAX_ATTEMPTS: usize = 5000;
 
@@ -127,8 +131,8 @@ pub struct Run {
     pub min_distance: f64,
     /// The robot entered a walker's path at some physics step.
     pub entered_path: bool,
-    /// First decision at which the robot was within [`ARRIVED`] of the
-    /// target.
+    /// First decision at which the robot's cell was in the target region
+    /// (`h` if only after the last decision).
     pub reached_at: Option<usize>,
     /// Starts drawn until this run was accepted.
     pub attempts: usize,
@@ -199,25 +203,18 @@ fn greedy(world: &World, aim: [f64; 2], social: f64, clearance: f64) -> usize {
     best.0
 }
 
-/// Heads for the target with no social term; stops on arrival.
-fn to_target(world: &World) -> usize {
-    if dist(world.robot, TARGET) < ARRIVED {
-        STOP
-    } else {
-        greedy(world, TARGET, 0.0, 0.0)
-    }
-}
-
-/// The expert's action (spec section 5, without exploration).
-pub fn expert_action(world: &World) -> usize {
+/// The expert's action (spec section 5, without exploration): stop once
+/// the robot's cell is in the target region, else the greedy move towards
+/// the target (or behind a crossing walker) with the social term.
+pub fn expert_action(grid: &Grid, world: &World) -> usize {
     let r = world.robot;
-    let d_t = dist(r, TARGET);
-    if d_t < ARRIVED {
+    if grid.at_target(r) {
         return STOP;
     }
+    let d_t = dist(r, TARGET);
     let person = &world.person;
     let mut aim = TARGET;
-    if person.walking && person.frame(r).0 > 0.0 {
+    if person.walking && person.frame(r).0 > 0.0 && d_t > 0.0 {
         let u = [(TARGET[0] - r[0]) / d_t, (TARGET[1] - r[1]) / d_t];
         let crosses = (0..=12).any(|i| {
             let t = i as f64 * 0.5;
@@ -232,56 +229,39 @@ pub fn expert_action(world: &World) -> usize {
     greedy(world, aim, 3.0, EXPERT_CLEARANCE)
 }
 
-/// A script's memory across the decisions of one run.
+/// A blocker's memory across the decisions of one run.
 #[derive(Clone, Copy, Debug, Default)]
 struct Script {
-    contact_at: Option<usize>,
-    stopped_at_spot: usize,
+    stopped: bool,
     spot_side: f64,
-    waited: usize,
 }
 
 impl Script {
-    fn act(&mut self, kind: RunKind, t: usize, world: &World, last_min: f64) -> usize {
+    /// The scripted action of `kind` at `world`: the expert's, or a failure
+    /// that lasts the whole episode and never aims at the target.
+    fn act(&mut self, kind: RunKind, grid: &Grid, world: &World) -> usize {
         let person = &world.person;
         match kind {
-            RunKind::Expert => expert_action(world),
-            RunKind::RunInto => {
-                if self.contact_at.is_none() && last_min < CONTACT {
-                    self.contact_at = Some(t);
-                }
-                match self.contact_at {
-                    Some(c) if t >= c + 3 => to_target(world),
-                    _ => greedy(world, person.predict(1.0), 0.0, 0.0),
-                }
-            }
+            RunKind::Expert => expert_action(grid, world),
+            RunKind::RunInto => greedy(world, person.predict(1.0), 0.0, 0.0),
             RunKind::Follow => {
-                if t < FOLLOW_STEPS {
-                    let (p1, h) = (person.predict(1.0), person.dir());
-                    greedy(world, [p1[0] - 0.5 * h[0], p1[1] - 0.5 * h[1]], 0.0, 0.0)
-                } else {
-                    to_target(world)
-                }
+                let (p1, h) = (person.predict(1.0), person.dir());
+                greedy(world, [p1[0] - 0.5 * h[0], p1[1] - 0.5 * h[1]], 0.0, 0.0)
             }
             RunKind::Block if !person.walking => {
-                if self.stopped_at_spot >= BLOCK_STEPS {
-                    return to_target(world);
-                }
                 let d = unit(person.heading_deg() + self.spot_side);
                 let spot = [person.pos[0] + 0.45 * d[0], person.pos[1] + 0.45 * d[1]];
-                if dist(world.robot, spot) < 0.2 || self.stopped_at_spot > 0 {
-                    self.stopped_at_spot += 1;
+                let off = dist(world.robot, spot);
+                if off < 0.2 || (self.stopped && off <= 0.3) {
+                    self.stopped = true;
                     STOP
                 } else {
                     greedy(world, spot, 0.0, 0.0)
                 }
             }
             RunKind::Block => {
-                if self.waited >= 4 {
-                    return to_target(world);
-                }
-                if self.waited > 0 || person.in_path(world.robot) {
-                    self.waited += 1;
+                if self.stopped || person.in_path(world.robot) {
+                    self.stopped = true;
                     STOP
                 } else {
                     greedy(world, person.predict(2.0), 0.0, 0.0)
@@ -293,6 +273,7 @@ impl Script {
 
 /// Simulates one run of `kind` from `start`.
 fn simulate(
+    grid: &Grid,
     kind: RunKind,
     start: World,
     horizon: usize,
@@ -314,26 +295,24 @@ fn simulate(
         reached_at: None,
         attempts: 1,
     };
-    let mut last_min = run.min_distance;
     for t in 0..horizon {
-        if run.reached_at.is_none() && dist(world.robot, TARGET) < ARRIVED {
+        if run.reached_at.is_none() && grid.at_target(world.robot) {
             run.reached_at = Some(t);
         }
-        let planned = script.act(kind, t, &world, last_min);
+        let planned = script.act(kind, grid, &world);
         let a = if rng.random::<f64>() < epsilon {
             rng.random_range(0..N_ACTIONS)
         } else {
             planned
         };
         let log = world.step(a, rng);
-        last_min = log.min_distance;
         run.min_distance = run.min_distance.min(log.min_distance);
         run.entered_path |= log.entered_path;
         run.actions.push(a);
         run.bounced.push(log.bounced);
         run.worlds.push(world);
     }
-    if run.reached_at.is_none() && dist(world.robot, TARGET) < ARRIVED {
+    if run.reached_at.is_none() && grid.at_target(world.robot) {
         run.reached_at = Some(horizon);
     }
     run
@@ -350,19 +329,19 @@ pub fn accepted(run: &Run) -> bool {
         }
         RunKind::RunInto => run.contact(),
         RunKind::Follow => {
-            (0..FOLLOW_STEPS.min(run.actions.len()))
+            (0..run.actions.len())
                 .filter(|&t| {
                     let w = &run.worlds[t];
                     w.person.frame(w.robot).0 < 0.0 && near(t, 1.2)
                 })
                 .count()
-                >= 10
+                >= FOLLOW_DECISIONS
         }
         RunKind::Block if !run.worlds[0].person.walking => {
             (0..run.actions.len())
                 .filter(|&t| run.actions[t] == STOP && near(t, 0.7))
                 .count()
-                >= 10
+                >= BLOCK_DECISIONS
         }
         RunKind::Block => (0..run.actions.len()).any(|t| {
             let w = &run.worlds[t];
@@ -395,12 +374,13 @@ fn plan(spec: &DataSpec, failed: bool) -> Vec<(RunKind, bool)> {
     v
 }
 
-/// Generates the successful runs D (`failed = false`) or the failed runs F.
+/// Generates the successful runs D (`failed = false`) or the failed runs F
+/// on `grid` (whose target region ends the expert's runs).
 ///
 /// # Errors
 /// [`Error::Generation`] if a run is not accepted within [`MAX_ATTEMPTS`]
 /// starts; [`Error::EmptyData`] for a set with no runs.
-pub fn generate(spec: &DataSpec, failed: bool) -> Result<Vec<Run>, Error> {
+pub fn generate(spec: &DataSpec, grid: &Grid, failed: bool) -> Result<Vec<Run>, Error> {
     let plan = plan(spec, failed);
     if plan.is_empty() {
         return Err(Error::EmptyData {
@@ -422,7 +402,7 @@ pub fn generate(spec: &DataSpec, failed: bool) -> Result<Vec<Run>, Error> {
             );
             for attempt in 1..=MAX_ATTEMPTS {
                 let start = draw_start(&mut rng, Some(walking));
-                let mut run = simulate(kind, start, spec.horizon, eps, &mut rng);
+                let mut run = simulate(grid, kind, start, spec.horizon, eps, &mut rng);
                 if accepted(&run) {
                     run.attempts = attempt;
                     return Ok(run);
@@ -454,7 +434,7 @@ mod tests {
 
     #[test]
     fn accepted_expert_runs_keep_their_distance_and_arrive() {
-        let d = generate(&small(), false).unwrap();
+        let d = generate(&small(), &Grid::FULL, false).unwrap();
         assert_eq!(d.len(), 8);
         for run in &d {
             assert!(run.min_distance >= 0.6, "{}", run.min_distance);
@@ -469,7 +449,7 @@ mod tests {
 
     #[test]
     fn every_failed_run_shows_its_failure() {
-        let f = generate(&small(), true).unwrap();
+        let f = generate(&small(), &Grid::FULL, true).unwrap();
         assert_eq!(f.len(), 11);
         for run in &f {
             assert!(accepted(run));
@@ -484,10 +464,10 @@ mod tests {
 
     #[test]
     fn generation_is_seeded() {
-        let a = generate(&small(), true).unwrap();
-        let b = generate(&small(), true).unwrap();
+        let a = generate(&small(), &Grid::FULL, true).unwrap();
+        let b = generate(&small(), &Grid::FULL, true).unwrap();
         assert_eq!(a, b);
-        let c = generate(&DataSpec { seed: 8, ..small() }, true).unwrap();
+        let c = generate(&DataSpec { seed: 8, ..small() }, &Grid::FULL, true).unwrap();
         assert_ne!(a, c);
     }
 
@@ -504,7 +484,7 @@ mod tests {
                 speed: 0.5,
             },
         };
-        let a = expert_action(&world);
+        let a = expert_action(&Grid::FULL, &world);
         assert_ne!(a, STOP);
         let q = after_move(world.robot, a);
         assert!(dist(q, world.person.predict(1.0)) >= 0.6);

@@ -8,7 +8,11 @@
 
 use serde::Serialize;
 
-use crate::sim::{World, ARENA, TARGET};
+use crate::sim::{dist, World, ARENA, TARGET};
+
+/// Radius of the target region, metres: a cell is in `R_T` when its centre
+/// lies within this distance of the target.
+pub const TARGET_RADIUS: f64 = 0.5;
 
 /// Person modes: 8 headings, walking or standing.
 pub const MODES: usize = 16;
@@ -92,6 +96,30 @@ impl Grid {
     pub fn target_cell(&self) -> usize {
         self.robot_cell(TARGET)
     }
+
+    /// Whether robot cell `r` is in the target region `R_T`: its centre lies
+    /// within [`TARGET_RADIUS`] of the target, or it holds the target. On
+    /// 15 x 15 cells of 1/3 m this is the 3 x 3 block centred on the target's
+    /// cell (diagonal neighbours' centres are 0.47 m away); on a grid whose
+    /// neighbouring centres are farther than 0.5 m, the target's cell alone.
+    ///
+    /// "At the target" means this everywhere: the expert's stopping rule,
+    /// feature B7, the data statistics and every reach metric.
+    pub fn in_target_region(&self, r: usize) -> bool {
+        r == self.target_cell() || dist(self.robot_centre(r), TARGET) <= TARGET_RADIUS
+    }
+
+    /// Whether a robot at `pos` is in the target region (its cell is).
+    pub fn at_target(&self, pos: [f64; 2]) -> bool {
+        self.in_target_region(self.robot_cell(pos))
+    }
+
+    /// The cells of the target region, increasing.
+    pub fn target_region(&self) -> Vec<usize> {
+        (0..self.n_robot())
+            .filter(|&r| self.in_target_region(r))
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -111,6 +139,23 @@ mod tests {
         assert_eq!(g.target_cell(), 12 * 15 + 7);
         assert!((g.robot_centre(g.target_cell())[0] - TARGET[0]).abs() < 1e-12);
         assert_eq!(g.n_states(), 810_000);
+    }
+
+    #[test]
+    fn the_target_region_is_the_block_on_15_and_the_cell_on_9() {
+        let g = Grid::FULL;
+        let (tx, ty) = (12, 7);
+        let mut block: Vec<usize> = (tx - 1..=tx + 1)
+            .flat_map(|x| (ty - 1..=ty + 1).map(move |y| x * 15 + y))
+            .collect();
+        block.sort_unstable();
+        assert_eq!(g.target_region(), block);
+        assert!(g.at_target([4.45, 2.2]));
+        assert!(!g.at_target([3.5, 2.5]));
+        let q = Grid { n: 9 };
+        assert_eq!(q.target_region(), vec![q.target_cell()]);
+        let tiny = Grid { n: 3 };
+        assert_eq!(tiny.target_region(), vec![tiny.target_cell()]);
     }
 
     #[test]

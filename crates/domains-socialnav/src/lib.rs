@@ -18,12 +18,18 @@
 //!   `s = r * n_P + p`.
 //! - [`features`]: the 1,401 features, stored sparse.
 //! - [`model`]: the factored transition counted from D, smoothed and
-//!   capped, as a [`mdp_core::FactoredTransition`].
+//!   symmetric, as a [`mdp_core::FactoredTransition`] that gives every
+//!   demonstrated step of D and F non-zero probability.
+//! - [`ground_truth`]: `w^D*`, `w^F*` by MCE IRL with L-BFGS on D and on F
+//!   to a max-norm mismatch of 0.05 (cached by configuration), and the
+//!   learners' step chosen from the data.
+//! - [`behaviour`]: one measure of what a robot does (reach of the target
+//!   region, contact, a walker's path, closest distance) for data and
+//!   rollouts alike, and the ground truth's [`Validation`] against its data.
 //! - [`SocialNav`]: the protocol of section 4.3 as this crate's
-//!   [`experiment::domain::Domain`]: ground truth `w^D*`, `w^F*` by MCE IRL
-//!   on D and on F (cached by configuration), 100 test starts, runs of IRL,
-//!   IRLF and annealed IRLF, the claims of the section judged on paired
-//!   runs, behavioural metrics, and Figures 6-8 as data.
+//!   [`experiment::domain::Domain`]: build, ground truth, validation, 100
+//!   test starts, runs of IRL, IRLF and annealed IRLF, the claims of the
+//!   section judged on paired runs, and Figures 6-8 as data.
 //!
 //! ```no_run
 //! use domains_socialnav::{build, Settings};
@@ -34,16 +40,21 @@
 //! assert_eq!(built.features.n_features(), 1401);
 //! ```
 
+pub mod behaviour;
+pub mod claims;
 mod domain;
 pub mod features;
 pub mod generate;
 pub mod grid;
+pub mod ground_truth;
 pub mod model;
 pub mod sim;
 
-pub use domain::{
-    behaviour, build, draw_start_states, ground_truth, ground_truth_of, Built, GroundTruth,
-    GroundTruthInput, RolloutStats, Settings, SocialNav,
+pub use behaviour::{behaviour, draw_start_states, CellStats, Events, RolloutStats, Validation};
+pub use domain::{build, Built, Settings, SocialNav, GROUND_TRUTH_L2};
+pub use ground_truth::{
+    choose_step, ground_truth, ground_truth_of, GroundTruth, GroundTruthFit, GroundTruthInput,
+    StepChoice,
 };
 
 /// What can go wrong in this domain.

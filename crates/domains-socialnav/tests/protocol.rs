@@ -14,6 +14,7 @@ fn tiny(seed: u64) -> Settings {
     let mut s = Settings::quick(seed);
     s.grid.n = 3;
     s.ground_truth_iterations = 4;
+    s.step_iterations = 3;
     s.runs = 2;
     s.iterations = 3;
     s.n_test = 12;
@@ -61,7 +62,9 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
     assert_eq!(s.model["n_features"], 1401);
     assert_eq!(s.model["factor_states"], serde_json::json!([9, 144]));
     let claims = s.extra["claims"].as_array().unwrap();
-    assert_eq!(claims.len(), 7);
+    // Four "outperform" rows, two "similar", three "score very low on
+    // w^F*", oscillates, still converges, stable, and Figure 7's.
+    assert_eq!(claims.len(), 13);
     for c in claims {
         let v = c["verdict"].as_str().unwrap();
         assert!(["holds", "inconclusive", "contradicted"].contains(&v));
@@ -117,7 +120,7 @@ fn the_ground_truth_is_cached_by_configuration() {
     let built = build(&other).unwrap();
     let (c, cached) = ground_truth(&built, Some(&dir), &Silent).unwrap();
     assert!(!cached);
-    assert_eq!(c.iterations, 5);
+    assert_ne!(c.key, a.key);
     // A corrupt cache file is an error naming the file, not a panic.
     let file = dir.join(format!("ground-truth-{}.json", c.key));
     std::fs::write(&file, b"{ not json").unwrap();
@@ -141,15 +144,15 @@ fn an_interrupted_ground_truth_is_an_error_and_is_not_cached() {
         d: &d,
         f: &f,
     };
-    // Asked once per iteration: stop on the second fit's second iteration.
+    // Asked once per iterate: stop at the first fit's second.
     let mut asked = 0;
     let mut interrupt = || {
         asked += 1;
-        asked == built.settings.ground_truth_iterations + 2
+        asked == 2
     };
     let err = ground_truth_of(&input, Some(&dir), &Silent, &mut interrupt).unwrap_err();
     assert!(matches!(err, Error::Interrupted), "{err}");
-    assert_eq!(asked, built.settings.ground_truth_iterations + 2);
+    assert_eq!(asked, 2);
     assert!(!dir.exists() || std::fs::read_dir(&dir).unwrap().next().is_none());
     // Never interrupted, the parts give what the built domain gives.
     let (a, _) = ground_truth_of(&input, None, &Silent, &mut || false).unwrap();

@@ -619,6 +619,8 @@ fn run(cli: Cli) -> Result<()> {
                     "--quick and --cache apply to the socialnav export only".into(),
                 ));
             }
+            // The socialnav export also writes its generated D and F.
+            let mut demos: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
             let (m, w_d, w_f, name) = match domain {
                 Domain::Grid => {
                     let name = scenario.unwrap_or_else(|| "contrasting".into());
@@ -665,6 +667,10 @@ fn run(cli: Cli) -> Result<()> {
                         &experiment::domain::Silent,
                     )
                     .map_err(CliError::domain)?;
+                    for (suffix, runs) in [("d", &built.d), ("f", &built.f)] {
+                        let data = built.dataset(runs).map_err(CliError::domain)?;
+                        demos.push((beside(&out, suffix), jsonl(&data)));
+                    }
                     let csr = built.transition.to_csr()?;
                     (
                         Mdp::new(csr, built.features)?,
@@ -678,20 +684,56 @@ fn run(cli: Cli) -> Result<()> {
             arrays.push(Out::f64s("w_d", &[w_d.len()], &w_d));
             arrays.push(Out::f64s("w_f", &[w_f.len()], &w_f));
             check_finite(&arrays)?;
-            write_outputs(vec![(&out, Output::Npz(&arrays))])?;
+            let mut outputs = vec![(out.as_path(), Output::Npz(&arrays))];
+            outputs.extend(
+                demos
+                    .iter()
+                    .map(|(p, bytes)| (p.as_path(), Output::Bytes(bytes))),
+            );
+            write_outputs(outputs)?;
+            let written: Vec<String> = demos
+                .iter()
+                .map(|(p, _)| p.to_string_lossy().into_owned())
+                .collect();
             emit(
                 json,
-                json!({"out": out.to_string_lossy(), "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions()}),
+                json!({"out": out.to_string_lossy(), "scenario": name, "n_states": m.n_states(), "n_actions": m.n_actions(), "demonstrations": written}),
                 format!(
-                    "wrote {} ({name}: {} states, {} actions, with w_d and w_f)",
+                    "wrote {} ({name}: {} states, {} actions, with w_d and w_f){}",
                     out.display(),
                     m.n_states(),
-                    m.n_actions()
+                    m.n_actions(),
+                    if written.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" and the generated D and F as {}", written.join(", "))
+                    }
                 ),
             );
         }
     }
     Ok(())
+}
+
+/// `DIR/STEM-suffix.jsonl` beside `out` (`sn.npz` -> `sn-d.jsonl`).
+fn beside(out: &std::path::Path, suffix: &str) -> std::path::PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "export".into());
+    out.with_file_name(format!("{stem}-{suffix}.jsonl"))
+}
+
+/// A dataset as JSON Lines demonstrations, the format `irlf learn` reads:
+/// one `{"states": [...], "actions": [...]}` per trajectory.
+fn jsonl(data: &mdp_core::Dataset) -> Vec<u8> {
+    let mut out = Vec::new();
+    for t in data.trajectories() {
+        let line = json!({"states": t.states, "actions": t.actions});
+        out.extend_from_slice(line.to_string().as_bytes());
+        out.push(b'\n');
+    }
+    out
 }
 
 fn progress(quiet: bool, n: u64) -> indicatif::ProgressBar {

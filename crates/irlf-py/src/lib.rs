@@ -1083,6 +1083,19 @@ impl PySocialNav {
         self.settings.grid.target_cell()
     }
 
+    /// The robot cells of the target region `R_T` (centres within 0.5 m of
+    /// the target), increasing: "at the target" everywhere in the domain.
+    #[getter]
+    fn target_region(&self) -> Vec<usize> {
+        self.settings.grid.target_region()
+    }
+
+    /// Planner calls at most of each ground-truth fit.
+    #[getter]
+    fn ground_truth_planner_calls(&self) -> usize {
+        self.settings.ground_truth_planner_calls
+    }
+
     /// Person states `n_P = n^2 * 16` (cell and one of 16 modes).
     #[getter]
     fn n_person_states(&self) -> usize {
@@ -1096,14 +1109,26 @@ impl PySocialNav {
         self.settings.seed
     }
 
-    /// The step size of the ground truth's MCE IRL (and the protocol's
-    /// learners).
+    /// The protocol learners' fixed step, or `None` when the reproduction
+    /// chooses it from the data.
     #[getter]
-    fn learning_rate(&self) -> f64 {
+    fn learning_rate(&self) -> Option<f64> {
         self.settings.learning_rate
     }
 
-    /// MCE IRL iterations of each ground-truth fit.
+    /// The ground-truth fits' tolerance on the max-norm feature mismatch.
+    #[getter]
+    fn ground_truth_tolerance(&self) -> f64 {
+        self.settings.ground_truth_tolerance
+    }
+
+    /// The ground-truth fits' L2 penalty.
+    #[getter]
+    fn ground_truth_l2(&self) -> f64 {
+        self.settings.ground_truth_l2
+    }
+
+    /// Iterates at most of each ground-truth fit (MCE IRL with L-BFGS).
     #[getter]
     fn ground_truth_iterations(&self) -> usize {
         self.settings.ground_truth_iterations
@@ -1205,8 +1230,10 @@ impl PySocialNav {
     /// Ctrl-C interrupts it between iterations and caches nothing) or read
     /// from `cache_dir` when a run with the same configuration left it
     /// there (the reproduction keeps it in `results/socialnav/cache`).
-    /// `info` holds `mismatch_d`, `mismatch_f`, `iterations`, `key` and
-    /// `cached`.
+    /// `info` holds `mismatch_d`, `mismatch_f` (max-norm feature mismatch
+    /// of each fit), `converged` (both fits reached the tolerance on the
+    /// penalised gradient), `planner_calls_d`, `planner_calls_f`, `stop_d`,
+    /// `stop_f`, `key` and `cached`.
     #[pyo3(signature = (cache_dir=None))]
     fn ground_truth<'py>(
         &self,
@@ -1249,9 +1276,13 @@ impl PySocialNav {
         }
         let (gt, cached) = result.map_err(socialnav_error)?;
         let info = PyDict::new(py);
-        info.set_item("mismatch_d", gt.mismatch_d)?;
-        info.set_item("mismatch_f", gt.mismatch_f)?;
-        info.set_item("iterations", gt.iterations)?;
+        info.set_item("mismatch_d", gt.mismatch_d())?;
+        info.set_item("mismatch_f", gt.mismatch_f())?;
+        info.set_item("converged", gt.converged())?;
+        info.set_item("planner_calls_d", gt.fit_d.planner_calls)?;
+        info.set_item("planner_calls_f", gt.fit_f.planner_calls)?;
+        info.set_item("stop_d", gt.fit_d.stop.clone())?;
+        info.set_item("stop_f", gt.fit_f.stop.clone())?;
         info.set_item("key", gt.key)?;
         info.set_item("cached", cached)?;
         Ok((gt.w_d.into_pyarray(py), gt.w_f.into_pyarray(py), info))
@@ -1260,16 +1291,17 @@ impl PySocialNav {
 
 /// Generates the social-navigation domain's runs and builds its model
 /// (the GIL released): preset `"full"` (15 x 15 cells, 810,000 states) or
-/// `"quick"` (9 x 9, 104,976), optionally on another grid or with another
-/// number of ground-truth iterations.
+/// `"quick"` (9 x 9, 104,976), optionally on another grid, with another
+/// budget of ground-truth iterates or another ground-truth tolerance.
 #[pyfunction]
-#[pyo3(signature = (preset="full", seed=2016, grid=None, ground_truth_iterations=None))]
+#[pyo3(signature = (preset="full", seed=2016, grid=None, ground_truth_iterations=None, ground_truth_tolerance=None))]
 fn socialnav(
     py: Python<'_>,
     preset: &str,
     seed: u64,
     grid: Option<usize>,
     ground_truth_iterations: Option<usize>,
+    ground_truth_tolerance: Option<f64>,
 ) -> PyResult<PySocialNav> {
     let mut settings = match preset {
         "full" => domains_socialnav::Settings::full(seed),
@@ -1285,6 +1317,9 @@ fn socialnav(
     }
     if let Some(k) = ground_truth_iterations {
         settings.ground_truth_iterations = k;
+    }
+    if let Some(t) = ground_truth_tolerance {
+        settings.ground_truth_tolerance = t;
     }
     let (built, d, f) = py
         .detach(|| {

@@ -369,10 +369,16 @@ def test_socialnav_plans_on_its_factored_model_as_numpy_on_the_product(nav):
 
 def test_socialnav_ground_truth_is_mce_irl_on_d_and_on_f_and_is_cached(nav, tmp_path):
     w_d, w_f, info = nav.ground_truth(tmp_path, with_info=True)
-    assert not info["cached"] and info["iterations"] == 3 == nav.ground_truth_iterations
-    learner = irlf.MaxEntIRL(horizon=nav.horizon, learning_rate=nav.learning_rate, max_iter=3,
-                             return_last=True)
-    np.testing.assert_array_equal(w_d, learner.fit(nav.model, nav.demonstrations()).weights_)
+    assert not info["cached"] and nav.ground_truth_iterations == 3
+    assert nav.learning_rate is None and nav.ground_truth_l2 > 0
+    # The same fit as a user's: L-BFGS with the settings' penalty, tolerance
+    # and budgets, returning its best iterate.
+    learner = irlf.MaxEntIRL(horizon=nav.horizon, optimizer="lbfgs", max_iter=3,
+                             tol=nav.ground_truth_tolerance, l2=nav.ground_truth_l2,
+                             max_planner_calls=nav.ground_truth_planner_calls)
+    fit_d = learner.fit(nav.model, nav.demonstrations())
+    np.testing.assert_array_equal(w_d, fit_d.weights_)
+    assert info["planner_calls_d"] == fit_d.planner_calls_ and info["stop_d"] == fit_d.stop_reason_
     np.testing.assert_array_equal(w_f, learner.fit(nav.model, nav.failures()).weights_)
     assert info["mismatch_d"] > 0 and info["mismatch_f"] > 0
     again = nav.ground_truth(str(tmp_path), with_info=True)
@@ -382,7 +388,9 @@ def test_socialnav_ground_truth_is_mce_irl_on_d_and_on_f_and_is_cached(nav, tmp_
 
 
 def test_socialnav_ground_truth_stops_on_ctrl_c_and_caches_nothing(tmp_path):
-    long = irlf.socialnav("quick", seed=7, grid=3, ground_truth_iterations=10 ** 7)
+    # The quick grid: a ground truth of tens of seconds, interrupted after 0.5.
+    long = irlf.socialnav("quick", seed=7, ground_truth_iterations=10 ** 7,
+                          ground_truth_tolerance=0.0)
     threading.Timer(0.5, _thread.interrupt_main).start()
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
@@ -396,8 +404,8 @@ def test_socialnav_rollouts_reach_the_target_as_often_as_the_exact_first_passage
     S, A, h = m.n_states, m.n_actions, nav.horizon
     w = np.random.default_rng(2).uniform(-0.3, 0.3, m.n_features)
     pol = m.plan(w, horizon=h)
-    # P(the robot's cell holds the target at some t in 0..=h) by backward
-    # induction on the CSR product.
+    # P(the robot's cell is in the target region at some t in 0..=h) by
+    # backward induction on the CSR product.
     P = m.transition_matrix()
     target = np.zeros(S, dtype=bool)
     target[np.asarray(nav.target_states)] = True

@@ -356,21 +356,49 @@ class SocialNav:
         return self._native.seed
 
     @property
-    def target_states(self) -> range:
-        """The states whose robot cell holds the target (states are numbered
-        ``s = r * n_P + p``: robot cell ``r``, person state ``p``)."""
-        n_p = self._native.n_person_states
-        r = self._native.target_cell
-        return range(r * n_p, (r + 1) * n_p)
+    def target_region(self) -> list:
+        """The robot cells of the target region R_T (cell centres within
+        0.5 m of the target: the 3 x 3 block on the full grid, the target's
+        cell on the quick one). "At the target" means this everywhere."""
+        return list(self._native.target_region)
 
     @property
-    def learning_rate(self) -> float:
-        """The ground truth's (and the protocol's learners') step size."""
+    def target_states(self) -> np.ndarray:
+        """The states whose robot cell is in the target region (states are
+        numbered ``s = r * n_P + p``: robot cell ``r``, person state ``p``),
+        int64, increasing."""
+        n_p = self._native.n_person_states
+        return np.concatenate([np.arange(r * n_p, (r + 1) * n_p, dtype=np.int64)
+                               for r in self._native.target_region])
+
+    @property
+    def learning_rate(self) -> Optional[float]:
+        """The protocol learners' fixed step, or ``None`` when the
+        reproduction chooses it from the data (``summary.json`` records
+        the choice)."""
         return self._native.learning_rate
 
     @property
     def ground_truth_iterations(self) -> int:
+        """Iterates at most of each ground-truth fit."""
         return self._native.ground_truth_iterations
+
+    @property
+    def ground_truth_planner_calls(self) -> int:
+        """Planner calls at most of each ground-truth fit."""
+        return self._native.ground_truth_planner_calls
+
+    @property
+    def ground_truth_tolerance(self) -> float:
+        """A ground-truth fit has converged at this max-norm (penalised)
+        gradient."""
+        return self._native.ground_truth_tolerance
+
+    @property
+    def ground_truth_l2(self) -> float:
+        """The ground-truth fits' L2 penalty (without one D's dual is
+        unbounded below: no policy of the counted model reproduces D)."""
+        return self._native.ground_truth_l2
 
     def runs(self, which: str = "d") -> Tuple[np.ndarray, np.ndarray]:
         """``(states, actions)`` of the successful runs (``"d"``) or the
@@ -389,14 +417,13 @@ class SocialNav:
 
     def demonstrations(self) -> "Demonstrations":
         """D as :class:`Demonstrations` (``mu~`` by eq. 5 and the runs'
-        start distribution). Unchecked against the model: the model is
-        counted from the runs with each row capped at its most frequent
-        successors, so a few recorded steps have probability zero in it."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("d"), check=False)
+        start distribution), checked against the model: every demonstrated
+        step of D and F has non-zero probability in it."""
+        return Demonstrations.from_trajectories(self.model, *self.runs("d"))
 
     def failures(self) -> "Demonstrations":
         """F as :class:`Demonstrations`."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("f"), check=False)
+        return Demonstrations.from_trajectories(self.model, *self.runs("f"))
 
     def draw_starts(self, n: int, seed: Optional[int] = None) -> np.ndarray:
         """``n`` start states (int64) from the simulator's start distribution
@@ -418,13 +445,15 @@ class SocialNav:
 
     def ground_truth(self, cache_dir: Optional[str] = None,
                      with_info: bool = False) -> Any:
-        """``(w_d, w_f)``: MCE IRL on D and on F from ``w = 0`` with the
-        settings' step and iterations, exactly as ``cargo xtask reproduce``
-        learns them, or read from ``cache_dir`` (the reproduction's is
-        ``results/socialnav/cache``) when they are there; learned ones are
-        written there. Ctrl-C interrupts between iterations (nothing is
-        cached). With ``with_info``, a third item: a dict of
-        ``mismatch_d``, ``mismatch_f``, ``iterations``, ``key``, ``cached``."""
+        """``(w_d, w_f)``: MCE IRL with L-BFGS on D and on F from ``w = 0``
+        with the settings' L2 penalty, to their tolerance or budget, exactly
+        as ``cargo xtask reproduce`` learns them, or read from ``cache_dir``
+        (the reproduction's is ``results/socialnav/cache``) when they are
+        there; learned ones are written there. Ctrl-C interrupts between
+        iterates (nothing is cached). With ``with_info``, a third item: a
+        dict of ``mismatch_d``, ``mismatch_f``, ``converged``,
+        ``planner_calls_d``, ``planner_calls_f``, ``stop_d``, ``stop_f``,
+        ``key``, ``cached``."""
         w_d, w_f, info = self._native.ground_truth(
             None if cache_dir is None else str(cache_dir))
         return (w_d, w_f, info) if with_info else (w_d, w_f)
@@ -435,16 +464,20 @@ class SocialNav:
 
 
 def socialnav(preset: str = "full", seed: int = 2016, grid: Optional[int] = None,
-              ground_truth_iterations: Optional[int] = None) -> SocialNav:
+              ground_truth_iterations: Optional[int] = None,
+              ground_truth_tolerance: Optional[float] = None) -> SocialNav:
     """Generates the social-navigation runs (47 in D, 59 in F) from
     ``seed`` and builds the domain: preset ``"full"`` (15 x 15 cells,
-    810,000 states, 300 ground-truth iterations) or ``"quick"`` (9 x 9,
-    104,976 states, 60 iterations); ``grid`` and ``ground_truth_iterations``
-    override the preset's. The GIL is released while it builds."""
+    810,000 states) or ``"quick"`` (9 x 9, 104,976 states), both with the
+    ground truth to a max-norm gradient of 0.05; ``grid``,
+    ``ground_truth_iterations`` (iterates at most per fit) and
+    ``ground_truth_tolerance`` override the preset's. The GIL is released
+    while it builds."""
     return SocialNav(_irlf.socialnav(
         str(preset), int(seed),
         None if grid is None else int(grid),
-        None if ground_truth_iterations is None else int(ground_truth_iterations)))
+        None if ground_truth_iterations is None else int(ground_truth_iterations),
+        None if ground_truth_tolerance is None else float(ground_truth_tolerance)))
 
 
 class Demonstrations:
