@@ -76,8 +76,9 @@ pub struct Settings {
 /// of F) is unbounded below: the generated runs come from a simulator whose
 /// robot knows where it is within a cell and whose successive moves are
 /// correlated, so no policy of the counted model reproduces D's feature
-/// counts (on the quick grid L-BFGS proves `g(w) < 0` at iteration 11, along
-/// "stop in R_T" up and "closer than 0.8 m to the person" down). The
+/// counts (L-BFGS proves `g(w) < 0` at iterate 11 on the quick grid and 16
+/// on the full one, along "stop in R_T" up and "closer than 0.8 m to the
+/// person" down). The
 /// penalty makes the fit well posed; at its optimum `mu_pi - mu~ = -l2 w`,
 /// so the residual mismatch is `l2 |w|` and is reported. 0.01 keeps it near
 /// the quick grid's infeasibility (0.24 at |w| up to 30; 0.1 leaves 0.43).
@@ -527,17 +528,13 @@ impl SocialNav {
             )));
         }
         let cache = dir.join("cache");
-        let (step, step_cached) = match settings.learning_rate {
-            Some(_) => (None, false),
+        let (learning_rate, step, step_cached) = match settings.learning_rate {
+            Some(lr) => (lr, None, false),
             None => {
                 let (c, cached) = choose_step(&built, Some(&cache), progress)?;
-                (Some(c), cached)
+                (c.step, Some(c), cached)
             }
         };
-        let learning_rate = settings
-            .learning_rate
-            .or(step.as_ref().map(|c| c.step))
-            .unwrap_or(Protocol::AUTHORS_LEARNING_RATE);
         lap("step", &mut phases);
         let (gt, cached) = ground_truth(&built, Some(&cache), progress)?;
         lap("ground_truth", &mut phases);
@@ -642,7 +639,8 @@ impl SocialNav {
             "4.3, Fig. 7",
             "w^D*'s policy reaches the target without contact more often than w^F*'s",
             "socialnav",
-            "rate of reaching the target without contact, paired over test starts".to_string(),
+            "rate of reaching the target region R_T without contact, paired over test starts"
+                .to_string(),
             diffs,
             None,
         ));

@@ -517,7 +517,8 @@ impl Observer for StepWatch<'_> {
         self.progress.tick();
         let g = view.record.dual;
         if let Some(&last) = self.duals.last() {
-            if !(g < last) {
+            // A rise, no change, or a NaN ends the trial.
+            if g.partial_cmp(&last) != Some(std::cmp::Ordering::Less) {
                 *self.rose = true;
             }
         }

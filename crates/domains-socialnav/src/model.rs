@@ -296,7 +296,8 @@ pub fn zero_probability_steps<D: Dynamics + ?Sized>(dynamics: &D, data: &Dataset
                 .zip(&t.actions)
                 .filter(|(w, &a)| {
                     let p = dynamics.probability(w[0] as usize, a as usize, w[1] as usize);
-                    !(p > 0.0)
+                    // Zero, or NaN: not a step the model can take.
+                    p.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
                 })
                 .count()
         })

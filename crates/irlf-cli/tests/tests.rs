@@ -1170,3 +1170,117 @@ proptest! {
         prop_assert!(!e.contains("panicked"), "{}", e);
     }
 }
+
+/// `irlf export socialnav --quick` with its D and F beside the bundle, and
+/// `irlf learn` taking them as they are (checked against the model).
+fn export_quick_socialnav(d: &Path) -> PathBuf {
+    let out = d.join("sn.npz");
+    let (code, stdout, e) = irlf(&[
+        "export",
+        "socialnav",
+        "--quick",
+        "--cache",
+        d.join("cache").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["demonstrations"].as_array().unwrap().len(), 2);
+    out
+}
+
+#[test]
+fn the_socialnav_export_writes_its_runs_as_json_lines() {
+    let d = dir();
+    let out = export_quick_socialnav(&d);
+    for (name, runs) in [("sn-d.jsonl", 47), ("sn-f.jsonl", 59)] {
+        let text = std::fs::read_to_string(d.join(name)).unwrap();
+        let lines: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(lines.len(), runs, "{name}");
+        for l in &lines {
+            assert_eq!(l["states"].as_array().unwrap().len(), 30);
+            assert_eq!(l["actions"].as_array().unwrap().len(), 30);
+        }
+    }
+    let mut npz = Npz::open(&out, &Limits::default()).unwrap();
+    assert_eq!(npz.f64s("w_d").unwrap().unwrap().shape, vec![1401]);
+    // The runs are valid demonstrations of the exported model: `learn`
+    // checks every step against it.
+    let (code, _, e) = irlf(&[
+        "learn",
+        out.to_str().unwrap(),
+        "--success",
+        d.join("sn-d.jsonl").to_str().unwrap(),
+        "--failure",
+        d.join("sn-f.jsonl").to_str().unwrap(),
+        "--algo",
+        "irlf",
+        "--horizon",
+        "30",
+        "--iterations",
+        "2",
+        "--out",
+        d.join("learned.npz").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The exported ground truth refitted from the exported files on the CSR
+/// form of the model: the same L-BFGS fit, so the same weights up to the
+/// two storages' rounding (about a minute in the dev profile).
+#[test]
+#[ignore]
+fn the_socialnav_ground_truth_refits_from_its_export() {
+    let d = dir();
+    let out = export_quick_socialnav(&d);
+    let learned = d.join("refit.npz");
+    let (code, _, e) = irlf(&[
+        "learn",
+        out.to_str().unwrap(),
+        "--success",
+        d.join("sn-d.jsonl").to_str().unwrap(),
+        "--algo",
+        "maxent",
+        "--horizon",
+        "30",
+        "--optimizer",
+        "lbfgs",
+        "--l2",
+        "0.01",
+        "--tolerance",
+        "0.05",
+        "--iterations",
+        "300",
+        "--max-planner-calls",
+        "400",
+        "--out",
+        learned.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let w_d = Npz::open(&out, &Limits::default())
+        .unwrap()
+        .f64s("w_d")
+        .unwrap()
+        .unwrap()
+        .data;
+    let w = Npz::open(&learned, &Limits::default())
+        .unwrap()
+        .f64s("weights")
+        .unwrap()
+        .unwrap()
+        .data;
+    let gap = w_d
+        .iter()
+        .zip(&w)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(gap < 1e-4, "max |w_refit - w_d| = {gap}");
+    let _ = std::fs::remove_dir_all(&d);
+}
