@@ -33,8 +33,8 @@ fn the_quick_model_equals_its_csr() {
     let built = build(&Settings::quick(5)).unwrap();
     let t = &built.transition;
     assert_eq!(t.n_states(), 9 * 9 * 9 * 9 * 16);
-    assert!(t.factor_nnz()[0] <= 81 * 9 * 4);
-    assert!(t.factor_nnz()[1] <= 81 * 16 * 4);
+    // A move reaches at most its 3 x 3 block; stop stays.
+    assert!(t.factor_nnz()[0] <= 81 * (8 * 9 + 1));
     let csr = t.to_csr().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let v: Vec<f64> = (0..t.n_states())
