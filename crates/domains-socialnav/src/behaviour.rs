@@ -174,7 +174,7 @@ impl RolloutStats {
 }
 
 /// `n` states drawn from the simulator's start distribution
-/// ([`draw_start`](crate::sim::draw_start), discretised) from `rng`: the
+/// ([`draw_start`], discretised) from `rng`: the
 /// protocol's test and training starts. The reproduction's test starts are
 /// the first `n_test` drawn from `ChaCha8Rng::seed_from_u64(settings.seed)`.
 pub fn draw_start_states(grid: &Grid, n: usize, rng: &mut ChaCha8Rng) -> Vec<u32> {

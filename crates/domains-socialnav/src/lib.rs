@@ -20,10 +20,10 @@
 //! - [`model`]: the factored transition counted from D, smoothed and
 //!   symmetric, as a [`mdp_core::FactoredTransition`] that gives every
 //!   demonstrated step of D and F non-zero probability.
-//! - [`ground_truth`]: `w^D*`, `w^F*` by MCE IRL with L-BFGS on D and on F
+//! - [`mod@ground_truth`]: `w^D*`, `w^F*` by MCE IRL with L-BFGS on D and on F
 //!   to a max-norm mismatch of 0.05 (cached by configuration), and the
 //!   learners' step chosen from the data.
-//! - [`behaviour`]: one measure of what a robot does (reach of the target
+//! - [`mod@behaviour`]: one measure of what a robot does (reach of the target
 //!   region, contact, a walker's path, closest distance) for data and
 //!   rollouts alike, and the ground truth's [`Validation`] against its data.
 //! - [`SocialNav`]: the protocol of section 4.3 as this crate's
