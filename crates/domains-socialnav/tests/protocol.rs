@@ -95,6 +95,44 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
     let mean = fig7["mean"].as_f64().unwrap();
     assert!((mean - expected).abs() < 1e-12, "{mean} vs {expected}");
     assert_eq!(fig7["differences"].as_array().unwrap().len(), 12);
+    // Validation: the data's rates are the data statistics' cell rates (one
+    // measure), and every key is there for the data and the policies.
+    let v = &s.extra["validation"];
+    assert_eq!(v["d"], s.extra["data"]["d"]["cells"]);
+    assert_eq!(v["f"], s.extra["data"]["f"]["cells"]);
+    for set in ["d", "success_policy", "f", "failure_policy"] {
+        for k in [
+            "reach_rate",
+            "mean_arrival",
+            "contact_rate",
+            "walker_path_rate",
+            "mean_min_distance_m",
+        ] {
+            assert!(v[set].get(k).is_some(), "validation.{set}.{k}");
+        }
+    }
+    assert_eq!(v["criteria"].as_array().unwrap().len(), 4);
+    assert_eq!(
+        s.model["zero_probability_steps"],
+        serde_json::json!({"d": 0, "f": 0})
+    );
+    for k in [
+        "optimizer",
+        "planner_calls",
+        "final_mismatch_d",
+        "final_mismatch_f",
+    ] {
+        assert!(s.extra["ground_truth"].get(k).is_some(), "ground_truth.{k}");
+    }
+    assert!(s.extra["ground_truth"]["worst_feature_d"]["block"]
+        .as_str()
+        .unwrap()
+        .starts_with('B'));
+    // The learners' step is recorded in the settings.
+    assert_eq!(
+        s.extra["settings"]["learning_rate"],
+        s.extra["step"]["learning_rate"]
+    );
     let names: Vec<&str> = out.figures.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["fig6.png", "fig7.png", "fig8.png"]);
     match &out.figures[0].1 {

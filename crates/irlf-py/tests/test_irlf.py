@@ -3,6 +3,7 @@ contract: SciPy and NumPy inputs, dtype conversion, typed errors, no copies
 of the policy, the GIL released, callbacks and Ctrl-C."""
 
 import _thread
+import contextlib
 import pathlib
 import sys
 import threading
@@ -270,14 +271,46 @@ def big_model():
     return irlf.Model(P, F, n_actions=4)
 
 
+@contextlib.contextmanager
+def ctrl_c(after=0.5, every=0.5):
+    """Presses Ctrl-C (``_thread.interrupt_main``) ``after`` seconds into the
+    block and again every ``every`` seconds until it ends, as a user would
+    press it again; a press that lands as the block ends is absorbed. One
+    press is enough for the code under test; pressing again keeps the test
+    from depending on a single press landing (one that is lost leaves the
+    fit to run to its budget)."""
+    done = threading.Event()
+
+    def press():
+        if done.wait(after):
+            return
+        while True:
+            _thread.interrupt_main()
+            if done.wait(every):
+                return
+
+    presser = threading.Thread(target=press, daemon=True)
+    presser.start()
+    try:
+        yield
+    finally:
+        while True:
+            try:
+                done.set()
+                presser.join()
+                time.sleep(0.01)  # a press sent before `done` lands here
+                break
+            except KeyboardInterrupt:
+                pass
+
+
 def test_ctrl_c_interrupts_a_long_fit_between_iterations():
     model = big_model()
     # An expert's expectations (feasible, so the fit runs until stopped) and
     # a step small enough not to diverge.
     d = expert(model, np.linspace(-0.5, 0.5, 8), np.full(20000, 1 / 20000), 30)
-    threading.Timer(0.5, _thread.interrupt_main).start()
     t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
+    with ctrl_c(), pytest.raises(KeyboardInterrupt):
         irlf.MaxEntIRL(horizon=30, learning_rate=1e-3, max_iter=100_000).fit(model, d)
     assert time.perf_counter() - t0 < 30
 
@@ -391,9 +424,8 @@ def test_socialnav_ground_truth_stops_on_ctrl_c_and_caches_nothing(tmp_path):
     # The quick grid: a ground truth of tens of seconds, interrupted after 0.5.
     long = irlf.socialnav("quick", seed=7, ground_truth_iterations=10 ** 7,
                           ground_truth_tolerance=0.0)
-    threading.Timer(0.5, _thread.interrupt_main).start()
     t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
+    with ctrl_c(), pytest.raises(KeyboardInterrupt):
         long.ground_truth(tmp_path)
     assert time.perf_counter() - t0 < 30
     assert list(tmp_path.iterdir()) == []
