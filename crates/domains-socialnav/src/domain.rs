@@ -413,9 +413,9 @@ fn fig7_panel(name: &str, paths: Vec<Paths>) -> PathPanel {
 }
 
 /// Statistics of a generated set: acceptance, continuous path length and
-/// closest distance from the simulator, and the cell-based rates
-/// ([`CellStats`], the same measure as every policy's).
-fn data_stats(grid: &Grid, runs: &[Run]) -> serde_json::Value {
+/// closest distance from the simulator, and `cells`, its cell-based rates
+/// ([`CellStats`], the same measure as every policy's; the validation's).
+fn data_stats(runs: &[Run], cells: &CellStats) -> serde_json::Value {
     let mut by_kind: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
     for r in runs {
         let e = by_kind.entry(r.kind.key()).or_insert((0, 0));
@@ -439,7 +439,7 @@ fn data_stats(grid: &Grid, runs: &[Run]) -> serde_json::Value {
         "continuous_min_distance_m": stat(&mins),
         "continuous_contact_runs": runs.iter().filter(|r| r.contact()).count(),
         "continuous_walker_path_runs": runs.iter().filter(|r| r.entered_path).count(),
-        "cells": CellStats::of_runs(grid, runs),
+        "cells": cells,
     })
 }
 
@@ -708,7 +708,10 @@ impl SocialNav {
         );
         extra.insert(
             "data".to_string(),
-            serde_json::json!({ "d": data_stats(&grid, &built.d), "f": data_stats(&grid, &built.f) }),
+            serde_json::json!({
+                "d": data_stats(&built.d, &validation.d),
+                "f": data_stats(&built.f, &validation.f),
+            }),
         );
         extra.insert(
             "transition_counts".to_string(),

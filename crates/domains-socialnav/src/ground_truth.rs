@@ -466,12 +466,10 @@ pub fn choose_step(
             on_failure: OnFailure::Continue,
             ..LearnConfig::new(s.data.horizon)
         };
-        let mut duals: Vec<f64> = Vec::new();
-        let mut rose = false;
         let mut observer = StepWatch {
             progress,
-            duals: &mut duals,
-            rose: &mut rose,
+            duals: Vec::new(),
+            rose: false,
         };
         MaxEntIrl::new(config).fit_with(
             &built.transition,
@@ -480,6 +478,7 @@ pub fn choose_step(
             &[],
             &mut observer,
         )?;
+        let StepWatch { duals, rose, .. } = observer;
         let passed = !rose && duals.len() > s.step_iterations;
         trials.push(StepTrial {
             step,
@@ -506,10 +505,12 @@ pub fn choose_step(
     Ok((choice, false))
 }
 
+/// The step rule's observer: the dual of every iterate, and whether it
+/// failed to fall (which ends the trial).
 struct StepWatch<'a> {
     progress: &'a dyn Progress,
-    duals: &'a mut Vec<f64>,
-    rose: &'a mut bool,
+    duals: Vec<f64>,
+    rose: bool,
 }
 
 impl Observer for StepWatch<'_> {
@@ -519,14 +520,14 @@ impl Observer for StepWatch<'_> {
         if let Some(&last) = self.duals.last() {
             // A rise, no change, or a NaN ends the trial.
             if g.partial_cmp(&last) != Some(std::cmp::Ordering::Less) {
-                *self.rose = true;
+                self.rose = true;
             }
         }
         self.duals.push(g);
     }
 
     fn interrupted(&mut self) -> bool {
-        *self.rose
+        self.rose
     }
 }
 

@@ -27,9 +27,9 @@
 //!   dropped and no row is capped: every displacement D shows and every one
 //!   of the prior's block is kept: the rare ones are real, and dropping
 //!   those below 0.005 or beyond the 9 most likely gives demonstrated steps
-//!   of D and of F probability zero (4 of D's and 6 of F's on the full grid). A row has at most a dozen outcomes (a fast
-//!   axis walker moves up to 3 cells), and the factored operator's cost
-//!   grows with the robot factor's outcomes, 9 per move. An action never
+//!   of D and of F probability zero (4 of D's and 6 of F's on the full grid). A robot row has at most 9 outcomes
+//!   per move (its block) and 1 for stop, and the factored operator's cost
+//!   grows with them. An action never
 //!   seen in D gets `P0`.
 //!
 //! Every demonstrated step of D and of F must have non-zero probability in
