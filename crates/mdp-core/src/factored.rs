@@ -385,6 +385,24 @@ fn add_column(dst: &mut [f64], m: &[f64], stride: usize, a: usize, w: f64) {
     }
 }
 
+/// [`add_column`] for `M` distributions at once: `dst[k * M + j] +=
+/// m[k * row + a * M + j] * w`, with `M` known at compile time so that each
+/// state's `M` values are one short vector operation rather than a loop of
+/// `M` trips (the loop of `M = 2` cost three times the single
+/// distribution's push: 4.2 against 1.2 s per navigation-scale forward pass
+/// at h = 30). Each output is the same sum in the same order as the
+/// loop's, so the bits do not change.
+#[inline(never)]
+fn add_columns<const M: usize>(dst: &mut [f64], m: &[f64], row: usize, a: usize, w: f64) {
+    for (o, mm) in dst.chunks_exact_mut(M).zip(m.chunks_exact(row)) {
+        let o: &mut [f64; M] = o.try_into().expect("chunks of M");
+        let y: &[f64; M] = mm[a * M..(a + 1) * M].try_into().expect("M values");
+        for j in 0..M {
+            o[j] += y[j] * w;
+        }
+    }
+}
+
 impl Dynamics for FactoredTransition {
     fn n_states(&self) -> usize {
         self.n_states
@@ -490,16 +508,15 @@ impl Dynamics for FactoredTransition {
                     // accumulator per action, held in registers.
                     for a in 0..a_n {
                         let r = c * a_n + a;
-                        let mut acc = [0.0f64; LANES];
-                        for q in cp[r]..cp[r + 1] {
-                            let w = cv[q];
-                            let base = ci[q] as usize * n_p + p_lo;
-                            let line: &[f64; LANES] =
-                                u[base..base + LANES].try_into().expect("LANES values");
-                            for i in 0..LANES {
-                                acc[i] += w * line[i];
-                            }
-                        }
+                        // SAFETY: `cp`, `ci` and `cv` are the validated
+                        // controlled factor's arrays and `r` one of its rows
+                        // (`c` < n_C, `a` < A), so every entry index lies
+                        // within `ci` and `cv` and every successor below
+                        // n_C; the run lies within one controlled state
+                        // (`p_lo + LANES <= n_P`), and `u` has n_C * n_P
+                        // values (checked above).
+                        #[allow(unsafe_code)]
+                        let acc = unsafe { lanes_dot(cp[r], cp[r + 1], ci, cv, u, n_p, p_lo) };
                         for i in 0..LANES {
                             o[i * a_n + a] = acc[i];
                         }
@@ -640,12 +657,16 @@ impl Dynamics for FactoredTransition {
                     let w = cv[q];
                     let base = (ci[q] as usize * n_p + p0) * m_n;
                     let dst = &mut out[base..base + len * m_n];
-                    if m_n == 1 {
-                        add_column(dst, m_run, a_n, a, w);
-                    } else {
-                        for (o, mm) in dst.chunks_exact_mut(m_n).zip(m_run.chunks_exact(row)) {
-                            for (x, &y) in o.iter_mut().zip(&mm[a * m_n..(a + 1) * m_n]) {
-                                *x += y * w;
+                    match m_n {
+                        1 => add_column(dst, m_run, a_n, a, w),
+                        2 => add_columns::<2>(dst, m_run, row, a, w),
+                        3 => add_columns::<3>(dst, m_run, row, a, w),
+                        4 => add_columns::<4>(dst, m_run, row, a, w),
+                        _ => {
+                            for (o, mm) in dst.chunks_exact_mut(m_n).zip(m_run.chunks_exact(row)) {
+                                for (x, &y) in o.iter_mut().zip(&mm[a * m_n..(a + 1) * m_n]) {
+                                    *x += y * w;
+                                }
                             }
                         }
                     }
@@ -681,12 +702,19 @@ impl Dynamics for FactoredTransition {
                 }
                 return;
             }
-            for (p, wp) in w.chunks_exact(m_n).enumerate() {
-                for q in pp[p]..pp[p + 1] {
-                    let j = pi[q] as usize * m_n;
-                    let prob = pv[q];
-                    for (o, &x) in out[j..j + m_n].iter_mut().zip(wp) {
-                        *o += prob * x;
+            match m_n {
+                2 => spread_passive::<2>(pp, pi, pv, w, out),
+                3 => spread_passive::<3>(pp, pi, pv, w, out),
+                4 => spread_passive::<4>(pp, pi, pv, w, out),
+                _ => {
+                    for (p, wp) in w.chunks_exact(m_n).enumerate() {
+                        for q in pp[p]..pp[p + 1] {
+                            let j = pi[q] as usize * m_n;
+                            let prob = pv[q];
+                            for (o, &x) in out[j..j + m_n].iter_mut().zip(wp) {
+                                *o += prob * x;
+                            }
+                        }
                     }
                 }
             }
@@ -706,6 +734,65 @@ impl Dynamics for FactoredTransition {
 
     fn sweep_bytes(&self) -> usize {
         self.memory_bytes()
+    }
+}
+
+/// `sum_q cv[q] U[ci[q] * n_p + p_lo + i]` for `i < LANES`, over the
+/// entries `lo..hi` of one controlled row, in entry order, without bounds
+/// checks: they were four compares and branches per entry around two
+/// vector multiply-adds.
+///
+/// # Safety
+/// `lo <= hi <= ci.len(), cv.len()`; for every entry `q` of `lo..hi`,
+/// `(ci[q] + 1) * n_p <= u.len()`; and `p_lo + LANES <= n_p`.
+#[inline(always)]
+#[allow(unsafe_code)]
+unsafe fn lanes_dot(
+    lo: usize,
+    hi: usize,
+    ci: &[u32],
+    cv: &[f64],
+    u: &[f64],
+    n_p: usize,
+    p_lo: usize,
+) -> [f64; LANES] {
+    debug_assert!(hi <= ci.len() && hi <= cv.len() && p_lo + LANES <= n_p);
+    let mut acc = [0.0f64; LANES];
+    for q in lo..hi {
+        // SAFETY: `q < hi`, within both arrays (the caller's contract).
+        let (c2, w) = unsafe { (*ci.get_unchecked(q) as usize, *cv.get_unchecked(q)) };
+        let base = c2 * n_p + p_lo;
+        debug_assert!(base + LANES <= u.len());
+        // SAFETY: `base + LANES <= (c2 + 1) * n_p <= u.len()`.
+        let line = unsafe { &*(u.as_ptr().add(base) as *const [f64; LANES]) };
+        for i in 0..LANES {
+            acc[i] += w * line[i];
+        }
+    }
+    acc
+}
+
+/// `out[p' * M + j] += P_P(p' | p) w[p * M + j]` over one controlled line,
+/// passive rows in order, `M` known at compile time (as in [`add_columns`];
+/// the same sums in the same order as the loop over `n_dists`).
+#[inline(never)]
+fn spread_passive<const M: usize>(
+    pp: &[usize],
+    pi: &[u32],
+    pv: &[f64],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    for (p, wp) in w.chunks_exact(M).enumerate() {
+        let wp: &[f64; M] = wp.try_into().expect("chunks of M");
+        for q in pp[p]..pp[p + 1] {
+            let j = pi[q] as usize * M;
+            let prob = pv[q];
+            let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M values");
+            for k in 0..M {
+                o[k] += prob * wp[k];
+            }
+        }
     }
 }
 

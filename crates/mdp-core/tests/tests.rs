@@ -780,6 +780,22 @@ fn factored_operators_equal_their_csr() {
             // Both factored paths sum in the same order.
             assert_eq!(plain, prepared, "prepared and plain backups differ");
         }
+        // Runs of 8 states within one controlled state, as the planner's
+        // sub-blocks call it (the path that keeps a run in registers).
+        let mut work = Vec::new();
+        let input = f.prepare_backup(&v, &mut work, Par::Seq);
+        let mut eights = 0;
+        for s0 in (0..s_n - 8).step_by(8) {
+            if s0 / n_p != (s0 + 7) / n_p {
+                continue;
+            }
+            eights += 1;
+            let (mut plain, mut prepared) = (vec![0.0; 8 * a_n], vec![0.0; 8 * a_n]);
+            f.expected_next(&v, s0..s0 + 8, &mut plain);
+            f.expected_next_prepared(&input, s0..s0 + 8, &mut prepared);
+            assert_eq!(plain, prepared, "run of 8 from state {s0}");
+        }
+        assert!(eights > s_n / 16, "{eights} runs of 8");
 
         // Push of 1-3 distributions: directly, and in two stages over
         // blocks summed in order (as the forward pass does).
@@ -825,6 +841,40 @@ fn factored_operators_equal_their_csr() {
             (lhs - rhs).abs() <= 1e-12 * lhs.abs().max(1.0),
             "{lhs} vs {rhs}"
         );
+    }
+}
+
+#[test]
+fn factored_push_of_several_distributions_is_each_pushed_alone_bit_for_bit() {
+    // Each distribution's outputs are the same sums in the same order
+    // whether it is pushed alone or beside others: 2-4 take the kernels
+    // specialised by count, 5 the general loop.
+    use mdp_core::{Dynamics, Par};
+    for (f, _) in factored_models() {
+        let (s_n, a_n) = (f.n_states(), f.n_actions());
+        for n in 2..=5 {
+            let mass: Vec<f64> = noise(s_n * a_n * n, 20 + n as u64, 1.0)
+                .into_iter()
+                .enumerate()
+                .map(|(k, x)| if k % 7 == 0 { 0.0 } else { x.abs() })
+                .collect();
+            let two_stage = |mass: &[f64], n: usize| {
+                let mut staged = vec![0.0; s_n * n];
+                for lo in (0..s_n).step_by(61) {
+                    let hi = (lo + 61).min(s_n);
+                    f.push_partial(lo..hi, &mass[lo * a_n * n..hi * a_n * n], n, &mut staged);
+                }
+                f.finish_push(&mut staged, n, &mut Vec::new(), Par::Seq);
+                staged
+            };
+            let all = two_stage(&mass, n);
+            for m in 0..n {
+                let alone: Vec<f64> = mass.iter().skip(m).step_by(n).copied().collect();
+                let want = two_stage(&alone, 1);
+                let got: Vec<f64> = all.iter().skip(m).step_by(n).copied().collect();
+                assert_eq!(got, want, "distribution {m} of {n}");
+            }
+        }
     }
 }
 
