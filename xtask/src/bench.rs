@@ -1170,16 +1170,7 @@ fn sum8(c: &[f64]) -> f64 {
 }
 
 fn peak_rss_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|kb| kb.parse::<u64>().ok())
-            })
-        })
-        .map_or(0, |kb| kb * 1024)
+    experiment::peak_rss_bytes().unwrap_or(0)
 }
 
 fn rustc_version() -> String {

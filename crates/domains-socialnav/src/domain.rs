@@ -699,6 +699,12 @@ impl SocialNav {
             serde_json::to_value(&claims).map_err(io_json)?,
         );
         extra.insert("elapsed_s".to_string(), serde_json::json!(elapsed));
+        // The process's maximum resident set at the end of the run (null
+        // where the platform does not report it).
+        extra.insert(
+            "peak_rss_bytes".to_string(),
+            serde_json::json!(experiment::peak_rss_bytes()),
+        );
         extra.insert(
             "phases_s".to_string(),
             serde_json::json!(phases

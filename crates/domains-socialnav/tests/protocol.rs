@@ -128,6 +128,11 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
         .as_str()
         .unwrap()
         .starts_with('B'));
+    // The run's peak resident set, as the process reports it.
+    if let Some(peak) = experiment::peak_rss_bytes() {
+        let recorded = s.extra["peak_rss_bytes"].as_u64().unwrap();
+        assert!(recorded > 0 && recorded <= peak, "{recorded} vs {peak}");
+    }
     // The learners' step is recorded in the settings.
     assert_eq!(
         s.extra["settings"]["learning_rate"],

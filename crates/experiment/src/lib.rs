@@ -45,7 +45,9 @@ pub use protocol::{
     behaviour_seed, run_scenario, run_scenario_with, sample_dataset, Band, Behaviour,
     BehaviourProbe, Hooks, LearnerResult, Model, Protocol, Reference, RunConfig, RunFinal,
     Scenario, ScenarioConfig, ScenarioResult, StartRole, StartSampler, Stat, LEARNERS,
+    PARALLEL_RUNS_MAX_POLICY_BYTES,
 };
 pub use report::{
-    claims_section, finals_table, settings_line, value_panels, write_outputs, Summary,
+    claims_section, finals_table, peak_rss_bytes, settings_line, value_panels, write_outputs,
+    Summary,
 };

@@ -364,6 +364,11 @@ fn draw(probs: &[f64], rng: &mut ChaCha8Rng) -> usize {
     probs.len().saturating_sub(1)
 }
 
+/// Largest learner policy (`h S A` values, in bytes) for which the runs of a
+/// scenario go in parallel; above it they go one after another, each plan
+/// and forward pass using the threads itself.
+pub const PARALLEL_RUNS_MAX_POLICY_BYTES: usize = 256 << 20;
+
 /// Runs the protocol on one scenario with uniformly drawn initial states.
 /// `on_run` is called after each run (for a progress bar).
 ///
@@ -386,6 +391,12 @@ pub fn behaviour_seed(seed: u64, r: usize, li: usize) -> u64 {
 }
 
 /// Runs the protocol on one scenario with the domain's [`Hooks`].
+///
+/// The experts' policies give every run's demonstrations first and are
+/// then freed; the learners' runs go side by side when a policy takes at
+/// most [`PARALLEL_RUNS_MAX_POLICY_BYTES`], one after another otherwise
+/// (each plan and forward pass is parallel by itself). Either way each run
+/// computes the same bits.
 ///
 /// # Errors
 /// Any learner error; [`mdp_core::MdpError::StateOutOfRange`] for a start
@@ -467,7 +478,10 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
             &'static str,
         )>,
     );
-    let runs: Vec<Result<RunOut>> = (0..protocol.runs)
+    // Each run's training starts and demonstrations first, so that the
+    // experts' policies (h S A values each) are freed before any learner
+    // plans.
+    let prepared: Vec<Result<(RunConfig, Demonstrations, Demonstrations)>> = (0..protocol.runs)
         .into_par_iter()
         .map(|r| {
             let mut rng = ChaCha8Rng::seed_from_u64(
@@ -496,6 +510,21 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                 };
             let d = demos(&pi_d, &train_d, &mut rng)?;
             let f = demos(&pi_f, &train_f, &mut rng)?;
+            Ok((
+                RunConfig {
+                    train_states_d: train_d,
+                    train_states_f: train_f,
+                },
+                d,
+                f,
+            ))
+        })
+        .collect();
+    let prepared: Vec<(RunConfig, Demonstrations, Demonstrations)> =
+        prepared.into_iter().collect::<Result<_>>()?;
+    drop((pi_d, pi_f));
+    let learn_run = |(r, (config, d, f)): (usize, (RunConfig, Demonstrations, Demonstrations))|
+     -> Result<RunOut> {
             let learn = LearnConfig {
                 learning_rate: protocol.learning_rate,
                 optimizer: irl_maxent::Optimizer::Fixed,
@@ -583,15 +612,26 @@ pub fn run_scenario_with<D: Dynamics + ?Sized>(
                 ));
             }
             on_run();
-            Ok((
-                RunConfig {
-                    train_states_d: train_d,
-                    train_states_f: train_f,
-                },
-                out,
-            ))
-        })
-        .collect();
+            Ok((config, out))
+    };
+    // Runs side by side only while a learner's policy is small: on a large
+    // model each plan already uses every thread, and runs in parallel would
+    // only multiply the policies alive at once (1.75 GB each for the
+    // 810,000-state navigation model at h = 30).
+    let policy_bytes = plan
+        .horizon
+        .saturating_mul(s_n)
+        .saturating_mul(model.dynamics.n_actions())
+        .saturating_mul(std::mem::size_of::<f64>());
+    let runs: Vec<Result<RunOut>> = if policy_bytes <= PARALLEL_RUNS_MAX_POLICY_BYTES {
+        prepared
+            .into_par_iter()
+            .enumerate()
+            .map(learn_run)
+            .collect()
+    } else {
+        prepared.into_iter().enumerate().map(learn_run).collect()
+    };
     let runs: Vec<RunOut> = runs.into_iter().collect::<Result<_>>()?;
 
     let mut learners = std::collections::BTreeMap::new();

@@ -187,3 +187,12 @@ pub fn value_panels(title: &str, r: &ScenarioResult) -> Vec<CurvePanel> {
         })
         .collect()
 }
+
+/// The process's peak resident set so far (`VmHWM` of `/proc/self/status`),
+/// in bytes; `None` where that file does not exist (outside Linux).
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
