@@ -436,10 +436,54 @@ fn measure_horizons<D: Dynamics>(
     let mut r = serde_json::Map::new();
     for h in FACTORED_HORIZONS {
         eprintln!("[{phase}] h = {h}");
-        let v = measure_kernels(d, phi, h, rounds, opts, stream, false)?;
+        let mut v = measure_kernels(d, phi, h, rounds, opts, stream, false)?;
+        if phase == "factored" {
+            measure_floor(&mut v, d.n_states(), d.n_actions(), h, rounds, opts.repeats);
+        }
         r.insert(format!("h{h}"), v);
     }
     Ok(r)
+}
+
+/// The floor probe of [`crate::floor`] for `S` states, `A` actions and
+/// horizon `h` on both pools, written into `v["threads"][N]`:
+/// `floor_backward_s`, `floor_forward_s`, their sum `floor_s`, `exp_s`, and
+/// the MCE IRL iteration's ratio to `floor_s + exp_s`
+/// (`maxent_iteration_over_floor`).
+fn measure_floor(v: &mut Value, s_n: usize, a_n: usize, h: usize, rounds: &Rounds, repeats: usize) {
+    let mut w = crate::floor::FloorArrays::new(s_n, a_n, h);
+    eprintln!(
+        "floor probe: {:.2} GB of reward, policy, vectors and occupancy",
+        w.bytes() as f64 / 1e9
+    );
+    let back = rounds.run(repeats, || crate::floor::backward_floor(&mut w));
+    log_pair("floor: backward streaming (no transition, no exp)", &back);
+    let fwd = rounds.run(repeats, || crate::floor::forward_floor(&mut w));
+    log_pair("floor: forward streaming (no transition)", &fwd);
+    drop(w);
+    let isa = Isa::detect();
+    let exp = rounds.run(repeats, || {
+        std::hint::black_box(crate::floor::exp_only(h * s_n * a_n, a_n, isa));
+    });
+    log_pair(
+        &format!("floor: the plan's exponentials alone ({isa:?})"),
+        &exp,
+    );
+    for (i, threads) in THREADS.iter().enumerate() {
+        let t = &mut v["threads"][threads.to_string()];
+        let floor = back.min(i) + fwd.min(i);
+        let iteration = t["maxent_iteration_s"].as_f64().unwrap_or(f64::NAN);
+        if let Some(t) = t.as_object_mut() {
+            t.insert("floor_backward_s".into(), json!(back.min(i)));
+            t.insert("floor_forward_s".into(), json!(fwd.min(i)));
+            t.insert("floor_s".into(), json!(floor));
+            t.insert("exp_s".into(), json!(exp.min(i)));
+            t.insert(
+                "maxent_iteration_over_floor".into(),
+                json!(iteration / (floor + exp.min(i))),
+            );
+        }
+    }
 }
 
 fn print_factored_summary(f: &Value, c: &Value) {
@@ -489,6 +533,12 @@ fn print_table(name: &str, r: &Value, m: &Value, horizon: usize) {
         ("maxent_iteration_median_s", "  median over iterations [s]"),
         ("irlf_iteration_s", "IRLF iteration [s]"),
         ("irlf_iteration_median_s", "  median over iterations [s]"),
+        ("floor_s", "floor: streaming only [s]"),
+        ("exp_s", "floor: exponentials only [s]"),
+        (
+            "maxent_iteration_over_floor",
+            "MCE IRL iteration / (floor + exp)",
+        ),
         ("backward_gbps", "backward [GB/s]"),
         ("forward_gbps", "forward [GB/s]"),
         ("backward_fraction_of_stream", "backward / stream read"),
@@ -499,6 +549,11 @@ fn print_table(name: &str, r: &Value, m: &Value, horizon: usize) {
             .iter()
             .map(|t| r["threads"][t][key].as_f64().unwrap_or(f64::NAN))
             .collect();
+        if v.iter().all(|x| x.is_nan()) {
+            // Not measured for this model (the floor probe runs on the
+            // factored model only).
+            continue;
+        }
         println!("{label:<34} {:>10.3} {:>10.3}", v[0], v[1]);
     }
     for (key, label) in [

@@ -13,6 +13,7 @@
 mod bench;
 mod convergence;
 mod figures;
+mod floor;
 mod reproduce;
 mod tidy;
 
