@@ -26,7 +26,11 @@
 //! own (`--phase`), so `factored.peak_rss_bytes` and
 //! `factored_csr.peak_rss_bytes` are each model's own;
 //! `factored.speedup_over_csr` divides the CSR's fastest times by the
-//! factored model's.
+//! factored model's. Beside the factored model's timings runs the floor
+//! probe of [`crate::floor`] (`floor_s`, `exp_s`,
+//! `maxent_iteration_over_floor` per thread count): what the same passes
+//! cost on this machine with no transition work and no exponentials, and
+//! the exponentials alone.
 //!
 //! `--models convergence` (not part of `all`: it runs minutes of fits)
 //! compares the optimizers instead; see [`crate::convergence`].
