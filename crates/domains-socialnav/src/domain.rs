@@ -712,6 +712,18 @@ impl SocialNav {
                 .map(|(k, v)| (k.to_string(), *v))
                 .collect::<BTreeMap<_, _>>()),
         );
+        // The runs phase per learner iteration (plan, one forward pass of
+        // the training, failure and test starts, the values), to set beside
+        // the bench's iteration.
+        let learner_iterations = protocol.runs * LEARNERS.len() * protocol.iterations;
+        let runs_s = phases
+            .iter()
+            .find(|(k, _)| *k == "runs")
+            .map_or(f64::NAN, |(_, v)| *v);
+        extra.insert(
+            "learner_iteration_s".to_string(),
+            serde_json::json!(runs_s / learner_iterations.max(1) as f64),
+        );
         extra.insert(
             "data".to_string(),
             serde_json::json!({

@@ -138,6 +138,13 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
             "{recorded} vs {peak}"
         );
     }
+    // The runs phase per learner iteration: 2 runs x 3 learners x 3.
+    let per = s.extra["learner_iteration_s"].as_f64().unwrap();
+    let runs_s = s.extra["phases_s"]["runs"].as_f64().unwrap();
+    assert!(
+        (per * 18.0 - runs_s).abs() <= 1e-9 * runs_s.max(1.0),
+        "{per} vs {runs_s}"
+    );
     // The learners' step is recorded in the settings.
     assert_eq!(
         s.extra["settings"]["learning_rate"],
