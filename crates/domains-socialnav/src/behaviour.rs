@@ -196,6 +196,22 @@ pub fn behaviour<D: Dynamics + ?Sized>(
     per_start: usize,
     seed: u64,
 ) -> RolloutStats {
+    behaviour_in(grid, dynamics, &|s| s, policy, starts, per_start, seed)
+}
+
+/// [`behaviour`] in a model whose states are numbered apart from the
+/// grid's (a [`crate::Reachable`] restriction): `starts` and the rollouts
+/// are in the model's numbering, and `to_grid` gives each state's number on
+/// the grid, where it is measured.
+pub fn behaviour_in<D: Dynamics + ?Sized>(
+    grid: &Grid,
+    dynamics: &D,
+    to_grid: &dyn Fn(usize) -> usize,
+    policy: &Policy,
+    starts: &[u32],
+    per_start: usize,
+    seed: u64,
+) -> RolloutStats {
     let a_n = dynamics.n_actions();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = RolloutStats {
@@ -212,7 +228,7 @@ pub fn behaviour<D: Dynamics + ?Sized>(
             let mut s = s0 as usize;
             let mut e = Events::default();
             for t in 0..=policy.horizon() {
-                e.see(grid, t, s);
+                e.see(grid, t, to_grid(s));
                 if t == policy.horizon() {
                     break;
                 }

@@ -21,13 +21,14 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
-use crate::behaviour::{behaviour, draw_start_states, CellStats, Validation};
+use crate::behaviour::{behaviour_in, draw_start_states, CellStats, Validation};
 use crate::claims::claims;
 use crate::features::{self, person_at};
 use crate::generate::{generate, DataSpec, Run, RunKind};
 use crate::grid::Grid;
 use crate::ground_truth::{choose_step, ground_truth, GroundTruth, GroundTruthFit, StepChoice};
 use crate::model::{count, transition, Counts};
+use crate::reach::Reachable;
 use crate::sim::{N_ACTIONS, TARGET};
 use crate::Error;
 
@@ -285,6 +286,7 @@ type Paths = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 fn sample_paths<D: Dynamics + ?Sized>(
     grid: &Grid,
     dynamics: &D,
+    to_grid: &dyn Fn(usize) -> usize,
     policy: &Policy,
     starts: &[u32],
     seed: u64,
@@ -296,7 +298,11 @@ fn sample_paths<D: Dynamics + ?Sized>(
         .trajectories()
         .iter()
         .map(|t| {
-            let states = &t.states;
+            let states: Vec<u32> = t
+                .states
+                .iter()
+                .map(|&s| to_grid(s as usize) as u32)
+                .collect();
             (
                 states
                     .iter()
@@ -540,17 +546,41 @@ impl SocialNav {
         lap("ground_truth", &mut phases);
 
         let grid = settings.grid;
-        let sampler =
-            move |_: StartRole, n: usize, rng: &mut ChaCha8Rng| draw_start_states(&grid, n, rng);
-        let dynamics = &built.transition;
+        // Validation, Figure 7 and the runs plan on the states the starts
+        // and the data can reach (`crate::reach`); states go in and out in
+        // the grid's numbering.
+        let reach = Reachable::new(
+            &grid,
+            &built.transition,
+            &built.features,
+            &[&built.dataset(&built.d)?, &built.dataset(&built.f)?],
+        )?;
+        let restriction = reach.restriction();
+        let to_grid = |s: usize| restriction.to_full(s);
+        let to_reach = |states: &[u32], what: &str| restriction.map_states(states, what);
+        // Every start the sampler can draw is kept (`start_person_states`);
+        // a state that were not would be out of range and reported by the
+        // protocol.
+        let sampler = move |_: StartRole, n: usize, rng: &mut ChaCha8Rng| -> Vec<u32> {
+            draw_start_states(&grid, n, rng)
+                .into_iter()
+                .map(|s| {
+                    restriction
+                        .to_restricted(s as usize)
+                        .map_or(u32::MAX, |r| r as u32)
+                })
+                .collect()
+        };
+        let dynamics = reach.transition();
         let per_start = settings.rollouts_per_start;
         let protocol = SocialNav::protocol(settings, learning_rate);
         // The protocol draws the test starts first from this stream.
-        let test = sampler(
-            StartRole::Test,
+        let test_grid = draw_start_states(
+            &grid,
             protocol.n_test,
             &mut ChaCha8Rng::seed_from_u64(protocol.seed),
         );
+        let test = to_reach(&test_grid, "test start")?;
 
         // Validation before learning, and Figure 7 with its claim: each
         // ground-truth policy planned once, rolled out from its data's
@@ -559,40 +589,51 @@ impl SocialNav {
         // rates').
         progress.phase("validation of the ground truth, figure 7", 2);
         let planner = SoftPlanner::new(protocol.expert_plan, Par::Rayon);
-        let firsts = |runs: &[Run]| -> Vec<u32> {
-            runs.iter()
+        let firsts = |runs: &[Run]| -> Result<Vec<u32>, Error> {
+            let full: Vec<u32> = runs
+                .iter()
                 .map(|r| grid.state(&r.worlds[0]) as u32)
-                .collect()
+                .collect();
+            Ok(to_reach(&full, "first state of a run")?)
         };
         let mut fig7 = Vec::new();
         let mut per_test_start = Vec::new();
         let mut policy_stats = Vec::new();
-        let fig7_starts = fig7_starts(&grid, &test);
+        let fig7_starts = to_reach(&fig7_starts(&grid, &test_grid), "Figure 7 start")?;
         for (i, (name, w, runs)) in [("w_D*", &gt.w_d, &built.d), ("w_F*", &gt.w_f, &built.f)]
             .into_iter()
             .enumerate()
         {
-            let pi = planner.plan(dynamics, &built.features.reward(w))?;
+            let pi = planner.plan(dynamics, &reach.features().reward(w))?;
             policy_stats.push(
-                behaviour(
+                behaviour_in(
                     &grid,
                     dynamics,
+                    &to_grid,
                     &pi,
-                    &firsts(runs),
+                    &firsts(runs)?,
                     per_start,
                     protocol.seed ^ 0x5641_4c49_4441_5445 ^ i as u64,
                 )
                 .cell_stats(),
             );
-            per_test_start.push(behaviour(
+            per_test_start.push(behaviour_in(
                 &grid,
                 dynamics,
+                &to_grid,
                 &pi,
                 &test,
                 per_start,
                 behaviour_seed(protocol.seed, 0, LEARNERS.len() + i),
             ));
-            let paths = sample_paths(&grid, dynamics, &pi, &fig7_starts, protocol.seed ^ 7)?;
+            let paths = sample_paths(
+                &grid,
+                dynamics,
+                &to_grid,
+                &pi,
+                &fig7_starts,
+                protocol.seed ^ 7,
+            )?;
             fig7.push(fig7_panel(name, paths));
             progress.tick();
         }
@@ -606,7 +647,7 @@ impl SocialNav {
         lap("validation_and_figure_7", &mut phases);
 
         let probe = |pi: &Policy, seed: u64| -> Behaviour {
-            behaviour(&grid, dynamics, pi, &test, per_start, seed).summary()
+            behaviour_in(&grid, dynamics, &to_grid, pi, &test, per_start, seed).summary()
         };
         let hooks = Hooks {
             starts: Some(&sampler),
@@ -618,13 +659,23 @@ impl SocialNav {
             w_f: gt.w_f.clone(),
         };
         progress.phase("runs (IRL, IRLF, annealed IRLF)", protocol.runs as u64);
-        let result = run_scenario_with(
-            Model::new(dynamics, &built.features)?,
+        let mut result = run_scenario_with(
+            Model::new(dynamics, reach.features())?,
             &scenario,
             &protocol,
             hooks,
             &|| progress.tick(),
         )?;
+        let back = |states: &mut Vec<u32>| {
+            for s in states.iter_mut() {
+                *s = to_grid(*s as usize) as u32;
+            }
+        };
+        back(&mut result.config.test_states);
+        for run in &mut result.config.runs {
+            back(&mut run.train_states_d);
+            back(&mut run.train_states_f);
+        }
         progress.finish();
         lap("runs", &mut phases);
 
@@ -665,6 +716,13 @@ impl SocialNav {
                 serde_json::json!(built.features.memory_bytes()),
             ),
             ("grid_cells_per_side", serde_json::json!(grid.n)),
+            (
+                "reachable",
+                serde_json::json!({
+                    "n_states": reach.transition().n_states(),
+                    "person_states": restriction.kept_passive().len(),
+                }),
+            ),
             (
                 "zero_probability_steps",
                 serde_json::json!({"d": zero[0], "f": zero[1]}),
@@ -801,6 +859,13 @@ impl SocialNav {
             t.n_states(), n_r, n_p, t.n_actions(), built.features.n_features(),
             t.factor_nnz()[0], t.factor_nnz()[1], t.nnz_equivalent(),
             grid.target_region().len(),
+        ));
+        report.push_str(&format!(
+            "The ground truth, the validation and the learners plan on the {} states ({} of the {} person states) that the starts and the data can reach: the same values and policies at those states as on the full model, at {:.0} % of its size.\n",
+            reach.transition().n_states(),
+            restriction.kept_passive().len(),
+            n_p,
+            100.0 * reach.transition().n_states() as f64 / t.n_states() as f64,
         ));
         report.push_str(&ground_truth_line(&gt, cached));
         report.push_str(&step_line(learning_rate, step.as_ref()));

@@ -33,6 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::domain::{Built, Settings};
 use crate::features::OFFSETS;
+use crate::reach::Reachable;
 use crate::sim::N_ACTIONS;
 use crate::Error;
 
@@ -131,7 +132,7 @@ impl GroundTruth {
 }
 
 /// Version of the ground-truth computation (part of the cache key).
-const GROUND_TRUTH_VERSION: u32 = 2;
+const GROUND_TRUTH_VERSION: u32 = 3;
 
 /// FNV-1a, 64 bits: a stable hash for the cache key.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -287,8 +288,24 @@ pub fn ground_truth_of(
         returned: Returned::Best,
         on_failure: OnFailure::Stop,
     };
+    // Learned on the states the data and the starts can reach (see
+    // `crate::reach`): the same fit at a part of the cost.
+    let reach = Reachable::new(
+        &s.grid,
+        input.transition,
+        input.features,
+        &[input.d, input.f],
+    )?;
     let mut fit = |data: &Dataset, name: &str| -> Result<(Vec<f64>, GroundTruthFit), Error> {
-        let demos = input.demonstrations(data)?;
+        // Checked against the full model, so that an impossible step is
+        // named in the full numbering.
+        input.demonstrations(data)?;
+        let demos = Demonstrations::from_dataset(
+            reach.dataset(data)?,
+            reach.features(),
+            reach.transition(),
+            1.0,
+        )?;
         progress.phase(name, s.ground_truth_planner_calls as u64);
         let mut observer = Watch {
             progress,
@@ -297,8 +314,8 @@ pub fn ground_truth_of(
             worst: Vec::new(),
         };
         let out = MaxEntIrl::new(config.clone()).fit_with(
-            input.transition,
-            input.features,
+            reach.transition(),
+            reach.features(),
             &demos,
             &[],
             &mut observer,
@@ -413,7 +430,7 @@ pub struct StepChoice {
 
 fn step_key(s: &Settings) -> String {
     key_of(serde_json::json!({
-        "version": 1,
+        "version": 2,
         "grid": s.grid,
         "data": s.data,
         "candidates": s.step_candidates,
@@ -445,7 +462,13 @@ pub fn choose_step(
         }
     }
     let d = built.dataset(&built.d)?;
-    let demos = Demonstrations::from_dataset(d, &built.features, &built.transition, 1.0)?;
+    let reach = Reachable::new(&s.grid, &built.transition, &built.features, &[&d])?;
+    let demos = Demonstrations::from_dataset(
+        reach.dataset(&d)?,
+        reach.features(),
+        reach.transition(),
+        1.0,
+    )?;
     let mut candidates = s.step_candidates.clone();
     candidates.sort_by(|a, b| b.total_cmp(a));
     let mut trials = Vec::new();
@@ -472,8 +495,8 @@ pub fn choose_step(
             rose: false,
         };
         MaxEntIrl::new(config).fit_with(
-            &built.transition,
-            &built.features,
+            reach.transition(),
+            reach.features(),
             &demos,
             &[],
             &mut observer,

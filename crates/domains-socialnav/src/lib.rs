@@ -48,14 +48,18 @@ pub mod generate;
 pub mod grid;
 pub mod ground_truth;
 pub mod model;
+pub mod reach;
 pub mod sim;
 
-pub use behaviour::{behaviour, draw_start_states, CellStats, Events, RolloutStats, Validation};
+pub use behaviour::{
+    behaviour, behaviour_in, draw_start_states, CellStats, Events, RolloutStats, Validation,
+};
 pub use domain::{build, Built, Settings, SocialNav, GROUND_TRUTH_L2};
 pub use ground_truth::{
     choose_step, ground_truth, ground_truth_of, GroundTruth, GroundTruthFit, GroundTruthInput,
     StepChoice,
 };
+pub use reach::Reachable;
 
 /// What can go wrong in this domain.
 #[derive(Debug, thiserror::Error)]

@@ -193,30 +193,67 @@ impl World {
 pub fn draw_start(rng: &mut ChaCha8Rng, walking: Option<bool>) -> World {
     let robot = [rng.random_range(0.0..1.0), rng.random_range(0.0..ARENA)];
     let walking = walking.unwrap_or_else(|| rng.random_bool(0.5));
-    let person = if walking {
+    let region = if walking {
         let from_south = rng.random_bool(0.5);
-        let x = rng.random_range(1.33..3.67);
-        let (y, headings) = if from_south {
-            (rng.random_range(0.0..0.67), [2usize, 1, 3])
-        } else {
-            (rng.random_range(4.33..ARENA), [6usize, 7, 5])
-        };
-        Person {
-            pos: [x, y],
-            heading: headings[rng.random_range(0..3)],
-            walking: true,
-            speed: rng.random_range(0.3..0.7),
-        }
+        &START_REGIONS[if from_south { 0 } else { 1 }]
     } else {
-        Person {
-            pos: [rng.random_range(1.67..3.33), rng.random_range(1.0..4.0)],
-            heading: rng.random_range(0..8),
-            walking: false,
-            speed: 0.0,
-        }
+        &START_REGIONS[2]
+    };
+    let pos = [
+        rng.random_range(region.x.clone()),
+        rng.random_range(region.y.clone()),
+    ];
+    let heading = region.headings[rng.random_range(0..region.headings.len())];
+    let person = Person {
+        pos,
+        heading,
+        walking,
+        speed: if walking {
+            rng.random_range(0.3..0.7)
+        } else {
+            0.0
+        },
     };
     World { robot, person }
 }
+
+/// A region a start's person is drawn from: a box of positions and the
+/// headings allowed in it.
+#[derive(Clone, Debug)]
+pub struct StartRegion {
+    /// Walking (else standing).
+    pub walking: bool,
+    /// Range of the x coordinate (m).
+    pub x: std::ops::Range<f64>,
+    /// Range of the y coordinate (m).
+    pub y: std::ops::Range<f64>,
+    /// Headings (multiples of 45 degrees) drawn uniformly.
+    pub headings: &'static [usize],
+}
+
+/// The regions of [`draw_start`]: a walker entering from the south edge
+/// (heading north, north-east or north-west), one entering from the north
+/// edge, and a stander in the middle of the arena (any heading).
+pub const START_REGIONS: [StartRegion; 3] = [
+    StartRegion {
+        walking: true,
+        x: 1.33..3.67,
+        y: 0.0..0.67,
+        headings: &[2, 1, 3],
+    },
+    StartRegion {
+        walking: true,
+        x: 1.33..3.67,
+        y: 4.33..ARENA,
+        headings: &[6, 7, 5],
+    },
+    StartRegion {
+        walking: false,
+        x: 1.67..3.33,
+        y: 1.0..4.0,
+        headings: &[0, 1, 2, 3, 4, 5, 6, 7],
+    },
+];
 
 #[cfg(test)]
 mod tests {

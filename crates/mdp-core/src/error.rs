@@ -160,6 +160,15 @@ pub enum MdpError {
         /// Number of states.
         n_states: usize,
     },
+    /// A state of the full model that a restricted model does not hold
+    /// (it is not reachable from the restriction's seeds).
+    #[error("{context}: state {state} is not among the states the restricted model keeps (those reachable from its seeds); widen the seeds")]
+    NotInRestriction {
+        /// Where the index appeared.
+        context: String,
+        /// The state, in the full model's numbering.
+        state: u64,
+    },
     /// An action index is out of range.
     #[error("{context}: action {action} out of range (there are {n_actions} actions)")]
     ActionOutOfRange {

@@ -283,6 +283,76 @@ impl Features {
         })
     }
 
+    /// The map of a model whose state `i` is state `states[i]` of this
+    /// one (`n_actions` actions): each new row is a copy of the old row of
+    /// that state (or state-action), in the same storage.
+    ///
+    /// # Errors
+    /// [`MdpError::StateOutOfRange`] for a state this map has no row for.
+    pub fn select_states(&self, states: &[u32], n_actions: usize) -> Result<Features> {
+        let per = match self.support {
+            Support::State => 1,
+            Support::StateAction => n_actions,
+        };
+        let n_states = self.rows.checked_div(per).unwrap_or(0);
+        if let Some(&s) = states.iter().find(|&&s| s as usize >= n_states) {
+            return Err(MdpError::StateOutOfRange {
+                context: "state selected from a feature map".into(),
+                state: u64::from(s),
+                n_states,
+            });
+        }
+        let rows = states
+            .iter()
+            .flat_map(|&s| (s as usize * per)..(s as usize + 1) * per);
+        let k = self.n_features;
+        let pick_sparse = |indptr: &[usize], indices: &[u32], values: Option<&[f64]>| {
+            let mut p = Vec::with_capacity(states.len() * per + 1);
+            let mut i = Vec::new();
+            let mut v = Vec::new();
+            p.push(0);
+            for r in rows.clone() {
+                let span = indptr[r]..indptr[r + 1];
+                i.extend_from_slice(&indices[span.clone()]);
+                if let Some(values) = values {
+                    v.extend_from_slice(&values[span]);
+                }
+                p.push(i.len());
+            }
+            (p, i, v)
+        };
+        let storage = match &self.storage {
+            Storage::Dense { values } => Storage::Dense {
+                values: rows
+                    .clone()
+                    .flat_map(|r| values[r * k..(r + 1) * k].iter().copied())
+                    .collect(),
+            },
+            Storage::SparseBinary { indptr, indices } => {
+                let (indptr, indices, _) = pick_sparse(indptr, indices, None);
+                Storage::SparseBinary { indptr, indices }
+            }
+            Storage::Sparse {
+                indptr,
+                indices,
+                values,
+            } => {
+                let (indptr, indices, values) = pick_sparse(indptr, indices, Some(values));
+                Storage::Sparse {
+                    indptr,
+                    indices,
+                    values,
+                }
+            }
+        };
+        Ok(Features {
+            support: self.support,
+            rows: states.len() * per,
+            n_features: k,
+            storage,
+        })
+    }
+
     /// Rows are states or state-actions.
     pub fn support(&self) -> Support {
         self.support

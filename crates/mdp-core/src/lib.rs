@@ -73,6 +73,7 @@ mod features;
 mod kernels;
 mod model;
 mod par;
+mod reach;
 mod synthetic;
 mod transition;
 
@@ -87,5 +88,6 @@ pub use factored::{FactorCsr, FactoredTransition};
 pub use features::{Features, Reward, Support};
 pub use model::{Mdp, FORMAT_VERSION};
 pub use par::Par;
+pub use reach::PassiveRestriction;
 pub use synthetic::{SyntheticFactored, SyntheticMdp};
 pub use transition::{Transition, TransitionBuilder, ROW_SUM_TOLERANCE};
