@@ -23,6 +23,11 @@
 //! - [`mod@ground_truth`]: `w^D*`, `w^F*` by MCE IRL with L-BFGS on D and on F
 //!   to a max-norm mismatch of 0.05 (cached by configuration), and the
 //!   learners' step chosen from the data.
+//! - [`reach`]: [`Reachable`], the model restricted to the person states
+//!   the starts and the data can reach (393,750 of the 810,000 states), on
+//!   which the ground truth, the validation and the learners plan; states
+//!   cross into it and back through its maps, so everything reported is in
+//!   the grid's numbering.
 //! - [`mod@behaviour`]: one measure of what a robot does (reach of the target
 //!   region, contact, a walker's path, closest distance) for data and
 //!   rollouts alike, and the ground truth's [`Validation`] against its data.

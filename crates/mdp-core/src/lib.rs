@@ -15,7 +15,10 @@
 //!   rounding costs.
 //! - [`FactoredTransition`]: a product `P_C(c' | c, a) P_P(p' | p)` of an
 //!   action-dependent and an action-independent factor (a robot and a
-//!   person), applied factor by factor without materialising the product.
+//!   person), applied factor by factor without materialising the product;
+//!   [`PassiveRestriction`] cuts it down to the passive states reachable
+//!   from a seed set, on which plans and forward passes from starts inside
+//!   it give the full model's results.
 //! - [`Features`]: reward features `phi_k` (eq. 2), per state or per
 //!   state-action, dense (viewable through `faer`) or sparse binary, and the
 //!   reward `R = w . phi` ([`Features::reward`], [`Reward`]).
