@@ -405,14 +405,18 @@ def test_socialnav_ground_truth_is_mce_irl_on_d_and_on_f_and_is_cached(nav, tmp_
     assert not info["cached"] and nav.ground_truth_iterations == 3
     assert nav.learning_rate is None and nav.ground_truth_l2 > 0
     # The same fit as a user's: L-BFGS with the settings' penalty, tolerance
-    # and budgets, returning its best iterate.
+    # and budgets, returning its best iterate. The ground truth plans on the
+    # states the starts and the data can reach (the same policy there, bit
+    # for bit), where the user's fit plans on the whole model; only the
+    # forward pass's chunk sums, grouped by model size, round differently.
     learner = irlf.MaxEntIRL(horizon=nav.horizon, optimizer="lbfgs", max_iter=3,
                              tol=nav.ground_truth_tolerance, l2=nav.ground_truth_l2,
                              max_planner_calls=nav.ground_truth_planner_calls)
     fit_d = learner.fit(nav.model, nav.demonstrations())
-    np.testing.assert_array_equal(w_d, fit_d.weights_)
+    np.testing.assert_allclose(w_d, fit_d.weights_, rtol=1e-9, atol=1e-12)
     assert info["planner_calls_d"] == fit_d.planner_calls_ and info["stop_d"] == fit_d.stop_reason_
-    np.testing.assert_array_equal(w_f, learner.fit(nav.model, nav.failures()).weights_)
+    np.testing.assert_allclose(w_f, learner.fit(nav.model, nav.failures()).weights_,
+                               rtol=1e-9, atol=1e-12)
     assert info["mismatch_d"] > 0 and info["mismatch_f"] > 0
     again = nav.ground_truth(str(tmp_path), with_info=True)
     assert again[2]["cached"] and again[2]["key"] == info["key"]
