@@ -494,7 +494,9 @@ impl Dynamics for FactoredTransition {
         // consecutive states and reads `U` contiguously), then transposed
         // into `out`. Every entry is `0 + sum_q P_C[q] U[..]` in row order,
         // as `expected_next` computes it.
-        let mut tmp = [0.0f64; TMP];
+        // Made (and zeroed) at the first run that needs it, so that a call
+        // for one of the planner's runs of 8 states does not zero 4 KB.
+        let mut scratch: Option<[f64; TMP]> = None;
         let chunk = (TMP / a_n).max(1);
         let s_start = states.start;
         for (c, p0, s0, s1) in self.runs(states) {
@@ -534,6 +536,7 @@ impl Dynamics for FactoredTransition {
                         }
                     }
                 } else {
+                    let tmp = scratch.get_or_insert([0.0; TMP]);
                     for a in 0..a_n {
                         let t = &mut tmp[a * len..(a + 1) * len];
                         t.fill(0.0);
