@@ -15,6 +15,7 @@ use crate::project_root;
 /// The stack, bottom first; a crate may depend on crates of a lower level.
 const LEVELS: &[(&str, usize)] = &[
     ("mdp-core", 0),
+    ("mdp-io", 1),
     ("soft-planner", 1),
     ("feature-expect", 2),
     ("irl-maxent", 3),

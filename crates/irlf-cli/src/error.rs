@@ -58,6 +58,21 @@ pub enum CliError {
     },
 }
 
+impl From<mdp_io::InputError> for CliError {
+    fn from(e: mdp_io::InputError) -> Self {
+        CliError::Input {
+            path: e.path,
+            message: e.message,
+        }
+    }
+}
+
+impl From<mdp_io::BadLimit> for CliError {
+    fn from(e: mdp_io::BadLimit) -> Self {
+        CliError::Usage(e.to_string())
+    }
+}
+
 impl CliError {
     /// `2` for bad input or usage, `1` for anything else.
     pub fn exit_code(&self) -> i32 {

@@ -14,7 +14,9 @@ use irl_maxent::{
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use irlf_cli::bundle::{bundle_arrays, read_bundle, read_demos, read_start, read_weights};
-use irlf_cli::npz::{check_finite, check_outputs, write_outputs, Limits, Npz, Out, Output};
+use irlf_cli::npz::{Limits, Npz};
+use irlf_cli::output::{check_finite, check_outputs, write_outputs, Output};
+use irlf_cli::write::Out;
 use irlf_cli::{CliError, Result};
 use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, Transition};
 use serde_json::json;

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use irlf_cli::bundle::{bundle_arrays, bundle_from_bytes};
-use irlf_cli::npz::{npz_bytes, Limits, Npz, Out};
+use irlf_cli::npz::{Limits, Npz};
+use irlf_cli::write::{npz_bytes, Out};
 use mdp_core::SyntheticMdp;
 use proptest::prelude::*;
 
@@ -64,6 +65,7 @@ fn o_name(o: &Out) -> String {
 
 fn load(a: &[Out]) -> Result<mdp_core::Mdp, irlf_cli::CliError> {
     bundle_from_bytes(npz_bytes(a), Path::new("bad.npz"), &Limits::default())
+        .map_err(irlf_cli::CliError::from)
 }
 
 fn err(a: &[Out]) -> String {
@@ -127,7 +129,7 @@ fn every_bad_input_is_a_clear_error() {
                 "transition_indptr",
                 Some(Out::i64s("transition_indptr", &[5], &[0, 1, 3, 4, 5])),
             ),
-            "indptr ends at 5 but there are 6",
+            "`transition_indptr` ends at 5 but `transition_indices` and `transition_data` hold 6 entries",
         ),
         (
             replace(
@@ -232,7 +234,7 @@ fn truncated_and_flipped_files_are_errors() {
             &Limits::default(),
         )
         .unwrap_err();
-        assert_eq!(e.exit_code(), 2, "{e}");
+        assert!(e.to_string().starts_with("cut.npz: "), "{e}");
     }
     // A flipped byte inside an array's data is caught by the zip CRC-32.
     let needle = 0.8f64.to_le_bytes();
@@ -670,7 +672,7 @@ proptest! {
         }
         match bundle_from_bytes(b, Path::new("m.npz"), &Limits::default()) {
             Ok(m) => prop_assert_eq!(m, model),
-            Err(e) => prop_assert_eq!(e.exit_code(), 2),
+            Err(e) => prop_assert!(e.to_string().starts_with("m.npz: "), "{}", e),
         }
     }
 }
@@ -845,7 +847,7 @@ fn a_decompression_bomb_stops_at_the_decoded_size_limit() {
         max_decoded_bytes: 1_000_000,
     };
     let e = bundle_from_bytes(lying, Path::new("lying.npz"), &limits).unwrap_err();
-    assert_eq!(e.exit_code(), 2, "{e}");
+    assert!(e.message.contains("decoded-size limit"), "{e}");
     // Under the default limit the honest bomb decodes (it is a valid,
     // if unnormalised, array) and fails only on the model's validation.
     let (code, _, e) = irlf(&["inspect", honest.to_str().unwrap()]);
