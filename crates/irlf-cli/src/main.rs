@@ -754,17 +754,18 @@ fn progress(quiet: bool, n: u64) -> indicatif::ProgressBar {
 
 fn read_policy(path: &Path, m: &Mdp, limits: &Limits) -> Result<Policy> {
     let mut npz = Npz::open(path, limits)?;
-    let p = npz.f64s("policy")?;
-    let p = npz.require("policy", p)?;
-    let (s_n, a_n) = (m.n_states(), m.n_actions());
-    let (h, stationary) = match p.shape.as_slice() {
-        [h, s, a] if *s == s_n && *a == a_n => (*h, false),
-        [s, a] if *s == s_n && *a == a_n => (1, true),
-        other => {
+    // The shape is checked on the header, before the values are decoded.
+    let header = npz.float_header("policy")?;
+    let (s_n, a_n) = (m.n_states() as u64, m.n_actions() as u64);
+    let (h, stationary) = match *header.shape.as_slice() {
+        [h, s, a] if s == s_n && a == a_n => (h as usize, false),
+        [s, a] if s == s_n && a == a_n => (1, true),
+        _ => {
             return Err(CliError::input(
                 path,
                 format!(
-                    "`policy` has shape {other:?}; expected (h, {s_n}, {a_n}) or ({s_n}, {a_n})"
+                    "`policy` has shape {}; expected (h, {s_n}, {a_n}) or ({s_n}, {a_n})",
+                    header.shape_string()
                 ),
             ))
         }
@@ -789,6 +790,7 @@ fn read_policy(path: &Path, m: &Mdp, limits: &Limits) -> Result<Policy> {
             format!("`horizon` = {h} is above the limit of {MAX_HORIZON} steps"),
         ));
     }
-    Policy::from_probs(s_n, a_n, h, stationary, p.data)
+    let p = npz.f64s_of("policy")?;
+    Policy::from_probs(m.n_states(), m.n_actions(), h, stationary, p.data)
         .map_err(|e| CliError::input(path, e.to_string()))
 }

@@ -57,10 +57,7 @@ fn replace<'a>(mut a: Vec<Out<'a>>, name: &str, with: Option<Out<'a>>) -> Vec<Ou
 }
 
 fn o_name(o: &Out) -> String {
-    // The name is the file name inside the archive; recover it from the encoding.
-    let bytes = npz_bytes(std::slice::from_ref(o));
-    let npz = Npz::from_bytes(bytes, Path::new("x"), &Limits::default()).unwrap();
-    npz.names()[0].clone()
+    o.name().to_string()
 }
 
 fn load(a: &[Out]) -> Result<mdp_core::Mdp, irlf_cli::CliError> {
@@ -1096,6 +1093,81 @@ fn outputs_never_replace_inputs_and_appear_all_or_none() {
     assert!(!npz.has("policy") && npz.has("state_action_visitation"));
 }
 
+/// The archive of `a` with, for `field` 7 to 11, one length field of
+/// `transition_data` set to `size`: its `.npy` header length (7: version
+/// 1.0, 2 bytes; 8: version 2.0, 4 bytes), or its zip entry's declared
+/// sizes (9: stored, both; 10 and 11: deflated, the uncompressed or the
+/// compressed size).
+fn hostile_lengths(a: Vec<Out<'_>>, field: usize, size: u64) -> Vec<u8> {
+    let entries = |a: &[Out], data: Vec<u8>| -> Vec<(String, Vec<u8>)> {
+        a.iter()
+            .map(|o| {
+                let npy = if o.name() == "transition_data" {
+                    data.clone()
+                } else {
+                    o.npy()
+                };
+                (o.name().to_string(), npy)
+            })
+            .collect()
+    };
+    let data = a
+        .iter()
+        .find(|o| o.name() == "transition_data")
+        .map(|o| o.npy())
+        .unwrap();
+    let stored = |e: &[(String, Vec<u8>)]| {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let options = zip::write::FileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored)
+            .large_file(true);
+        for (name, bytes) in e {
+            zip.start_file(format!("{name}.npy"), options).unwrap();
+            std::io::Write::write_all(&mut zip, bytes).unwrap();
+        }
+        zip.finish().unwrap().into_inner()
+    };
+    match field {
+        7 => {
+            let mut npy = data;
+            npy[8..10].copy_from_slice(&(size as u16).to_le_bytes());
+            stored(&entries(&a, npy))
+        }
+        8 => {
+            // Version 2.0 reads 4 bytes of length: the dict's first two
+            // bytes become part of it.
+            let mut npy = data;
+            npy[6] = 2;
+            npy[8..12].copy_from_slice(&(size.min(u64::from(u32::MAX)) as u32).to_le_bytes());
+            stored(&entries(&a, npy))
+        }
+        9 => {
+            let len = data.len() as u64;
+            let mut b = stored(&entries(&a, data));
+            assert!(patch_size(&mut b, len, size) >= 2, "the entry's sizes");
+            b
+        }
+        10 | 11 => {
+            let e = entries(&a, data.clone());
+            let named: Vec<(&str, Vec<u8>)> =
+                e.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
+            let mut b = deflated_npz(&named);
+            let from = if field == 10 {
+                data.len() as u64
+            } else {
+                // The deflated length of this entry alone.
+                let one = deflated_npz(&[("transition_data", data.clone())]);
+                let z = zip::ZipArchive::new(std::io::Cursor::new(one)).unwrap();
+                let n = z.clone().by_index(0).unwrap().compressed_size();
+                n
+            };
+            assert!(patch_size(&mut b, from, size) >= 1, "the entry's size");
+            b
+        }
+        _ => npz_bytes(&a),
+    }
+}
+
 /// A size worth trying: small, near a power of two, or anywhere below 2^63.
 fn hostile_size() -> impl Strategy<Value = i64> {
     prop_oneof![
@@ -1106,12 +1178,14 @@ fn hostile_size() -> impl Strategy<Value = i64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 72, ..ProptestConfig::default() })]
 
     /// Any size field of a bundle or of demonstrations set to a hostile
-    /// value: `learn` exits 0 or 2 (never 101, a panic, or 134, an abort).
+    /// value (an array's shape, a count, an `.npy` header's length, a zip
+    /// entry's declared sizes): `learn` exits 0 or 2 (never 101, a panic,
+    /// or 134, an abort).
     #[test]
-    fn mutated_size_fields_exit_0_or_2(field in 0usize..7, size in hostile_size()) {
+    fn mutated_size_fields_exit_0_or_2(field in 0usize..12, size in hostile_size()) {
         let d = dir().join("size-fields");
         std::fs::create_dir_all(&d).unwrap();
         let u = size as usize;
@@ -1139,7 +1213,7 @@ proptest! {
             _ => a,
         };
         let mdp = d.join("m.npz");
-        std::fs::write(&mdp, npz_bytes(&a)).unwrap();
+        std::fs::write(&mdp, hostile_lengths(a, field, size as u64)).unwrap();
         // Demonstrations of shape (size, 2) or (2, size) with too few bytes.
         let demos = d.join("d.npz");
         let shape = match field {

@@ -965,6 +965,34 @@ type Domain<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
+/// A model from an `.npz` bundle, read by the same loader as the `irlf`
+/// command (`mdp-io`: headers first, each array decoded within its
+/// declared size and the decoded-size limit, `max_decoded_bytes` or the
+/// `IRLF_MAX_DECODED_BYTES` variable, 4 GiB by default).
+#[pyfunction]
+#[pyo3(signature = (path, max_decoded_bytes=None))]
+fn read_bundle(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    max_decoded_bytes: Option<u64>,
+) -> PyResult<PyModel> {
+    let limits = match max_decoded_bytes {
+        Some(0) => {
+            return Err(ConfigError::new_err(
+                "max_decoded_bytes = 0: expected a positive number of bytes",
+            ))
+        }
+        Some(b) => mdp_io::Limits {
+            max_decoded_bytes: b,
+        },
+        None => mdp_io::Limits::from_env().map_err(|e| ConfigError::new_err(e.to_string()))?,
+    };
+    let mdp = py
+        .detach(|| mdp_io::bundle::read_bundle(&path, &limits))
+        .map_err(model_error)?;
+    Ok(PyModel::from_mdp(mdp))
+}
+
 /// A built-in domain as `(model, w_d, w_f)`: `"grid"` (with `scenario`
 /// `contrasting`, `overlapping` or `complementary`) or `"factory"`.
 #[pyfunction]
@@ -1354,6 +1382,7 @@ fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDemos>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(builtin, m)?)?;
+    m.add_function(wrap_pyfunction!(read_bundle, m)?)?;
     m.add_class::<PySocialNav>()?;
     m.add_function(wrap_pyfunction!(socialnav, m)?)?;
     let py = m.py();

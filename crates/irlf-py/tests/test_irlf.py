@@ -354,6 +354,35 @@ def test_builtin_domains_and_bundles(tmp_path):
         irlf.Model(P, F, n_actions=2).plan(np.ones(3), horizon=3).probs)
 
 
+def test_bundles_are_read_headers_first_with_the_commands_errors(tmp_path):
+    P, F = random_mdp(S=10, A=2, K=3)
+    arrays = dict(n_states=10, n_actions=2, transition_indptr=P.indptr,
+                  transition_indices=P.indices, transition_data=P.data, features=F)
+    np.savez_compressed(tmp_path / "ok.npz", **arrays)
+    m = irlf.Model.from_bundle(tmp_path / "ok.npz")
+    assert (m.n_states, m.n_actions, m.n_features) == (10, 2, 3)
+    # A transition_data that declares 2^27 values beside 40 indices is
+    # refused from the headers: the zeros are never decoded.
+    big = dict(arrays, transition_data=np.zeros(1 << 27))
+    np.savez_compressed(tmp_path / "bomb.npz", **big)
+    assert (tmp_path / "bomb.npz").stat().st_size < 2 << 20
+    with pytest.raises(irlf.ModelError, match="must be 1-D of the same length"):
+        irlf.Model.from_bundle(tmp_path / "bomb.npz")
+    # The decoded-size limit, from the argument or the variable.
+    with pytest.raises(irlf.ModelError, match="decoded-size limit of 100 bytes"):
+        irlf.Model.from_bundle(tmp_path / "ok.npz", max_decoded_bytes=100)
+    with pytest.raises(irlf.ConfigError):
+        irlf.Model.from_bundle(tmp_path / "ok.npz", max_decoded_bytes=0)
+    # A truncated file and a missing array name the file.
+    raw = (tmp_path / "ok.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(irlf.ModelError, match="cut.npz"):
+        irlf.Model.from_bundle(tmp_path / "cut.npz")
+    np.savez(tmp_path / "nodata.npz", **{k: v for k, v in arrays.items() if k != "transition_data"})
+    with pytest.raises(irlf.ModelError, match="missing array `transition_data`"):
+        irlf.Model.from_bundle(tmp_path / "nodata.npz")
+
+
 @pytest.fixture(scope="module")
 def nav():
     # The domain's generator, model and features on a 3 x 3 grid (1,296

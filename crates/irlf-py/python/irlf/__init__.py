@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
+import os
 import warnings
 
 import numpy as np
@@ -163,29 +164,15 @@ class Model:
         return m
 
     @classmethod
-    def from_bundle(cls, path: str) -> "Model":
+    def from_bundle(cls, path: "str | os.PathLike[str]", max_decoded_bytes: "int | None" = None) -> "Model":
         """A model from an ``.npz`` bundle of the ``irlf`` command
-        (``docs/file-formats.md``)."""
-        with np.load(path, allow_pickle=False) as z:
-            names = set(z.files)
-            s, a = int(z["n_states"]), int(z["n_actions"])
-            ip = _index_array(z["transition_indptr"], "transition_indptr", 1)
-            ix = _index_array(z["transition_indices"], "transition_indices", 1)
-            d = _float_array(z["transition_data"], "transition_data", 1)
-            if "features" in names:
-                f = _float_array(z["features"], "features", 2)
-                native = _irlf.Model(s, a, ip, ix, d, features_dense=f)
-            else:
-                native = _irlf.Model(
-                    s, a, ip, ix, d,
-                    features_csr=(
-                        _index_array(z["features_indptr"], "features_indptr", 1),
-                        _index_array(z["features_indices"], "features_indices", 1),
-                        _float_array(z["features_data"], "features_data", 1),
-                    ),
-                    n_features=int(z["n_features"]),
-                )
-        return cls._wrap(native)
+        (``docs/file-formats.md``), read by the command's own loader: every
+        ``.npy`` header is checked against the others before any array is
+        decoded, each array within its declared size, the arrays together
+        within ``max_decoded_bytes`` (default: ``IRLF_MAX_DECODED_BYTES``,
+        else 4 GiB). A malformed, truncated or oversized file is an
+        :class:`irlf.ModelError` naming the file and what is wrong."""
+        return cls._wrap(_irlf.read_bundle(os.fspath(path), max_decoded_bytes))
 
     @property
     def n_states(self) -> int:

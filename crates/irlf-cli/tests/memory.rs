@@ -1,0 +1,305 @@
+//! What a hostile input may cost: compression bombs and lying sizes are
+//! refused with the peak resident memory of the `irlf` process that reads
+//! them measured (`wait4`'s `ru_maxrss` of the child), a header length of
+//! 4 GiB is refused under a 2 GiB address-space limit (exit 2, never an
+//! abort), and a header one byte over the limit is refused.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use irlf_cli::write::Out;
+
+/// What a refusal may cost: a fixed few tens of MB (the binary, its
+/// allocator, one decoding buffer), far below the 1 GiB the bombs inflate to.
+const REFUSAL_BUDGET: u64 = 100 << 20;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("irlf-mem-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `cmd` and returns its exit code (128 + signal if killed), its
+/// stderr and its peak resident memory in bytes. The child is reaped by
+/// `wait4`, not by std (which has no way to return its resource usage).
+#[allow(unsafe_code, clippy::zombie_processes)]
+fn run_measured(cmd: &mut Command) -> (i32, String, u64) {
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: `rusage` is a plain C struct for which all zero bytes is a
+    // valid value; `pid` is this process's own child, not yet waited for
+    // (std waits only in `wait`/`try_wait`, never called on it), and both
+    // pointers are to live locals valid for writes.
+    let (r, ru) = unsafe {
+        let mut ru: libc::rusage = std::mem::zeroed();
+        (libc::wait4(pid, &mut status, 0, &mut ru), ru)
+    };
+    assert_eq!(r, pid, "wait4: {}", std::io::Error::last_os_error());
+    let code = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        128 + libc::WTERMSIG(status)
+    };
+    // Linux reports ru_maxrss in KiB.
+    (code, err, ru.ru_maxrss as u64 * 1024)
+}
+
+fn irlf_inspect(path: &Path) -> (i32, String, u64) {
+    run_measured(Command::new(env!("CARGO_BIN_EXE_irlf")).args(["inspect", path.to_str().unwrap()]))
+}
+
+/// The valid 2-state bundle's arrays but `transition_data`, as `.npy` bytes.
+fn other_entries() -> Vec<(String, Vec<u8>)> {
+    [
+        Out::i64s("n_states", &[], &[2]),
+        Out::i64s("n_actions", &[], &[2]),
+        Out::i64s("transition_indptr", &[5], &[0, 1, 3, 4, 6]),
+        Out::i32s("transition_indices", &[6], &[0, 0, 1, 1, 0, 1]),
+        Out::f64s("features", &[2, 1], &[0.0, 1.0]),
+    ]
+    .iter()
+    .map(|o| (o.name().to_string(), o.npy()))
+    .collect()
+}
+
+/// A `.npy` header (version 1.0) for float64 of `shape`.
+fn f64_header(shape: &str) -> Vec<u8> {
+    let dict = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}\n");
+    let mut v = b"\x93NUMPY\x01\x00".to_vec();
+    v.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+    v.extend_from_slice(dict.as_bytes());
+    v
+}
+
+/// A bundle whose `transition_data` entry is `header` followed by `zeros`
+/// zero bytes, compressed with `method` (streamed: the zeros are never
+/// held in memory).
+fn bomb(
+    path: &Path,
+    method: zip::CompressionMethod,
+    header: &[u8],
+    values: &[u8],
+    zeros: u64,
+) -> Vec<u8> {
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options = zip::write::FileOptions::default()
+        .compression_method(method)
+        .large_file(true);
+    for (name, bytes) in other_entries() {
+        zip.start_file(format!("{name}.npy"), options).unwrap();
+        zip.write_all(&bytes).unwrap();
+    }
+    zip.start_file("transition_data.npy", options).unwrap();
+    zip.write_all(header).unwrap();
+    zip.write_all(values).unwrap();
+    let block = vec![0u8; 1 << 20];
+    let mut left = zeros;
+    while left > 0 {
+        let n = left.min(block.len() as u64) as usize;
+        zip.write_all(&block[..n]).unwrap();
+        left -= n as u64;
+    }
+    let bytes = zip.finish().unwrap().into_inner();
+    std::fs::write(path, &bytes).unwrap();
+    bytes
+}
+
+/// Overwrites every little-endian occurrence of `from` in `b` with `to`,
+/// as 8-byte and 4-byte integers (a zip entry's zip64 and classic size
+/// fields); returns how many were replaced.
+fn patch_size(b: &mut [u8], from: u64, to: u64) -> usize {
+    let mut n = 0;
+    let pairs: [(Vec<u8>, Vec<u8>); 2] = [
+        (from.to_le_bytes().to_vec(), to.to_le_bytes().to_vec()),
+        (
+            (from as u32).to_le_bytes().to_vec(),
+            (to as u32).to_le_bytes().to_vec(),
+        ),
+    ];
+    for (f, t) in pairs {
+        let w = f.len();
+        for i in 0..b.len().saturating_sub(w) {
+            if b[i..i + w] == f[..] {
+                b[i..i + w].copy_from_slice(&t);
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+const GIB: u64 = 1 << 30;
+
+#[test]
+fn compression_bombs_are_refused_from_their_headers_within_the_budget() {
+    let d = dir("bombs");
+    // transition_data honestly declares 2^27 float64 (1 GiB) beside 6
+    // transition_indices: refused when the headers are compared.
+    let header = f64_header("(134217728,)");
+    let deflate = d.join("deflate.npz");
+    let bytes = bomb(
+        &deflate,
+        zip::CompressionMethod::Deflated,
+        &header,
+        &[],
+        GIB,
+    );
+    assert!(bytes.len() < 2 << 20, "{} bytes", bytes.len());
+    // The same entry lying about its size in the zip headers (4 KiB).
+    let mut lying = bytes;
+    assert!(patch_size(&mut lying, GIB + header.len() as u64, 4096) >= 2);
+    let liar = d.join("lying.npz");
+    std::fs::write(&liar, &lying).unwrap();
+    // bzip2 packs the gibibyte into a few hundred bytes.
+    let bzip2 = d.join("bzip2.npz");
+    let bytes = bomb(&bzip2, zip::CompressionMethod::Bzip2, &header, &[], GIB);
+    assert!(bytes.len() < 64 << 10, "{} bytes", bytes.len());
+
+    for path in [&deflate, &liar, &bzip2] {
+        let (code, err, peak) = irlf_inspect(path);
+        assert_eq!(code, 2, "{}: {err}", path.display());
+        assert!(
+            err.contains("transition_indices (6,) and transition_data (134217728,) must be 1-D of the same length"),
+            "{}: {err}",
+            path.display()
+        );
+        assert!(
+            peak < REFUSAL_BUDGET,
+            "{}: peak resident {peak} bytes",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn an_entry_inflating_past_its_declared_array_is_refused_at_that_size() {
+    let d = dir("trailing");
+    // A consistent header, (6,), and the six values, then a gibibyte more;
+    // the zip headers lie (4 KiB) or not.
+    let header = f64_header("(6,)");
+    let values: Vec<u8> = [1.0f64, 0.2, 0.8, 1.0, 0.5, 0.5]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    let honest = d.join("honest.npz");
+    let bytes = bomb(
+        &honest,
+        zip::CompressionMethod::Deflated,
+        &header,
+        &values,
+        GIB,
+    );
+    let mut lying = bytes;
+    let size = GIB + (header.len() + values.len()) as u64;
+    assert!(patch_size(&mut lying, size, 4096) >= 2);
+    let liar = d.join("lying.npz");
+    std::fs::write(&liar, &lying).unwrap();
+    for path in [&honest, &liar] {
+        let (code, err, peak) = irlf_inspect(path);
+        assert_eq!(code, 2, "{}: {err}", path.display());
+        assert!(
+            err.contains(
+                "array `transition_data`: its entry holds more than the 48 bytes its shape (6,) declares"
+            ),
+            "{}: {err}",
+            path.display()
+        );
+        assert!(
+            peak < REFUSAL_BUDGET,
+            "{}: peak resident {peak} bytes",
+            path.display()
+        );
+    }
+    // Without the extra bytes the same bundle loads.
+    let ok = d.join("ok.npz");
+    bomb(&ok, zip::CompressionMethod::Deflated, &header, &values, 0);
+    let (code, err, _) = irlf_inspect(&ok);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// The valid bundle with `transition_data`'s entry replaced by `npy`
+/// (stored, so the bytes are exactly these).
+fn with_data_entry(path: &Path, npy: &[u8]) {
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options =
+        zip::write::FileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    for (name, bytes) in other_entries() {
+        zip.start_file(format!("{name}.npy"), options).unwrap();
+        zip.write_all(&bytes).unwrap();
+    }
+    zip.start_file("transition_data.npy", options).unwrap();
+    zip.write_all(npy).unwrap();
+    std::fs::write(path, zip.finish().unwrap().into_inner()).unwrap();
+}
+
+#[test]
+fn a_four_gib_header_length_is_exit_2_under_a_two_gib_address_space() {
+    let d = dir("header-length");
+    // Version 2.0: a 4-byte header length, here 4294967280.
+    let mut npy = b"\x93NUMPY\x02\x00".to_vec();
+    npy.extend_from_slice(&4_294_967_280u32.to_le_bytes());
+    npy.extend_from_slice(b"{'descr': '<f8', 'fortran_order': False, 'shape': (6,), }");
+    let path = d.join("huge-header.npz");
+    with_data_entry(&path, &npy);
+    let (code, err, peak) = run_measured(Command::new("sh").args([
+        "-c",
+        &format!(
+            "ulimit -v 2097152 && exec '{}' inspect '{}'",
+            env!("CARGO_BIN_EXE_irlf"),
+            path.display()
+        ),
+    ]));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(
+            "the .npy header declares 4294967280 bytes; headers over 65536 bytes are refused"
+        ),
+        "{err}"
+    );
+    assert!(peak < REFUSAL_BUDGET, "peak resident {peak} bytes");
+}
+
+#[test]
+fn a_header_one_byte_over_64_kib_is_refused_and_64_kib_is_read() {
+    let d = dir("header-limit");
+    let dict = "{'descr': '<f8', 'fortran_order': False, 'shape': (6,), }";
+    let values: Vec<u8> = [1.0f64, 0.2, 0.8, 1.0, 0.5, 0.5]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    for (len, ok) in [(64 << 10, true), ((64 << 10) + 1, false)] {
+        let mut npy = b"\x93NUMPY\x02\x00".to_vec();
+        npy.extend_from_slice(&(len as u32).to_le_bytes());
+        npy.extend_from_slice(dict.as_bytes());
+        npy.resize(12 + dict.len() + (len - dict.len() - 1), b' ');
+        npy.push(b'\n');
+        npy.extend_from_slice(&values);
+        let path = d.join(format!("h{len}.npz"));
+        with_data_entry(&path, &npy);
+        let (code, err, _) = irlf_inspect(&path);
+        if ok {
+            assert_eq!(code, 0, "{len}: {err}");
+        } else {
+            assert_eq!(code, 2, "{len}: {err}");
+            assert!(
+                err.contains(
+                    "the .npy header declares 65537 bytes; headers over 65536 bytes are refused"
+                ),
+                "{err}"
+            );
+        }
+    }
+}
