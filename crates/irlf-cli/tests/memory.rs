@@ -1,6 +1,7 @@
 //! What a hostile input may cost: compression bombs and lying sizes are
 //! refused with the peak resident memory of the `irlf` process that reads
-//! them measured (`wait4`'s `ru_maxrss` of the child), a header length of
+//! them measured (`wait4`'s `ru_maxrss` of the child, run from a small
+//! helper process), a header length of
 //! 4 GiB is refused under a 2 GiB address-space limit (exit 2, never an
 //! abort), and a header one byte over the limit is refused.
 
@@ -20,12 +21,66 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
-/// Runs `cmd` and returns its exit code (128 + signal if killed), its
-/// stderr and its peak resident memory in bytes. The child is reaped by
-/// `wait4`, not by std (which has no way to return its resource usage).
+/// Set in a helper process: the program and arguments to run and
+/// measure, separated by the unit separator `\x1f`.
+const HELPER_CMD: &str = "IRLF_MEMORY_HELPER_CMD";
+/// Set in a helper process: where it writes the exit code, the peak and
+/// the child's stderr.
+const HELPER_OUT: &str = "IRLF_MEMORY_HELPER_OUT";
+
+/// Runs `args` and returns its exit code (128 + signal if killed), its
+/// stderr and its peak resident memory in bytes.
+///
+/// Linux counts into a process's `ru_maxrss` the peak of the address space
+/// it replaced at `exec`, which for a child spawned from this test process
+/// is this process's own peak (bundles built in memory, other tests). So
+/// the command is run by a helper (this test binary re-executed, running
+/// only [`measure_helper`]), whose fresh address space is a few MB.
+fn run_measured(args: &[&str]) -> (i32, String, u64) {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let out = std::env::temp_dir().join(format!(
+        "irlf-mem-{}-{}.out",
+        std::process::id(),
+        N.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
+    let status = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "measure_helper",
+            "--ignored",
+            "--test-threads=1",
+            "-q",
+        ])
+        .env(HELPER_CMD, args.join("\x1f"))
+        .env(HELPER_OUT, &out)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "the measuring helper failed: {status}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    std::fs::remove_file(&out).unwrap();
+    let (head, err) = text.split_once('\n').unwrap();
+    let (code, peak) = head.split_once(' ').unwrap();
+    (
+        code.parse().unwrap(),
+        err.to_string(),
+        peak.parse().unwrap(),
+    )
+}
+
+/// Not a test: the helper [`run_measured`] starts, which runs the command
+/// in its environment, reaps it with `wait4` and writes `CODE PEAK\n` and
+/// the command's stderr to the file its environment names.
+#[test]
+#[ignore = "a helper process for run_measured, not a test of its own"]
 #[allow(unsafe_code, clippy::zombie_processes)]
-fn run_measured(cmd: &mut Command) -> (i32, String, u64) {
-    let mut child = cmd
+fn measure_helper() {
+    let (Ok(cmd), Ok(out)) = (std::env::var(HELPER_CMD), std::env::var(HELPER_OUT)) else {
+        return;
+    };
+    let args: Vec<&str> = cmd.split('\x1f').collect();
+    let mut child = Command::new(args[0])
+        .args(&args[1..])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -54,11 +109,16 @@ fn run_measured(cmd: &mut Command) -> (i32, String, u64) {
         128 + libc::WTERMSIG(status)
     };
     // Linux reports ru_maxrss in KiB.
-    (code, err, ru.ru_maxrss as u64 * 1024)
+    let peak = ru.ru_maxrss as u64 * 1024;
+    std::fs::write(out, format!("{code} {peak}\n{err}")).unwrap();
 }
 
 fn irlf_inspect(path: &Path) -> (i32, String, u64) {
-    run_measured(Command::new(env!("CARGO_BIN_EXE_irlf")).args(["inspect", path.to_str().unwrap()]))
+    run_measured(&[
+        env!("CARGO_BIN_EXE_irlf"),
+        "inspect",
+        path.to_str().unwrap(),
+    ])
 }
 
 /// The valid 2-state bundle's arrays but `transition_data`, as `.npy` bytes.
@@ -254,14 +314,12 @@ fn a_four_gib_header_length_is_exit_2_under_a_two_gib_address_space() {
     npy.extend_from_slice(b"{'descr': '<f8', 'fortran_order': False, 'shape': (6,), }");
     let path = d.join("huge-header.npz");
     with_data_entry(&path, &npy);
-    let (code, err, peak) = run_measured(Command::new("sh").args([
-        "-c",
-        &format!(
-            "ulimit -v 2097152 && exec '{}' inspect '{}'",
-            env!("CARGO_BIN_EXE_irlf"),
-            path.display()
-        ),
-    ]));
+    let script = format!(
+        "ulimit -v 2097152 && exec '{}' inspect '{}'",
+        env!("CARGO_BIN_EXE_irlf"),
+        path.display()
+    );
+    let (code, err, peak) = run_measured(&["sh", "-c", &script]);
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains(
@@ -302,4 +360,35 @@ fn a_header_one_byte_over_64_kib_is_refused_and_64_kib_is_read() {
             );
         }
     }
+}
+
+#[test]
+fn accepting_a_valid_bundle_costs_at_most_twice_its_arrays() {
+    let d = dir("valid");
+    // 100,000 states, 9 actions, 4 successors, 1,401 sparse features: 61 MB.
+    let mdp = mdp_core::SyntheticMdp {
+        n_states: 100_000,
+        ..mdp_core::SyntheticMdp::paper_scale(3)
+    }
+    .build()
+    .unwrap();
+    let path = d.join("m.npz");
+    let file = std::fs::File::create(&path).unwrap();
+    irlf_cli::write::write_npz(
+        std::io::BufWriter::new(file),
+        &irlf_cli::bundle::bundle_arrays(&mdp),
+    )
+    .unwrap();
+    drop(mdp);
+    let arrays = std::fs::metadata(&path).unwrap().len();
+    let (code, err, peak) = irlf_inspect(&path);
+    assert_eq!(code, 0, "{err}");
+    // The fixed part: the same binary refusing a tiny input.
+    let tiny = d.join("tiny.npz");
+    std::fs::write(&tiny, b"not a zip").unwrap();
+    let (_, _, fixed) = irlf_inspect(&tiny);
+    assert!(
+        peak <= 2 * arrays + fixed,
+        "peak {peak} bytes for {arrays} bytes of arrays (fixed part {fixed})"
+    );
 }
