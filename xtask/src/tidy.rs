@@ -1,7 +1,7 @@
 //! `cargo xtask tidy`: checks that no command can see by itself.
 //!
 //! - The crate stack is strict: each internal crate depends only on crates
-//!   below it (`mdp-core` ← `soft-planner` ← `feature-expect` ← `irl-maxent`
+//!   below it (`mdp-core` ← `mdp-io`, `soft-planner` ← `feature-expect` ← `irl-maxent`
 //!   ← `irlf` ← `experiment` ← `domains-*` ← `irlf-cli`), its tests
 //!   included (dev-dependencies are edges too).
 //! - Every Rust source file opens with a `//!` doc comment.

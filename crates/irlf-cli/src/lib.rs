@@ -3,7 +3,7 @@
 //! The `irlf` command: MCE IRL and IRLF on models and data written with
 //! NumPy and SciPy (formats in `docs/file-formats.md`), at the top of the
 //! crate stack. The file formats are `mdp-io`'s (re-exported here as
-//! [`bundle`], [`npz`] and [`write`]); the library part adds what the
+//! [`bundle`], [`npz`] and [`write`](mod@write)); the library part adds what the
 //! command needs around them:
 //!
 //! - [`output`]: results are never non-finite, never replace an input

@@ -368,7 +368,9 @@ pub fn read_demos(
         // A bad index is named by its (trajectory, step) position.
         let s = npz.indices_of::<u32>("states", u64::from(u32::MAX))?;
         let a = npz.indices_of::<u32>("actions", u64::from(u32::MAX))?;
-        trajs.reserve_exact(s.shape[0]);
+        trajs.try_reserve_exact(s.shape[0]).map_err(|_| {
+            InputError::new(path, format!("cannot allocate {} trajectories", s.shape[0]))
+        })?;
         for (st, ac) in s.data.chunks_exact(h).zip(a.data.chunks_exact(h)) {
             trajs.push(Trajectory::new(st.to_vec(), ac.to_vec()));
         }
