@@ -45,7 +45,7 @@ use rand_chacha::rand_core::SeedableRng;
 use std::sync::{Arc, Mutex, Weak};
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use soft_planner::{PlanSpec, PlannerError, Policy, SoftPlanner};
@@ -98,18 +98,40 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArray1<'_, T>, what: &str) -> P
 /// Indices from int64 values: each in `0..=max`, or an error naming `what`
 /// and the entry.
 fn indices<T: TryFrom<i64>>(v: &[i64], what: &str, max: i64) -> PyResult<Vec<T>> {
-    v.iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            if x < 0 || x > max {
-                return Err(ModelError::new_err(format!(
-                    "{what}[{i}] = {x} is not a valid index"
-                )));
-            }
+    let mut out = reserved(v.len(), what)?;
+    for (i, &x) in v.iter().enumerate() {
+        if x < 0 || x > max {
+            return Err(ModelError::new_err(format!(
+                "{what}[{i}] = {x} is not a valid index"
+            )));
+        }
+        out.push(
             T::try_from(x)
-                .map_err(|_| ModelError::new_err(format!("{what}[{i}] = {x} is too large")))
-        })
-        .collect()
+                .map_err(|_| ModelError::new_err(format!("{what}[{i}] = {x} is too large")))?,
+        );
+    }
+    Ok(out)
+}
+
+/// An empty vector with room for `n` values, reserved fallibly: copying a
+/// user's array is a `MemoryError` naming it when the memory cannot be had,
+/// never an abort.
+fn reserved<T>(n: usize, what: &str) -> PyResult<Vec<T>> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(n).map_err(|_| {
+        PyMemoryError::new_err(format!(
+            "{what}: cannot allocate {} bytes for a copy of {n} values",
+            n.saturating_mul(std::mem::size_of::<T>())
+        ))
+    })?;
+    Ok(out)
+}
+
+/// `v` copied into memory reserved by [`reserved`].
+fn copied<T: Copy>(v: &[T], what: &str) -> PyResult<Vec<T>> {
+    let mut out = reserved(v.len(), what)?;
+    out.extend_from_slice(v);
+    Ok(out)
 }
 
 /// A model: a validated transition (CSR with rows `s*A + a`, or factored as
@@ -236,7 +258,7 @@ impl PyModel {
             n_actions,
             ip,
             ix,
-            slice(&data, "transition.data")?.to_vec(),
+            copied(slice(&data, "transition.data")?, "transition.data")?,
         )
         .map_err(model_error)?;
         let support = |rows: usize| -> PyResult<Support> {
@@ -254,7 +276,8 @@ impl PyModel {
         let phi = match (features_dense, features_csr) {
             (Some(f), None) => {
                 let shape = f.shape().to_vec();
-                let values: Vec<f64> = f.as_array().iter().copied().collect();
+                let mut values = reserved(f.len(), "features")?;
+                values.extend(f.as_array().iter().copied());
                 Features::dense(support(shape[0])?, shape[0], shape[1], values)
                     .map_err(model_error)?
             }
@@ -271,7 +294,7 @@ impl PyModel {
                     n_features,
                     fp,
                     fi,
-                    slice(&fd, "features.data")?.to_vec(),
+                    copied(slice(&fd, "features.data")?, "features.data")?,
                 )
                 .map_err(model_error)?
             }
@@ -699,7 +722,7 @@ impl PyDemos {
             )));
         }
         let (s_n, a_n) = (model.n_states(), model.n_actions());
-        let mut trajectories = Vec::with_capacity(s.nrows());
+        let mut trajectories = reserved(s.nrows(), "trajectories")?;
         for (i, (sr, ar)) in s.rows().into_iter().zip(a.rows()).enumerate() {
             let sv = indices::<u32>(&sr.to_vec(), &format!("states[{i}]"), u32::MAX as i64)?;
             let av = indices::<u32>(&ar.to_vec(), &format!("actions[{i}]"), u32::MAX as i64)?;
