@@ -163,25 +163,65 @@ fn run_domain(domain: &dyn Domain, opts: &Options, dir: &Path) -> Result<String>
         .map_err(|e| anyhow::anyhow!("{}: {e}", domain.name()))?;
     let mut report = String::new();
     for out in parts {
-        let dir = match &out.folder {
-            Some(f) => dir.join(f),
-            None => dir.to_path_buf(),
+        let (dir, rel) = match &out.folder {
+            Some(f) => (dir.join(f), format!("{}/{f}/", domain.name())),
+            None => (dir.to_path_buf(), format!("{}/", domain.name())),
         };
         write_outputs(&dir, &out.summary).with_context(|| format!("writing {}", dir.display()))?;
         for (name, figure) in &out.figures {
             crate::figures::render(&dir.join(name), figure)?;
         }
-        mdp_core::write_atomic(&dir.join("REPORT.md"), out.report.as_bytes())?;
+        let names: Vec<&str> = out.figures.iter().map(|(n, _)| n.as_str()).collect();
+        let own = format!("{}{}", out.report, embed_figures(&names, ""));
+        mdp_core::write_atomic(&dir.join("REPORT.md"), own.as_bytes())?;
         report.push_str(&out.report);
+        report.push_str(&embed_figures(&names, &rel));
         report.push('\n');
     }
     Ok(report)
+}
+
+/// Markdown images for a part's figures, their paths relative to the
+/// report that shows them (`prefix` is the part's folder from there): a
+/// committed snapshot reads on a code host with its figures in place.
+fn embed_figures(names: &[&str], prefix: &str) -> String {
+    let mut s = String::new();
+    for name in names {
+        s.push_str(&format!("\n![{}]({prefix}{name})\n", figure_caption(name)));
+    }
+    s
+}
+
+/// `fig5_paper.png` -> `Figure 5 (paper)`.
+fn figure_caption(name: &str) -> String {
+    let stem = name.strip_suffix(".png").unwrap_or(name);
+    match stem.strip_prefix("fig") {
+        Some(rest) => match rest.split_once('_') {
+            Some((n, tag)) => format!("Figure {n} ({})", tag.replace('_', " ")),
+            None => format!("Figure {rest}"),
+        },
+        None => stem.replace('_', " "),
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use domains_grid::SCENARIOS;
+
+    #[test]
+    fn figures_are_embedded_with_paths_from_the_report() {
+        assert_eq!(figure_caption("fig5_paper.png"), "Figure 5 (paper)");
+        assert_eq!(figure_caption("fig8.png"), "Figure 8");
+        assert_eq!(
+            embed_figures(&["fig2.png", "fig3.png"], "grid/authors/"),
+            "\n![Figure 2](grid/authors/fig2.png)\n\n![Figure 3](grid/authors/fig3.png)\n"
+        );
+        assert_eq!(
+            embed_figures(&["fig6.png"], ""),
+            "\n![Figure 6](fig6.png)\n"
+        );
+    }
     use experiment::LEARNERS;
 
     fn finite_numbers(v: &serde_json::Value, path: &str) {

@@ -1,8 +1,8 @@
 //! # domains-factory
 //!
 //! The Factory benchmark of section 4.2 of Shiarlis, Messias & Whiteson
-//! (AAMAS 2016), after Dearden & Boutilier (1997), as specified in
-//! `shared/docs/domain-factory.md`: 9 binary state variables (512 states),
+//! (AAMAS 2016), after Dearden & Boutilier (1997), as specified in the
+//! repository's `docs/domains/factory.md`: 9 binary state variables (512 states),
 //! 10 actions, rewards over 5 propositions (Table 1).
 //!
 //! The dynamics are written as data, not per-state code: each action is a

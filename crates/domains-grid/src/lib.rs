@@ -3,7 +3,8 @@
 //! The simulated social-navigation domain of section 4.1 of Shiarlis,
 //! Messias & Whiteson (AAMAS 2016): a robot on an `n x n` grid (default 5)
 //! reaches a fixed target while an obstacle moves along a fixed direction,
-//! reappearing on the opposite side when it crosses an edge.
+//! reappearing on the opposite side when it crosses an edge. The
+//! repository's `docs/domains/grid.md` specifies it.
 //!
 //! - State: robot `(x_r, y_r)`, obstacle `(x_o, y_o)`, obstacle motion
 //!   `m` in {stopped, +x, -x, +y, -y}, indexed

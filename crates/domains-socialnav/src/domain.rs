@@ -86,7 +86,7 @@ pub struct Settings {
 pub const GROUND_TRUTH_L2: f64 = 0.01;
 
 impl Settings {
-    /// The spec's protocol: the 15 x 15 grid (810,000 states), h = 30,
+    /// The specification's protocol: the 15 x 15 grid (810,000 states), h = 30,
     /// 47 + 59 generated runs, the ground truth to a max-norm mismatch of
     /// 0.05 (at most 300 iterates and 400 planner calls per fit, no L2),
     /// the learners' step from the data (the largest of 0.005, 0.01, 0.02,

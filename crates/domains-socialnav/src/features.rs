@@ -1,4 +1,4 @@
-//! The 1,401 binary state-action features (spec section 3), computed from
+//! The 1,401 binary state-action features (`docs/domains/socialnav.md`, section 3), computed from
 //! cell centres and the action.
 //!
 //! | block | one-hot over | size | offset |

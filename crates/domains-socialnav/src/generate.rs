@@ -1,4 +1,4 @@
-//! The demonstrations (spec section 5): scripted, seeded generators of the
+//! The demonstrations (`docs/domains/socialnav.md`, section 5): scripted, seeded generators of the
 //! successful runs D and the failed runs F, each with its acceptance rule.
 //!
 //! Every run has its own random stream (from the seed, the set and the
@@ -12,7 +12,7 @@
 //! A failed run violates the social norm for the whole episode and never
 //! aims at the target, so F does not share D's task (the paper: imitating
 //! D is "sufficient to score very low with respect to w^F*"). Choices the
-//! spec leaves open:
+//! specification leaves open:
 //! - run-into aims at the person's position in 1 s with no social term at
 //!   every decision, contact or not;
 //! - a follower aims 0.5 m behind the walker (its position in 1 s) at every
@@ -98,7 +98,7 @@ pub struct DataSpec {
 }
 
 impl DataSpec {
-    /// The spec's sets: 24 + 23 expert runs, 20 run-into, 20 follow and 19
+    /// The specification's sets: 24 + 23 expert runs, 20 run-into, 20 follow and 19
     /// block failures, h = 30, epsilon 0.05 and 0.1.
     pub fn paper(seed: u64) -> Self {
         DataSpec {
@@ -203,7 +203,7 @@ fn greedy(world: &World, aim: [f64; 2], social: f64, clearance: f64) -> usize {
     best.0
 }
 
-/// The expert's action (spec section 5, without exploration): stop once
+/// The expert's action (`docs/domains/socialnav.md` section 5, without exploration): stop once
 /// the robot's cell is in the target region, else the greedy move towards
 /// the target (or behind a crossing walker) with the social term.
 pub fn expert_action(grid: &Grid, world: &World) -> usize {

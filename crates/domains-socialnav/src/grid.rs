@@ -1,9 +1,9 @@
-//! The discretisation (spec section 2): square cells over the arena for the
+//! The discretisation (`docs/domains/socialnav.md`, section 2): square cells over the arena for the
 //! robot and the person, and the person's mode.
 //!
 //! A state is `s = r * n_P + p` with the robot cell `r = rx * n + ry` and the
 //! person state `p = (px * n + py) * 16 + m`, `m = k + 8 * standing`; on the
-//! 15 x 15 grid this is the spec's `s = (((rx*15+ry)*15+px)*15+py)*16+m`, and
+//! 15 x 15 grid this is the specification's `s = (((rx*15+ry)*15+px)*15+py)*16+m`, and
 //! it is the state numbering of [`mdp_core::FactoredTransition`].
 
 use serde::Serialize;
@@ -25,7 +25,7 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// The spec's grid: 15 x 15 cells of 1/3 m.
+    /// The specification's grid: 15 x 15 cells of 1/3 m.
     pub const FULL: Grid = Grid { n: 15 };
 
     /// Side of a cell, metres.

@@ -1,5 +1,5 @@
-//! The ground truth of section 4.3 (spec section 6.2) and the learners' step
-//! (spec section 6.4), both learned from the generated data and cached by
+//! The ground truth of section 4.3 (`docs/domains/socialnav.md` section 6.2) and the learners' step
+//! (`docs/domains/socialnav.md` section 6.4), both learned from the generated data and cached by
 //! configuration.
 //!
 //! - **Ground truth**: MCE IRL with L-BFGS on D and on F (their own start

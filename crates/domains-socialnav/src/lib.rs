@@ -4,8 +4,8 @@
 //! Whiteson (AAMAS 2016) on a synthetic stand-in. The paper learned from 47
 //! teleoperated and 59 failed runs of a telepresence robot on a model of
 //! 837,808 states built from private recordings; this crate generates its
-//! data instead (specified in `docs/domain-socialnav.md` of the shared
-//! docs) and builds a full product of similar size, **810,000 states**
+//! data instead (specified in the repository's `docs/domains/socialnav.md`)
+//! and builds a full product of similar size, **810,000 states**
 //! (15^2 robot cells x 15^2 person cells x 16 person modes), 9 actions and
 //! exactly 1,401 binary state-action features, on a factored transition
 //! that is never materialised.

@@ -1,4 +1,4 @@
-//! The factored transition counted from D (spec section 4):
+//! The factored transition counted from D (`docs/domains/socialnav.md`, section 4):
 //! `T(s' | s, a) = P_R(dr | a) * P_P(dp, m' | m)`.
 //!
 //! - `P_R`: robot cell displacements counted per action over the pairs of

@@ -1,4 +1,4 @@
-//! The continuous simulator (spec section 1): a holonomic robot and a
+//! The continuous simulator (`docs/domains/socialnav.md`, section 1): a holonomic robot and a
 //! standing or walking person in a 5 m x 5 m arena with clamping walls.
 //!
 //! Time advances in physics steps of 0.1 s; the robot decides once per
@@ -185,7 +185,7 @@ impl World {
     }
 }
 
-/// Draws a start (spec section 1): the robot uniform in `[0,1] x [0,5]`;
+/// Draws a start (`docs/domains/socialnav.md`, section 1): the robot uniform in `[0,1] x [0,5]`;
 /// with probability 1/2 a stander uniform in `[1.67,3.33] x [1,4]` facing
 /// one of 8 directions, else a walker with `x` in `[1.33,3.67]`, either from
 /// `y < 0.67` heading N, NE or NW or from `y > 4.33` heading S, SE or SW,

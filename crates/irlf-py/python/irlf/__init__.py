@@ -314,7 +314,7 @@ def builtin(name: str, scenario: Optional[str] = None, *, preset: str = "full",
 
 class SocialNav:
     """The social-navigation domain of section 4.3 on its synthetic
-    stand-in (``docs/domain-socialnav.md`` of the shared docs): a robot
+    stand-in (``docs/domains/socialnav.md`` in the repository): a robot
     crossing a 5 m x 5 m room with a standing or walking person, its
     factored model counted from generated runs, 1,401 binary state-action
     features, and the runs themselves. Made by :func:`socialnav`.
