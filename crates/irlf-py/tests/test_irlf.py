@@ -69,6 +69,12 @@ def test_policy_arrays_are_views_of_the_policy_not_copies(mdp):
     assert np.shares_memory(a, b)
     with pytest.raises(ValueError):
         a[0, 0, 0] = 1.0
+    # Nor can the flag be set back: the array's base is the policy object,
+    # which exposes no writeable buffer.
+    with pytest.raises(ValueError):
+        a.setflags(write=True)
+    with pytest.raises(ValueError):
+        pol.values.setflags(write=True)
     del pol
     # The array keeps the policy alive.
     assert np.allclose(a.sum(axis=2), 1.0)
