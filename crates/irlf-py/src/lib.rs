@@ -40,11 +40,12 @@ mod policy;
 
 use pyo3::prelude::*;
 
-use demos::PyDemos;
-use domains::{builtin, read_bundle, socialnav, PySocialNav};
+pub use demos::PyDemos;
+pub use domains::PySocialNav;
+use domains::{builtin, read_bundle, socialnav};
 use errors::{ConfigError, Error, ModelError};
-use model::PyModel;
-use policy::PyPolicy;
+pub use model::PyModel;
+pub use policy::PyPolicy;
 
 /// The module `irlf._irlf`.
 #[pymodule]
