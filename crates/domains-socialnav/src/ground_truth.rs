@@ -31,9 +31,9 @@ use irl_maxent::{
 use mdp_core::{Dataset, FactoredTransition, Features, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::domain::{Built, Settings};
 use crate::features::OFFSETS;
 use crate::reach::Reachable;
+use crate::settings::{Built, Settings};
 use crate::sim::N_ACTIONS;
 use crate::Error;
 

@@ -49,22 +49,26 @@ pub mod behaviour;
 pub mod claims;
 mod domain;
 pub mod features;
+mod figures;
 pub mod generate;
 pub mod grid;
 pub mod ground_truth;
 pub mod model;
 pub mod reach;
+mod report;
+mod settings;
 pub mod sim;
 
 pub use behaviour::{
     behaviour, behaviour_in, draw_start_states, CellStats, Events, RolloutStats, Validation,
 };
-pub use domain::{build, Built, Settings, SocialNav, GROUND_TRUTH_L2};
+pub use domain::SocialNav;
 pub use ground_truth::{
     choose_step, ground_truth, ground_truth_of, GroundTruth, GroundTruthFit, GroundTruthInput,
     StepChoice,
 };
 pub use reach::Reachable;
+pub use settings::{build, Built, Settings, GROUND_TRUTH_L2};
 
 /// What can go wrong in this domain.
 #[derive(Debug, thiserror::Error)]
