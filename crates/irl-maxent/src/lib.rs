@@ -90,6 +90,7 @@ mod config;
 mod demos;
 mod error;
 mod evaluator;
+mod history;
 mod learner;
 mod optim;
 pub mod watch;
@@ -98,9 +99,8 @@ pub use config::{InitialWeights, LearnConfig, OnFailure, Returned};
 pub use demos::Demonstrations;
 pub use error::{IrlError, Result};
 pub use evaluator::Evaluator;
-pub use learner::{
-    run, Auxiliary, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
-};
+pub use history::{Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason};
+pub use learner::{run, Auxiliary};
 pub use optim::{Adam, AdamScale, Lbfgs, Optimizer};
 pub use watch::{Divergence, DivergenceTest, FitFailure, Unbounded, UnboundedFeature};
 

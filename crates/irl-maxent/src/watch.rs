@@ -84,7 +84,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::learner::IterationRecord;
+use crate::history::IterationRecord;
 
 /// Iterates per window of the probe's trigger.
 pub const WINDOW: usize = 10;
