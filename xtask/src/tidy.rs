@@ -4,7 +4,8 @@
 //!   below it (`mdp-core` ← `mdp-io`, `soft-planner` ← `feature-expect` ← `irl-maxent`
 //!   ← `irlf` ← `experiment` ← `domains-*` ← `irlf-cli`), its tests
 //!   included (dev-dependencies are edges too).
-//! - Every Rust source file opens with a `//!` doc comment.
+//! - Every Rust source file opens with a `//!` doc comment and holds at
+//!   most 750 lines before its test module.
 
 use std::path::Path;
 
@@ -70,7 +71,7 @@ pub fn run(args: &[String]) -> Result<()> {
             problems.join("\n  ")
         );
     }
-    println!("tidy: crate stack and file docs ok");
+    println!("tidy: crate stack, file docs and file sizes ok");
     Ok(())
 }
 
@@ -101,6 +102,20 @@ fn dependencies(manifest: &str) -> Vec<String> {
     out
 }
 
+/// The most lines a source file may have, its test module excepted.
+const MAX_SOURCE_LINES: usize = 750;
+
+/// Lines of `text` before its test module (the first `#[cfg(test)]` at the
+/// start of a line), or all of them.
+fn source_lines(text: &str) -> usize {
+    text.lines()
+        .take_while(|l| !l.starts_with("#[cfg(test)]"))
+        .count()
+}
+
+/// Every `.rs` file below `dir` (a crate's `src/`, so integration tests,
+/// benches and examples are not walked): opens with a `//!` doc comment
+/// and holds at most [`MAX_SOURCE_LINES`] lines of source.
 fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
     if !dir.exists() {
         return Ok(());
@@ -117,6 +132,13 @@ fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
                     p.display()
                 ));
             }
+            let lines = source_lines(&text);
+            if lines > MAX_SOURCE_LINES {
+                problems.push(format!(
+                    "{}: {lines} lines of source (tests excepted), over {MAX_SOURCE_LINES}: split it by what it holds",
+                    p.display()
+                ));
+            }
         }
     }
     Ok(())
@@ -125,6 +147,17 @@ fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_files_test_module_does_not_count_toward_its_size() {
+        assert_eq!(source_lines("//! a\nfn f() {}\n"), 2);
+        assert_eq!(
+            source_lines("//! a\nfn f() {}\n#[cfg(test)]\nmod tests {\n}\n"),
+            2
+        );
+        // An attribute inside an item is not the module.
+        assert_eq!(source_lines("//! a\n    #[cfg(test)]\nfn f() {}\n"), 3);
+    }
 
     #[test]
     fn dev_and_build_dependencies_count_as_edges() {

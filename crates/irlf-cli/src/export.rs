@@ -76,12 +76,9 @@ pub(crate) fn export(
                 domains_socialnav::Settings::full(seed)
             };
             let built = domains_socialnav::build(&settings).map_err(CliError::domain)?;
-            let (gt, _) = domains_socialnav::ground_truth(
-                &built,
-                cache,
-                &experiment::domain::Silent,
-            )
-            .map_err(CliError::domain)?;
+            let (gt, _) =
+                domains_socialnav::ground_truth(&built, cache, &experiment::domain::Silent)
+                    .map_err(CliError::domain)?;
             for (suffix, runs) in [("d", &built.d), ("f", &built.f)] {
                 let data = built.dataset(runs).map_err(CliError::domain)?;
                 demos.push((beside(out, suffix), jsonl(&data)));
