@@ -115,6 +115,7 @@ fn parting_probability(mdp: &Mdp, start: &StartDistribution, a: &Fit, b: &Fit) -
 }
 
 #[test]
+#[ignore = "a long fixed-step run (about 40 s): CI runs it in release with --ignored"]
 fn adam_lbfgs_and_a_long_fixed_step_run_reach_the_same_policy_on_the_gridworld() {
     // The rewards they reach differ along the features' null directions
     // (each block of four one-hot features sums to one), the policy does not.

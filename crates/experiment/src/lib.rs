@@ -37,6 +37,7 @@
 
 pub mod claims;
 pub mod domain;
+mod figure;
 mod protocol;
 mod report;
 pub mod stats;

@@ -7,7 +7,7 @@ use mdp_core::write_atomic;
 use serde::Serialize;
 
 use crate::claims::{claims_table, tally, ClaimResult};
-use crate::domain::{CurveData, CurvePanel};
+use crate::figure::{CurveData, CurvePanel};
 use crate::protocol::{Protocol, ScenarioResult, LEARNERS};
 
 /// Everything one domain's reproduction produced.

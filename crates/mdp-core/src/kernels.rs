@@ -106,6 +106,7 @@ pub(crate) unsafe fn gather<P: RowPtr, V: Prob>(
             // SAFETY: `q < hi <= ptr.last() <= len` of both arrays, and the
             // successor is below `v.len()` (the caller's contract).
             let (j, p) = unsafe { (*indices.get_unchecked(q) as usize, *values.get_unchecked(q)) };
+            // SAFETY: `j < v.len()`, as above.
             acc += p.into() * unsafe { *v.get_unchecked(j) };
         }
         *o = acc;
@@ -134,11 +135,14 @@ pub(crate) unsafe fn push<P: RowPtr, V: Prob>(
 ) -> Range<usize> {
     debug_assert!(ptr.windows(2).all(|w| w[0].get() <= w[1].get()));
     debug_assert!(ptr.last().map_or(0, |p| p.get()) <= indices.len().min(values.len()));
-    // SAFETY (of the calls): the same contract.
     match n_dists {
+        // SAFETY: `push_fixed` has this function's contract.
         1 => unsafe { push_fixed::<1, P, V>(ptr, indices, values, mass, out) },
+        // SAFETY: as above.
         2 => unsafe { push_fixed::<2, P, V>(ptr, indices, values, mass, out) },
+        // SAFETY: as above.
         3 => unsafe { push_fixed::<3, P, V>(ptr, indices, values, mass, out) },
+        // SAFETY: as above.
         4 => unsafe { push_fixed::<4, P, V>(ptr, indices, values, mass, out) },
         _ => {
             let mut span = Span::new();

@@ -211,7 +211,7 @@ pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
     isa: Isa,
 ) {
     let a_n = args.dynamics.n_actions();
-    let isa = isa.or_supported();
+    let isa = Supported::of(isa);
     par.for_each_block2(pi_out, BLOCK * a_n, v_out, BLOCK, |b, pi, v| {
         let s0 = b * BLOCK;
         isa.run(args, s0, pi, v);
@@ -283,10 +283,9 @@ impl Isa {
     /// alone, for measuring what they cost on a machine. The same bits as
     /// the scalar function on every variant.
     pub fn exp_nonpositive_in_place(self, x: &mut [f64]) {
-        match self.or_supported() {
+        match Supported::of(self).0 {
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `or_supported` checked the variant against what the
-            // CPU reports.
+            // SAFETY: a `Supported` holds only a variant the CPU reports.
             #[allow(unsafe_code)]
             Isa::Avx512 => unsafe { exp_slice_avx512(x) },
             #[cfg(target_arch = "x86_64")]
@@ -295,6 +294,21 @@ impl Isa {
             Isa::Avx2 => unsafe { exp_slice_avx2(x) },
             _ => exp_nonpositive_slice(x),
         }
+    }
+}
+
+/// An [`Isa`] this CPU supports: the only way to run the block kernel with
+/// one. Made only by [`Supported::of`], which checks the variant against
+/// what the CPU reports, so holding one is the precondition of the
+/// `target_feature` kernels, in the type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Supported(Isa);
+
+impl Supported {
+    /// `isa` if this CPU supports it, else the next narrower variant that
+    /// it does ([`Isa::or_supported`]).
+    pub(crate) fn of(isa: Isa) -> Supported {
+        Supported(isa.or_supported())
     }
 
     #[inline]
@@ -305,10 +319,9 @@ impl Isa {
         pi: &mut [f64],
         v: &mut [f64],
     ) {
-        match self {
+        match self.0 {
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `soft_backup` passes only variants that
-            // `or_supported` checked against what the CPU reports.
+            // SAFETY: a `Supported` holds only a variant the CPU reports.
             #[allow(unsafe_code)]
             Isa::Avx512 => unsafe { block_avx512(args, s0, pi, v) },
             #[cfg(target_arch = "x86_64")]
@@ -488,7 +501,13 @@ mod tests {
     #[test]
     fn exp_in_place_is_the_scalar_exp_on_every_supported_variant() {
         let x: Vec<f64> = (0..100).map(|i| -7.09 * i as f64).collect();
-        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512] {
+        // Only the variants this CPU runs: an unsupported one would fall
+        // back to a narrower one and test it twice under another name.
+        for isa in [Isa::Baseline, Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|isa| isa.is_supported())
+        {
+            assert_eq!(Supported::of(isa).0, isa);
             let mut y = x.clone();
             isa.exp_nonpositive_in_place(&mut y);
             for (a, b) in x.iter().zip(&y) {

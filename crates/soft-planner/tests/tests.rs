@@ -244,6 +244,28 @@ fn same_bits_for_any_thread_count() {
     }
 }
 
+/// The wider variants this CPU can run, and the ones it cannot (reported,
+/// never re-tested as a narrower variant under a wider name).
+fn wider_variants() -> Vec<Isa> {
+    let (ran, skipped): (Vec<Isa>, Vec<Isa>) = [Isa::Avx2, Isa::Avx512]
+        .into_iter()
+        .partition(|isa| isa.is_supported());
+    if !skipped.is_empty() {
+        #[allow(clippy::print_stderr)]
+        {
+            eprintln!("not run on this CPU (unsupported): {skipped:?}");
+        }
+    }
+    // x86-64 machines of this project's kind have AVX2 at least: a test
+    // that ran no wider variant there would check nothing.
+    #[cfg(target_arch = "x86_64")]
+    assert!(
+        !ran.is_empty() || !std::arch::is_x86_feature_detected!("avx2"),
+        "the CPU reports AVX2 but no wider variant ran"
+    );
+    ran
+}
+
 #[test]
 fn same_bits_for_every_instruction_set() {
     // The kernel's source is the same for every variant and Rust never
@@ -251,6 +273,7 @@ fn same_bits_for_every_instruction_set() {
     // must reproduce the baseline bit for bit, including the careful path
     // taken for rewards near f64::MAX and the stationary mode.
     let mdp = SyntheticMdp::small(700, 7, 6, 21).build().unwrap();
+    let variants = wider_variants();
     let mut checked = 0;
     for w in [
         vec![0.4, -1.3, 2.0, 0.1, -0.7, 1.1],
@@ -262,16 +285,17 @@ fn same_bits_for_every_instruction_set() {
             let base = SoftPlanner::new(spec, Par::Rayon).with_isa(Isa::Baseline);
             assert_eq!(base.isa(), Isa::Baseline);
             let want = base.plan(mdp.transition(), &r).unwrap();
-            for isa in [Isa::Avx2, Isa::Avx512] {
+            for &isa in &variants {
                 let planner = SoftPlanner::new(spec, Par::Rayon).with_isa(isa);
-                assert!(planner.isa().is_supported());
+                // The variant itself ran, not a narrower fallback.
+                assert_eq!(planner.isa(), isa);
                 let got = planner.plan(mdp.transition(), &r).unwrap();
-                assert_eq!(got, want, "{isa:?} ({:?} ran)", planner.isa());
+                assert_eq!(got, want, "{isa:?}");
                 checked += 1;
             }
         }
     }
-    assert_eq!(checked, 12);
+    assert_eq!(checked, 6 * variants.len());
     assert_eq!(
         SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).isa(),
         Isa::detect()
