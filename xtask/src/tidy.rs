@@ -25,8 +25,9 @@ const LEVELS: &[(&str, usize)] = &[
     ("domains-grid", 6),
     ("domains-factory", 6),
     ("domains-socialnav", 6),
-    ("irlf-cli", 7),
-    ("irlf-py", 7),
+    ("domains", 7),
+    ("irlf-cli", 8),
+    ("irlf-py", 8),
 ];
 
 fn level(name: &str) -> Option<usize> {

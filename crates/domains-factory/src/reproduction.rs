@@ -7,7 +7,8 @@ use experiment::claims::{
     evaluate, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
 use experiment::domain::{
-    BadOption, Domain, DomainError, Figure, Preset, Progress, Reproduction, Request,
+    check_options, scenario_of, BadOption, Domain, DomainError, Figure, Instance, InstanceRequest,
+    Preset, Progress, Reproduction, Request,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -96,20 +97,7 @@ impl Factory {
         let (sampled, beta) = (experts.sampled, experts.beta.unwrap_or(1.0));
         for (name, value) in &request.options {
             match name.as_str() {
-                "variant" => {
-                    variant = match value.as_str() {
-                        "canonical" => FactoryVariant::Canonical,
-                        "prototype2015" => FactoryVariant::Prototype2015,
-                        _ => {
-                            return Err(BadOption {
-                                name: name.clone(),
-                                value: value.clone(),
-                                expected: "canonical or prototype2015",
-                            }
-                            .into())
-                        }
-                    }
-                }
+                "variant" => variant = parse_variant(value)?,
                 "sampled" | "beta" => {}
                 other => return Err(ReproductionError::UnknownOption(other.to_string())),
             }
@@ -242,6 +230,19 @@ impl Factory {
     }
 }
 
+/// The `variant` option: `canonical` or `prototype2015`.
+fn parse_variant(value: &str) -> Result<FactoryVariant, BadOption> {
+    match value {
+        "canonical" => Ok(FactoryVariant::Canonical),
+        "prototype2015" => Ok(FactoryVariant::Prototype2015),
+        _ => Err(BadOption {
+            name: "variant".to_string(),
+            value: value.to_string(),
+            expected: "canonical or prototype2015",
+        }),
+    }
+}
+
 /// Inverse temperature of the experts in the paper's reading.
 pub const PAPER_BETA: f64 = 10.0;
 /// Sampled trajectories per training state in the paper's reading.
@@ -357,6 +358,36 @@ impl Domain for Factory {
 
     fn options(&self) -> &'static [&'static str] {
         OPTIONS
+    }
+
+    fn scenarios(&self) -> &'static [&'static str] {
+        &["factory"]
+    }
+
+    fn instance_options(&self) -> &'static [&'static str] {
+        &["variant"]
+    }
+
+    fn instance(
+        &self,
+        request: &InstanceRequest,
+        _: &dyn Progress,
+    ) -> Result<Instance, DomainError> {
+        check_options(self.name(), self.instance_options(), &request.options)?;
+        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let variant = match request.options.get("variant") {
+            Some(v) => parse_variant(v)?,
+            None => FactoryVariant::Canonical,
+        };
+        let (transition, features) = build(variant)?.into_parts();
+        Ok(Instance {
+            scenario: name.to_string(),
+            transition: transition.into(),
+            features,
+            w_d: W_D.to_vec(),
+            w_f: W_F.to_vec(),
+            demonstrations: None,
+        })
     }
 
     fn reproduce(

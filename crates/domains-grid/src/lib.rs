@@ -268,6 +268,9 @@ pub fn weights(name: &str, size: usize) -> std::result::Result<Vec<f64>, Unknown
     Ok(reward_weights(name.parse()?, size))
 }
 
+/// The scenarios' names, in the order of [`SCENARIOS`].
+pub const SCENARIO_NAMES: [&str; 3] = ["contrasting", "overlapping", "complementary"];
+
 /// The three scenarios as `(name, D reward, F reward)`.
 pub const SCENARIOS: [(&str, &str, &str); 3] = [
     ("contrasting", "reach_avoid", "collide"),

@@ -11,7 +11,8 @@ use experiment::claims::{
     Statistic,
 };
 use experiment::domain::{
-    BadOption, Domain, DomainError, Figure, Preset as RunPreset, Progress, Reproduction, Request,
+    check_options, scenario_of, BadOption, Domain, DomainError, Figure, Instance, InstanceRequest,
+    Preset as RunPreset, Progress, Reproduction, Request,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -611,6 +612,33 @@ impl Domain for GridDomain {
 
     fn options(&self) -> &'static [&'static str] {
         &["preset", "sampled", "beta"]
+    }
+
+    fn scenarios(&self) -> &'static [&'static str] {
+        &crate::SCENARIO_NAMES
+    }
+
+    fn instance(
+        &self,
+        request: &InstanceRequest,
+        _: &dyn Progress,
+    ) -> Result<Instance, DomainError> {
+        check_options(self.name(), self.instance_options(), &request.options)?;
+        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let (_, d, f) = SCENARIOS
+            .iter()
+            .find(|s| s.0 == name)
+            .expect("every name of SCENARIO_NAMES is a scenario");
+        let grid = Grid::default();
+        let (transition, features) = grid.build()?.into_parts();
+        Ok(Instance {
+            scenario: name.to_string(),
+            transition: transition.into(),
+            features,
+            w_d: weights(d, grid.size)?,
+            w_f: weights(f, grid.size)?,
+            demonstrations: None,
+        })
     }
 
     fn reproduce(

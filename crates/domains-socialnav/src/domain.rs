@@ -7,7 +7,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use experiment::claims::judge;
-use experiment::domain::{Domain, DomainError, Figure, Progress, Reproduction, Request};
+use experiment::domain::{
+    check_options, scenario_of, Domain, DomainError, Figure, Instance, InstanceRequest, Progress,
+    Reproduction, Request,
+};
 use experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, Behaviour,
     Hooks, Model, Protocol, Scenario, StartRole, Summary, LEARNERS,
@@ -470,6 +473,34 @@ impl Domain for SocialNav {
 
     fn about(&self) -> &'static str {
         "section 4.3, Figures 6-8: synthetic social navigation, 810,000 states (quick: 104,976), factored"
+    }
+
+    fn scenarios(&self) -> &'static [&'static str] {
+        &["socialnav"]
+    }
+
+    /// The generated runs, the counted factored model and the ground truth
+    /// learned on them (read from `request.cache` when a run with the same
+    /// configuration left it there); D and F come with it.
+    fn instance(
+        &self,
+        request: &InstanceRequest,
+        progress: &dyn Progress,
+    ) -> Result<Instance, DomainError> {
+        check_options(self.name(), self.instance_options(), &request.options)?;
+        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let built = build(&Settings::preset(request.preset, request.seed))?;
+        let (gt, _) = ground_truth(&built, request.cache.as_deref(), progress)?;
+        let d = built.dataset(&built.d)?;
+        let f = built.dataset(&built.f)?;
+        Ok(Instance {
+            scenario: name.to_string(),
+            transition: built.transition.into(),
+            features: built.features,
+            w_d: gt.w_d,
+            w_f: gt.w_f,
+            demonstrations: Some((d, f)),
+        })
     }
 
     fn reproduce(

@@ -136,6 +136,131 @@ impl Progress for Silent {
 /// The error a domain reports (its own error type, boxed).
 pub type DomainError = Box<dyn std::error::Error + Send + Sync>;
 
+/// What a front end asks of a domain's model ([`Domain::instance`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InstanceRequest {
+    /// The scenario (`None`: the domain's first, [`Domain::scenarios`]).
+    pub scenario: Option<String>,
+    /// Quick or full, for a domain whose model depends on it.
+    pub preset: Preset,
+    /// Seed of whatever the model is generated from.
+    pub seed: u64,
+    /// A folder to read a cached ground truth from and write it to.
+    pub cache: Option<PathBuf>,
+    /// Options as for [`Request::options`]; a domain refuses the ones it
+    /// does not know.
+    pub options: BTreeMap<String, String>,
+}
+
+impl InstanceRequest {
+    /// The full preset's default scenario, seed 2016, no cache, no options.
+    pub fn new() -> Self {
+        InstanceRequest {
+            scenario: None,
+            preset: Preset::Full,
+            seed: 2016,
+            cache: None,
+            options: BTreeMap::new(),
+        }
+    }
+
+    /// The same request for `scenario`.
+    pub fn scenario(mut self, scenario: &str) -> Self {
+        self.scenario = Some(scenario.to_string());
+        self
+    }
+}
+
+impl Default for InstanceRequest {
+    fn default() -> Self {
+        InstanceRequest::new()
+    }
+}
+
+/// A domain's model with its ground truth: what `irlf export`, Python's
+/// `irlf.builtin` and the convergence bench take from a domain.
+#[derive(Clone, Debug)]
+pub struct Instance {
+    /// The scenario it is.
+    pub scenario: String,
+    /// The transition, in the storage the domain builds.
+    pub transition: mdp_core::AnyTransition,
+    /// The features.
+    pub features: mdp_core::Features,
+    /// The ground-truth weights of the successful demonstrations.
+    pub w_d: Vec<f64>,
+    /// The ground-truth weights of the failed demonstrations.
+    pub w_f: Vec<f64>,
+    /// The demonstrations `(D, F)`, for a domain that has data of its own.
+    pub demonstrations: Option<(mdp_core::Dataset, mdp_core::Dataset)>,
+}
+
+/// A scenario a domain does not have.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the {domain} domain has no scenario `{scenario}` (it has: {})", known.join(", "))]
+pub struct UnknownScenario {
+    /// The domain.
+    pub domain: &'static str,
+    /// The scenario asked for.
+    pub scenario: String,
+    /// The domain's scenarios.
+    pub known: &'static [&'static str],
+}
+
+/// An option a domain does not take.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("--{name} does not apply to the {domain} domain (it takes: {})", if known.is_empty() { "no options".to_string() } else { known.join(", ") })]
+pub struct UnknownOption {
+    /// The domain.
+    pub domain: &'static str,
+    /// The option.
+    pub name: String,
+    /// The options the domain takes.
+    pub known: &'static [&'static str],
+}
+
+/// `scenario`, or `domain`'s first scenario, checked against `known`.
+///
+/// # Errors
+/// [`UnknownScenario`] for one not in `known`.
+pub fn scenario_of(
+    domain: &'static str,
+    known: &'static [&'static str],
+    scenario: Option<&str>,
+) -> Result<&'static str, UnknownScenario> {
+    match scenario {
+        None => Ok(known[0]),
+        Some(s) => known
+            .iter()
+            .copied()
+            .find(|k| *k == s)
+            .ok_or_else(|| UnknownScenario {
+                domain,
+                scenario: s.to_string(),
+                known,
+            }),
+    }
+}
+
+/// Checks that every option in `options` is one of `known`.
+///
+/// # Errors
+/// [`UnknownOption`] for the first that is not.
+pub fn check_options(
+    domain: &'static str,
+    known: &'static [&'static str],
+    options: &BTreeMap<String, String>,
+) -> Result<(), UnknownOption> {
+    match options.keys().find(|k| !known.contains(&k.as_str())) {
+        Some(name) => Err(UnknownOption {
+            domain,
+            name: name.clone(),
+            known,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// A domain's reproduction.
 pub trait Domain: Sync {
     /// Name on the command line and of the output folder.
@@ -148,6 +273,23 @@ pub trait Domain: Sync {
     fn options(&self) -> &'static [&'static str] {
         &[]
     }
+    /// The scenarios [`Domain::instance`] builds, the default first.
+    fn scenarios(&self) -> &'static [&'static str];
+    /// The options [`Domain::instance`] takes in
+    /// [`InstanceRequest::options`].
+    fn instance_options(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// The domain's model and ground truth for `request`; `progress` sees
+    /// any phase that takes time (a ground truth learned).
+    ///
+    /// # Errors
+    /// [`UnknownScenario`], [`UnknownOption`], or the domain's own errors.
+    fn instance(
+        &self,
+        request: &InstanceRequest,
+        progress: &dyn Progress,
+    ) -> Result<Instance, DomainError>;
     /// Runs the reproduction: one [`Reproduction`] per part (most domains
     /// have one; each part names its folder).
     ///

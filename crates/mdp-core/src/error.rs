@@ -169,6 +169,13 @@ pub enum MdpError {
         /// The state, in the full model's numbering.
         state: u64,
     },
+    /// A transition whose storage has no exact f64 CSR form (a compact
+    /// model's f32 rows).
+    #[error("a {kind} transition has no exact f64 CSR form; keep the f64 model it was made from")]
+    NoExactCsr {
+        /// The storage.
+        kind: &'static str,
+    },
     /// An action index is out of range.
     #[error("{context}: action {action} out of range (there are {n_actions} actions)")]
     ActionOutOfRange {

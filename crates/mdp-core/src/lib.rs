@@ -66,6 +66,7 @@
 //! # Ok::<(), mdp_core::MdpError>(())
 //! ```
 
+mod any;
 mod buffers;
 mod compact;
 mod data;
@@ -80,6 +81,7 @@ mod reach;
 mod synthetic;
 mod transition;
 
+pub use any::AnyTransition;
 pub use buffers::{
     checked_len, resize_buffer, try_resize_buffer, try_zeros, write_atomic, AtomicFile,
 };

@@ -1,0 +1,159 @@
+//! # domains
+//!
+//! The registry of the project's domains, above the domain crates and below
+//! the front ends (`cargo xtask reproduce` and `bench`, `irlf export`,
+//! Python's `irlf.builtin`). A front end names no domain: it lists them
+//! with [`registry`] or [`names`], finds one with [`find`], and asks it,
+//! through [`experiment::domain::Domain`], for its reproduction
+//! ([`Domain::reproduce`]) or its model with its ground truth
+//! ([`Domain::instance`]). Adding a domain is one crate and one line of
+//! [`registry`]; its options, scenarios and help text come from its own
+//! `Domain` implementation.
+//!
+//! ## Example
+//! ```
+//! use experiment::domain::{InstanceRequest, Silent};
+//!
+//! assert_eq!(domains::names(), ["grid", "factory", "socialnav"]);
+//! let factory = domains::find("factory")?;
+//! let instance = factory.instance(&InstanceRequest::new(), &Silent)?;
+//! assert_eq!(instance.transition.n_states(), 512);
+//! assert_eq!(instance.w_d.len(), instance.features.n_features());
+//! assert!(domains::find("kitchen").is_err());
+//! # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
+//! ```
+
+pub use experiment::domain::{Domain, Instance, InstanceRequest};
+
+/// Every domain, in the order the reproduction runs them.
+pub fn registry() -> Vec<Box<dyn Domain>> {
+    vec![
+        Box::new(domains_grid::GridDomain),
+        Box::new(domains_factory::Factory),
+        Box::new(domains_socialnav::SocialNav),
+    ]
+}
+
+/// The domains' names, in [`registry`] order.
+pub fn names() -> Vec<&'static str> {
+    registry().iter().map(|d| d.name()).collect()
+}
+
+/// A name that is not a domain's.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown domain `{name}` (known: {})", known.join(", "))]
+pub struct UnknownDomain {
+    /// The name given.
+    pub name: String,
+    /// The domains there are.
+    pub known: Vec<&'static str>,
+}
+
+/// The domain named `name`.
+///
+/// # Errors
+/// [`UnknownDomain`] naming the known ones.
+pub fn find(name: &str) -> Result<Box<dyn Domain>, UnknownDomain> {
+    registry()
+        .into_iter()
+        .find(|d| d.name() == name)
+        .ok_or_else(|| UnknownDomain {
+            name: name.to_string(),
+            known: names(),
+        })
+}
+
+/// Every option some domain's reproduction takes ([`Domain::options`]),
+/// each once, in registry order: the flags `cargo xtask reproduce` accepts
+/// beside its own.
+pub fn reproduce_options() -> Vec<&'static str> {
+    let mut out: Vec<&'static str> = Vec::new();
+    for d in registry() {
+        for o in d.options() {
+            if !out.contains(o) {
+                out.push(o);
+            }
+        }
+    }
+    out
+}
+
+/// One line per domain for a front end's help: its name, what it is, its
+/// scenarios and its reproduction's options.
+pub fn help() -> String {
+    registry()
+        .iter()
+        .map(|d| {
+            let options = if d.options().is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; options {}",
+                    d.options()
+                        .iter()
+                        .map(|o| format!("--{o}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            };
+            format!(
+                "  {:<10} {} (scenarios: {}{options})\n",
+                d.name(),
+                d.about(),
+                d.scenarios().join(", ")
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use experiment::domain::{Silent, UnknownOption, UnknownScenario};
+
+    #[test]
+    fn every_domain_builds_its_default_instance_but_the_slow_one() {
+        for d in registry() {
+            assert_eq!(find(d.name()).unwrap().name(), d.name());
+            assert!(!d.scenarios().is_empty(), "{}", d.name());
+            if d.name() == "socialnav" {
+                continue; // its ground truth is learned; see its own tests
+            }
+            for s in d.scenarios() {
+                let i = d
+                    .instance(&InstanceRequest::new().scenario(s), &Silent)
+                    .unwrap();
+                assert_eq!(i.scenario, *s);
+                let k = i.features.n_features();
+                assert_eq!((i.w_d.len(), i.w_f.len()), (k, k), "{}", d.name());
+                let (s_n, a_n) = (i.transition.n_states(), i.transition.n_actions());
+                assert_eq!(i.features.support().rows(s_n, a_n), i.features.rows());
+            }
+        }
+        assert_eq!(
+            reproduce_options(),
+            ["preset", "sampled", "beta", "variant"]
+        );
+        assert!(help().contains("  grid "));
+    }
+
+    #[test]
+    fn unknown_domains_scenarios_and_options_are_typed_errors() {
+        let e = find("kitchen").err().unwrap();
+        assert_eq!(e.known, ["grid", "factory", "socialnav"]);
+        let grid = find("grid").unwrap();
+        let e = grid
+            .instance(&InstanceRequest::new().scenario("nonsense"), &Silent)
+            .unwrap_err();
+        let e = e.downcast::<UnknownScenario>().unwrap();
+        assert_eq!(e.known, ["contrasting", "overlapping", "complementary"]);
+        let mut r = InstanceRequest::new();
+        r.options.insert("variant".into(), "canonical".into());
+        let e = grid.instance(&r, &Silent).unwrap_err();
+        assert!(e.downcast::<UnknownOption>().is_ok());
+        // The factory takes it.
+        let factory = find("factory").unwrap();
+        r.options.insert("variant".into(), "prototype2015".into());
+        assert!(factory.instance(&r, &Silent).is_ok());
+    }
+}
