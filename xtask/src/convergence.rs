@@ -30,9 +30,10 @@
 use std::time::Instant;
 
 use anyhow::Result;
+use experiment::domain::{InstanceRequest, Silent};
 use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{Adam, Demonstrations, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
-use mdp_core::{Dynamics, Features, Par, StartDistribution, SyntheticMdp};
+use mdp_core::{with_transition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -51,36 +52,25 @@ pub fn run(quick: bool, seed: u64) -> Result<Value> {
     let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
     let mut report = serde_json::Map::new();
 
-    let grid = domains_grid::Grid::default().build()?;
-    let w = domains_grid::weights("reach_avoid", grid.features().n_features() / 4)?;
-    let start = random_starts(grid.n_states(), seed)?;
-    report.insert(
-        "grid".into(),
-        compare(
-            "grid",
-            grid.transition(),
-            grid.features(),
-            &w,
+    // The simulated domains from the registry: the gridworld's first
+    // scenario (contrasting, D's reward `reach_avoid`) and the Factory
+    // (canonical, `W_D`), each with D's ground truth.
+    for name in ["grid", "factory"] {
+        let instance = domains::find(name)?
+            .instance(&InstanceRequest::new(), &Silent)
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        let start = random_starts(instance.transition.n_states(), seed)?;
+        let result = with_transition!(&instance.transition, |t| compare(
+            name,
+            t,
+            &instance.features,
+            &instance.w_d,
             start,
             1e-6,
             budget_small,
-        )?,
-    );
-
-    let factory = domains_factory::build(Default::default())?;
-    let start = random_starts(factory.n_states(), seed)?;
-    report.insert(
-        "factory".into(),
-        compare(
-            "factory",
-            factory.transition(),
-            factory.features(),
-            &domains_factory::W_D,
-            start,
-            1e-6,
-            budget_small,
-        )?,
-    );
+        ))?;
+        report.insert(name.into(), result);
+    }
 
     let n_states = if quick { 50_000 } else { 837_808 };
     eprintln!("building the paper-scale model ({n_states} states)");

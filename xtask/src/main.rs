@@ -39,28 +39,34 @@ fn main() -> Result<()> {
         "reproduce" => reproduce::run(rest),
         "tidy" => tidy::run(rest),
         "help" | "--help" | "-h" => {
-            println!("{}", HELP);
+            println!("{}", help());
             Ok(())
         }
-        other => bail!("unknown command `{other}`\n\n{HELP}"),
+        other => bail!("unknown command `{other}`\n\n{}", help()),
     }
 }
 
-const HELP: &str = "\
+/// The help text, its list of domains and their options from the registry.
+fn help() -> String {
+    format!("{HELP_HEAD}{}{HELP_TAIL}", domains::help())
+}
+
+const HELP_HEAD: &str = "\
 usage: cargo xtask <command> [options]
 
 commands:
   reproduce [DOMAIN] [--quick|--full] [--runs N] [--iterations N] [--seed S] [--out DIR]
-            [--preset default|authors|both] [--variant canonical|prototype2015] [--sampled N]
-            [--beta B]
-                     run the reproduction suite (default: quick, every domain: grid, factory,
-                     socialnav); --preset: grid; --sampled, --beta: grid and factory; --variant: factory
-  bench [--quick] [--models all|both|main|factored|convergence] [--repeats N] [--learner-runs N] [--out FILE]
+            [--DOMAIN-OPTION VALUE ...]
+                     run the reproduction suite (default: quick, every domain); the domains:
+";
+
+const HELP_TAIL: &str = "  bench [--quick] [--models all|both|main|factored|convergence] [--repeats N] [--learner-runs N] [--out FILE]
                      paper-scale core benchmark (837,808 states x 9 actions; both = with the
                      uniform-successor model) and the factored navigation-sized model against
                      its CSR (factored; all = these, the default); convergence = planner calls
                      to a converged reward for the fixed step, Adam and L-BFGS
-  tidy               repository checks: crate stack, file docs";
+  tidy               repository checks: crate stack, file docs and sizes, no domain named
+                     by a front end";
 
 /// The workspace root.
 pub fn project_root() -> PathBuf {
