@@ -479,6 +479,10 @@ impl Domain for SocialNav {
         &["socialnav"]
     }
 
+    fn instance_is_generated(&self) -> bool {
+        true
+    }
+
     /// The generated runs, the counted factored model and the ground truth
     /// learned on them (read from `request.cache` when a run with the same
     /// configuration left it there); D and F come with it.

@@ -78,6 +78,23 @@ pub fn reproduce_options() -> Vec<&'static str> {
     out
 }
 
+/// The domains whose instance is generated from a preset and a seed
+/// ([`Domain::instance_is_generated`]).
+pub fn generated() -> Vec<&'static str> {
+    registry()
+        .iter()
+        .filter(|d| d.instance_is_generated())
+        .map(|d| d.name())
+        .collect()
+}
+
+/// Whether a domain's error is the request's fault (an unknown scenario or
+/// option, a bad option value) rather than the domain's.
+pub fn is_usage_error(e: &experiment::domain::DomainError) -> bool {
+    use experiment::domain::{BadOption, UnknownOption, UnknownScenario};
+    e.is::<UnknownScenario>() || e.is::<UnknownOption>() || e.is::<BadOption>()
+}
+
 /// One line per domain for a front end's help: its name, what it is, its
 /// scenarios and its reproduction's options.
 pub fn help() -> String {

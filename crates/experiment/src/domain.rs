@@ -275,6 +275,13 @@ pub trait Domain: Sync {
     }
     /// The scenarios [`Domain::instance`] builds, the default first.
     fn scenarios(&self) -> &'static [&'static str];
+    /// Whether [`Domain::instance`] generates its model from the request's
+    /// preset and seed and learns its ground truth (which the request's
+    /// cache keeps); the other domains' instances ignore all three, and a
+    /// front end refuses them there.
+    fn instance_is_generated(&self) -> bool {
+        false
+    }
     /// The options [`Domain::instance`] takes in
     /// [`InstanceRequest::options`].
     fn instance_options(&self) -> &'static [&'static str] {

@@ -11,87 +11,53 @@ use irlf_cli::{CliError, Result};
 use mdp_core::Mdp;
 use serde_json::json;
 
-use crate::{emit, Domain};
+use experiment::domain::{InstanceRequest, Preset, Silent};
 
-/// Writes `domain` (its `scenario`; the social-navigation domain's preset
-/// `quick` or full, its ground truth read from or written to `cache`) to
-/// `out`.
+use crate::emit;
+
+/// Writes `domain`'s instance (its `scenario`; for a generated domain the
+/// preset `quick` or full, `seed`, and its ground truth read from or
+/// written to `cache`) to `out`.
 pub(crate) fn export(
     json: bool,
-    domain: Domain,
+    domain: &str,
     scenario: Option<String>,
     out: &Path,
     quick: bool,
     cache: Option<&Path>,
     seed: u64,
 ) -> Result<()> {
-    if domain != Domain::Socialnav && (quick || cache.is_some()) {
-        return Err(CliError::Usage(
-            "--quick and --cache apply to the socialnav export only".into(),
-        ));
+    let d = domains::find(domain).map_err(|e| CliError::Usage(e.to_string()))?;
+    if !d.instance_is_generated() && (quick || cache.is_some()) {
+        return Err(CliError::Usage(format!(
+            "--quick and --cache apply to the {} export only",
+            domains::generated().join(", ")
+        )));
     }
-    // The socialnav export also writes its generated D and F.
-    let mut demos: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
-    let (m, w_d, w_f, name) = match domain {
-        Domain::Grid => {
-            let name = scenario.unwrap_or_else(|| "contrasting".into());
-            let (_, d, f) = domains_grid::SCENARIOS
-                .iter()
-                .find(|(n, _, _)| *n == name)
-                .ok_or_else(|| {
-                    CliError::Usage(format!(
-                        "unknown grid scenario `{name}` (contrasting, overlapping, complementary)"
-                    ))
-                })?;
-            let g = domains_grid::Grid::default();
-            (
-                g.build()?,
-                domains_grid::weights(d, g.size).map_err(CliError::domain)?,
-                domains_grid::weights(f, g.size).map_err(CliError::domain)?,
-                name,
-            )
-        }
-        Domain::Factory => {
-            if let Some(s) = scenario.filter(|s| s != "factory") {
-                return Err(CliError::Usage(format!(
-                    "the factory domain has one scenario, `factory`, not `{s}`"
-                )));
-            }
-            (
-                domains_factory::build(Default::default())?,
-                domains_factory::W_D.to_vec(),
-                domains_factory::W_F.to_vec(),
-                "factory".into(),
-            )
-        }
-        Domain::Socialnav => {
-            if let Some(s) = scenario.filter(|s| s != "socialnav") {
-                return Err(CliError::Usage(format!(
-                    "the socialnav domain has one scenario, `socialnav`, not `{s}`"
-                )));
-            }
-            let settings = if quick {
-                domains_socialnav::Settings::quick(seed)
-            } else {
-                domains_socialnav::Settings::full(seed)
-            };
-            let built = domains_socialnav::build(&settings).map_err(CliError::domain)?;
-            let (gt, _) =
-                domains_socialnav::ground_truth(&built, cache, &experiment::domain::Silent)
-                    .map_err(CliError::domain)?;
-            for (suffix, runs) in [("d", &built.d), ("f", &built.f)] {
-                let data = built.dataset(runs).map_err(CliError::domain)?;
-                demos.push((beside(out, suffix), jsonl(&data)));
-            }
-            let csr = built.transition.to_csr()?;
-            (
-                Mdp::new(csr, built.features)?,
-                gt.w_d,
-                gt.w_f,
-                "socialnav".into(),
-            )
-        }
+    let request = InstanceRequest {
+        scenario,
+        preset: if quick { Preset::Quick } else { Preset::Full },
+        seed,
+        cache: cache.map(Path::to_path_buf),
+        options: Default::default(),
     };
+    let instance = d.instance(&request, &Silent).map_err(|e| {
+        if domains::is_usage_error(&e) {
+            CliError::Usage(e.to_string())
+        } else {
+            CliError::domain(e)
+        }
+    })?;
+    // A domain with data of its own also writes its D and F.
+    let mut demos: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
+    if let Some((data_d, data_f)) = &instance.demonstrations {
+        demos.push((beside(out, "d"), jsonl(data_d)));
+        demos.push((beside(out, "f"), jsonl(data_f)));
+    }
+    let csr = instance.transition.to_csr()?.into_owned();
+    let name = instance.scenario;
+    let (w_d, w_f) = (instance.w_d, instance.w_f);
+    let m = Mdp::new(csr, instance.features)?;
     let mut arrays = bundle_arrays(&m);
     arrays.push(Out::f64s("w_d", &[w_d.len()], &w_d));
     arrays.push(Out::f64s("w_f", &[w_f.len()], &w_f));

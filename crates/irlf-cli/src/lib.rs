@@ -14,7 +14,7 @@
 //! ## Example
 //! ```
 //! use irlf_cli::{bundle, npz, write};
-//! let mdp = domains_factory::build(Default::default())?;
+//! let mdp = mdp_core::SyntheticMdp::small(50, 3, 4, 7).build()?;
 //! let bytes = write::npz_bytes(&bundle::bundle_arrays(&mdp));
 //! let back = bundle::bundle_from_bytes(bytes, std::path::Path::new("factory.npz"), &npz::Limits::default())?;
 //! assert_eq!(back, mdp);

@@ -71,15 +71,6 @@ enum OptimizerArg {
     Lbfgs,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Domain {
-    Grid,
-    Factory,
-    /// Section 4.3's synthetic stand-in (810,000 states; 104,976 with
-    /// --quick); its ground truth is learned by MCE IRL on the generated runs.
-    Socialnav,
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Validate a bundle and print its sizes.
@@ -181,8 +172,9 @@ enum Command {
     },
     /// Write a built-in domain as a bundle, with its ground-truth weights.
     Export {
-        #[arg(value_enum)]
-        domain: Domain,
+        /// A domain of the registry.
+        #[arg(value_parser = clap::builder::PossibleValuesParser::new(domains::names()))]
+        domain: String,
         #[arg(long)]
         scenario: Option<String>,
         #[arg(long)]
@@ -617,7 +609,7 @@ fn run(cli: Cli) -> Result<()> {
             quick,
             cache,
             seed,
-        } => export::export(json, domain, scenario, &out, quick, cache.as_deref(), seed)?,
+        } => export::export(json, &domain, scenario, &out, quick, cache.as_deref(), seed)?,
     }
     Ok(())
 }

@@ -277,7 +277,13 @@ fn commands_end_to_end() {
 
     // plan with w_D*, uniform start: the specification's sanity value 9.194.
     let w = d.join("w.json");
-    std::fs::write(&w, serde_json::to_string(&domains_factory::W_D).unwrap()).unwrap();
+    // w_D* as the export wrote it beside the model.
+    let w_d = Npz::open(&mdp_path, &Limits::default())
+        .unwrap()
+        .f64s_of("w_d")
+        .unwrap()
+        .data;
+    std::fs::write(&w, serde_json::to_string(&w_d).unwrap()).unwrap();
     // `irlf plan` of the bundle with w, h = 15, writing `out`, plus `extra`.
     let run_plan = |out: &Path, extra: &[&str]| {
         let mut args = vec![
