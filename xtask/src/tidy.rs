@@ -6,6 +6,9 @@
 //!   included (dev-dependencies are edges too).
 //! - Every Rust source file opens with a `//!` doc comment and holds at
 //!   most 750 lines before its test module.
+//! - No front end (xtask, irlf-cli, irlf-py) depends on a domain crate or
+//!   names one: they go through the `domains` registry (one exception,
+//!   [`FRONT_END_EXCEPTIONS`], with its reason).
 
 use std::path::Path;
 
@@ -65,6 +68,7 @@ pub fn run(args: &[String]) -> Result<()> {
         check_docs(&dir.join("src"), &mut problems)?;
     }
     check_docs(&root.join("xtask/src"), &mut problems)?;
+    check_front_ends(&root, &mut problems)?;
     if !problems.is_empty() {
         bail!(
             "tidy found {} problem(s):\n  {}",
@@ -72,7 +76,7 @@ pub fn run(args: &[String]) -> Result<()> {
             problems.join("\n  ")
         );
     }
-    println!("tidy: crate stack, file docs and file sizes ok");
+    println!("tidy: crate stack, file docs and sizes, front ends through the registry ok");
     Ok(())
 }
 
@@ -101,6 +105,73 @@ fn dependencies(manifest: &str) -> Vec<String> {
         }
     }
     out
+}
+
+/// The front ends: they reach the domains through the `domains` registry
+/// only, never a domain crate.
+const FRONT_ENDS: &[&str] = &["xtask", "crates/irlf-cli", "crates/irlf-py"];
+
+/// The domain crates, as dependencies and as paths in Rust source.
+const DOMAIN_CRATES: &[(&str, &str)] = &[
+    ("domains-grid", "domains_grid"),
+    ("domains-factory", "domains_factory"),
+    ("domains-socialnav", "domains_socialnav"),
+];
+
+/// The one exception, and why: Python's `irlf.SocialNav` exposes what only
+/// that domain has (its runs by kind, its simulator's rollouts, its
+/// target region, an interruptible ground truth) in `src/domains.rs`.
+const FRONT_END_EXCEPTIONS: &[(&str, &str)] = &[("crates/irlf-py", "domains-socialnav")];
+
+/// No front end depends on a domain crate or names one in its source
+/// (tests included), but for [`FRONT_END_EXCEPTIONS`].
+fn check_front_ends(root: &Path, problems: &mut Vec<String>) -> Result<()> {
+    for fe in FRONT_ENDS {
+        let dir = root.join(fe);
+        let manifest = std::fs::read_to_string(dir.join("Cargo.toml"))?;
+        let allowed = |krate: &str| FRONT_END_EXCEPTIONS.contains(&(*fe, krate));
+        for dep in dependencies(&manifest) {
+            if let Some((krate, _)) = DOMAIN_CRATES.iter().find(|(k, _)| *k == dep) {
+                if !allowed(krate) {
+                    problems.push(format!(
+                        "{fe} depends on {krate}: a front end reaches domains through the `domains` registry"
+                    ));
+                }
+            }
+        }
+        let mut files = Vec::new();
+        for sub in ["src", "tests", "benches"] {
+            rust_files(&dir.join(sub), &mut files)?;
+        }
+        for file in files {
+            let text = std::fs::read_to_string(&file)?;
+            for (krate, path) in DOMAIN_CRATES {
+                if text.contains(&format!("{path}::")) && !allowed(krate) {
+                    problems.push(format!(
+                        "{}: names `{path}`: a front end reaches domains through the `domains` registry",
+                        file.display()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every `.rs` file below `dir`.
+fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) -> Result<()> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir)? {
+        let p = entry?.path();
+        if p.is_dir() {
+            rust_files(&p, out)?;
+        } else if p.extension().is_some_and(|e| e == "rs") {
+            out.push(p);
+        }
+    }
+    Ok(())
 }
 
 /// The most lines a source file may have, its test module excepted.

@@ -1,7 +1,8 @@
 //! The built-in domains from Python: `read_bundle`, `builtin` and the
 //! social-navigation domain (`_irlf.SocialNav`).
 
-use mdp_core::Dataset;
+use experiment::domain::{InstanceRequest, Silent};
+use mdp_core::{AnyTransition, Dataset, Mdp};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
 use rand_chacha::rand_core::SeedableRng;
 
@@ -48,8 +49,11 @@ pub(crate) fn read_bundle(
     Ok(PyModel::from_mdp(mdp))
 }
 
-/// A built-in domain as `(model, w_d, w_f)`: `"grid"` (with `scenario`
-/// `contrasting`, `overlapping` or `complementary`) or `"factory"`.
+/// A domain of the registry (`domains::names`) as `(model, w_d, w_f)`, its
+/// `scenario` or its first: `"grid"` (`contrasting`, `overlapping`,
+/// `complementary`) or `"factory"` (the Python layer takes
+/// `"socialnav"` through `socialnav`, whose ground truth Ctrl-C
+/// interrupts).
 #[pyfunction]
 #[pyo3(signature = (name, scenario=None))]
 pub(crate) fn builtin<'py>(
@@ -57,44 +61,35 @@ pub(crate) fn builtin<'py>(
     name: &str,
     scenario: Option<&str>,
 ) -> PyResult<Domain<'py>> {
-    let (mdp, w_d, w_f) = match name {
-        "grid" => {
-            let scenario = scenario.unwrap_or("contrasting");
-            let Some((_, d, f)) = domains_grid::SCENARIOS.iter().find(|s| s.0 == scenario) else {
-                return Err(ConfigError::new_err(format!(
-                    "unknown gridworld scenario {scenario:?} (contrasting, overlapping, complementary)"
-                )));
-            };
-            let g = domains_grid::Grid::default();
-            let n = g.n_features() / 4;
-            (
-                g.build().map_err(model_error)?,
-                domains_grid::weights(d, n).map_err(model_error)?,
-                domains_grid::weights(f, n).map_err(model_error)?,
-            )
-        }
-        "factory" => {
-            if let Some(s) = scenario.filter(|s| *s != "factory") {
-                return Err(ConfigError::new_err(format!(
-                    "the factory has one scenario, `factory`, not {s:?}"
-                )));
+    let domain = domains::find(name).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let request = InstanceRequest {
+        scenario: scenario.map(str::to_string),
+        ..InstanceRequest::new()
+    };
+    let instance = py
+        .detach(|| domain.instance(&request, &Silent))
+        .map_err(|e| {
+            if domains::is_usage_error(&e) {
+                ConfigError::new_err(e.to_string())
+            } else {
+                ModelError::new_err(e.to_string())
             }
-            (
-                domains_factory::build(Default::default()).map_err(model_error)?,
-                domains_factory::W_D.to_vec(),
-                domains_factory::W_F.to_vec(),
-            )
-        }
+        })?;
+    let features = instance.features;
+    let model = match instance.transition {
+        AnyTransition::Csr(t) => PyModel::from_mdp(Mdp::new(t, features).map_err(model_error)?),
+        AnyTransition::Factored(t) => PyModel::factored(t, features),
         other => {
-            return Err(ConfigError::new_err(format!(
-                "unknown domain {other:?} (grid, factory)"
+            return Err(ModelError::new_err(format!(
+                "the {name} domain builds a {} transition, which a Python model cannot hold",
+                other.kind()
             )))
         }
     };
     Ok((
-        PyModel::from_mdp(mdp),
-        w_d.into_pyarray(py),
-        w_f.into_pyarray(py),
+        model,
+        instance.w_d.into_pyarray(py),
+        instance.w_f.into_pyarray(py),
     ))
 }
 
