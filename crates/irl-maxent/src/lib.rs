@@ -101,7 +101,7 @@ pub use error::{IrlError, Result};
 pub use evaluator::Evaluator;
 pub use history::{Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason};
 pub use learner::{run, Auxiliary};
-pub use optim::{Adam, AdamScale, Lbfgs, Optimizer};
+pub use optim::{Adam, AdamScale, Lbfgs, Optimizer, UnknownOptimizer};
 pub use watch::{Divergence, DivergenceTest, FitFailure, Unbounded, UnboundedFeature};
 
 use mdp_core::{Dynamics, Features, StartDistribution};

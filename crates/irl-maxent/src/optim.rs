@@ -29,6 +29,26 @@ pub enum Optimizer {
     Lbfgs(Lbfgs),
 }
 
+/// A name that is not an optimizer's.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("optimizer must be 'fixed', 'adam' or 'lbfgs', not {0:?}")]
+pub struct UnknownOptimizer(pub String);
+
+/// `fixed`, `adam` or `lbfgs` ([`Optimizer::name`]), each with its default
+/// parameters.
+impl std::str::FromStr for Optimizer {
+    type Err = UnknownOptimizer;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        match s {
+            "fixed" => Ok(Optimizer::Fixed),
+            "adam" => Ok(Optimizer::Adam(Adam::default())),
+            "lbfgs" => Ok(Optimizer::Lbfgs(Lbfgs::default())),
+            other => Err(UnknownOptimizer(other.to_string())),
+        }
+    }
+}
+
 impl Optimizer {
     /// The short name used by the command line and in reports.
     pub fn name(&self) -> &'static str {
@@ -397,6 +417,21 @@ pub(crate) fn backtrack(f0: f64, slope0: f64, alpha: f64, f: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn optimizers_parse_from_their_names() {
+        for o in [
+            Optimizer::Fixed,
+            Optimizer::Adam(Adam::default()),
+            Optimizer::Lbfgs(Lbfgs::default()),
+        ] {
+            assert_eq!(o.name().parse::<Optimizer>(), Ok(o));
+        }
+        assert_eq!(
+            "sgd".parse::<Optimizer>(),
+            Err(UnknownOptimizer("sgd".into()))
+        );
+    }
 
     /// A convex quadratic `f(x) = 1/2 x' A x - b' x` with its gradient.
     fn quadratic(a: &[[f64; 3]; 3], b: &[f64; 3], x: &[f64]) -> (f64, Vec<f64>) {

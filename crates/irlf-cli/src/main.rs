@@ -489,11 +489,9 @@ fn run(cli: Cli) -> Result<()> {
             let fit = match (algo, &f) {
                 (Algo::Irlf, Some(f)) => {
                     let schedule = match (lambda_decay, lambda_min) {
-                        (Some(decay), min) => Lambda::Annealed {
-                            initial: lambda,
-                            decay,
-                            min: min.unwrap_or(lambda),
-                        },
+                        (Some(decay), min) => {
+                            Lambda::from_schedule(lambda, decay, min.unwrap_or(lambda))
+                        }
                         (None, None) => Lambda::Fixed(lambda),
                         (None, Some(_)) => {
                             return Err(CliError::Usage("--lambda-min needs --lambda-decay".into()))

@@ -2,7 +2,7 @@
 //! Ctrl-C between iterations).
 
 use irl_maxent::{
-    Adam, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl, Observer, Optimizer,
+    Adam, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, Optimizer,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
@@ -92,9 +92,11 @@ pub(crate) fn fit<'py>(
     return_last: bool,
     adam_relative: Option<bool>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let optimizer = match optimizer {
-        "fixed" => Optimizer::Fixed,
-        "adam" => Optimizer::Adam(Adam {
+    let mut optimizer: Optimizer = optimizer
+        .parse()
+        .map_err(|e: irl_maxent::UnknownOptimizer| ConfigError::new_err(e.to_string()))?;
+    if let Optimizer::Adam(a) = &mut optimizer {
+        *a = Adam {
             step: adam.0,
             beta1: adam.1,
             beta2: adam.2,
@@ -104,14 +106,8 @@ pub(crate) fn fit<'py>(
                 Some(true) => irl_maxent::AdamScale::Relative,
                 Some(false) => irl_maxent::AdamScale::Absolute,
             },
-        }),
-        "lbfgs" => Optimizer::Lbfgs(Lbfgs::default()),
-        other => {
-            return Err(ConfigError::new_err(format!(
-                "optimizer must be 'fixed', 'adam' or 'lbfgs', not {other:?}"
-            )))
-        }
-    };
+        };
+    }
     let learn = LearnConfig {
         learning_rate,
         optimizer,
@@ -145,15 +141,7 @@ pub(crate) fn fit<'py>(
             &mut observer
         )),
         Some(f) => {
-            let lambda = if lam.1 == 1.0 {
-                Lambda::Fixed(lam.0)
-            } else {
-                Lambda::Annealed {
-                    initial: lam.0,
-                    decay: lam.1,
-                    min: lam.2,
-                }
-            };
+            let lambda = Lambda::from_schedule(lam.0, lam.1, lam.2);
             let irlf = Irlf::new(IrlfConfig { learn, lambda });
             let failures = Some(Failures::new(phi, &f.demos));
             with_dynamics!(model, |t| irlf.fit_with(

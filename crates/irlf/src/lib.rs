@@ -142,6 +142,30 @@ pub fn failure_dual_term(w_f: &[f64], mu_tilde_f: &[f64], lambda: f64) -> f64 {
 }
 
 impl Lambda {
+    /// The schedule `(initial, decay, min)` as the front ends take it: a
+    /// decay of exactly 1 never moves `lambda`, so it is
+    /// [`Lambda::Fixed`]`(initial)`; any other decay is annealed.
+    ///
+    /// ```
+    /// use irlf::Lambda;
+    /// assert_eq!(Lambda::from_schedule(5.0, 1.0, 2.0), Lambda::Fixed(5.0));
+    /// assert_eq!(
+    ///     Lambda::from_schedule(5.0, 0.96, 1.0 / 0.7),
+    ///     Lambda::Annealed { initial: 5.0, decay: 0.96, min: 1.0 / 0.7 }
+    /// );
+    /// ```
+    pub fn from_schedule(initial: f64, decay: f64, min: f64) -> Lambda {
+        if decay == 1.0 {
+            Lambda::Fixed(initial)
+        } else {
+            Lambda::Annealed {
+                initial,
+                decay,
+                min,
+            }
+        }
+    }
+
     fn initial(&self) -> f64 {
         match *self {
             Lambda::Fixed(l) => l,
