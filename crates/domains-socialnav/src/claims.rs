@@ -47,7 +47,7 @@ pub fn claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>, Error> {
     let v_f = |name: &str| r.reference.get(name).map(|x| x.v_f_test);
     let (Some(success_vf), Some(failure_vf)) = (v_f("success_policy"), v_f("failure_policy"))
     else {
-        return Err(Error::Model("the result has no reference policies".into()));
+        return Err(Error::IncompleteResult("reference policies".into()));
     };
     let gap = (success_vf - failure_vf).abs();
     let spec = |source: &str, statement: &str, metric, statistic, a, b, direction| ClaimSpec {
@@ -126,7 +126,7 @@ pub fn claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>, Error> {
         r.learners
             .get(l.key())
             .map(|x| &x.curves)
-            .ok_or_else(|| Error::Model(format!("the result has no {} runs", l.key())))
+            .ok_or_else(|| Error::IncompleteResult(format!("{} runs", l.key())))
     };
     for (l, name) in [
         (Irl, "IRL"),

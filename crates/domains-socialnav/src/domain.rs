@@ -28,7 +28,7 @@ use crate::generate::Run;
 use crate::grid::Grid;
 use crate::ground_truth::{choose_step, ground_truth};
 use crate::reach::Reachable;
-use crate::report::{behaviour_table, data_stats, ground_truth_line, io_json, step_line};
+use crate::report::{behaviour_table, data_stats, ground_truth_line, step_line};
 use crate::settings::{build, Settings};
 use crate::Error;
 
@@ -83,10 +83,10 @@ impl SocialNav {
         lap("build", &mut phases);
         let zero = built.zero_probability_steps()?;
         if zero != [0, 0] {
-            return Err(Error::Model(format!(
-                "{} of D's and {} of F's demonstrated steps have probability zero in the counted model",
-                zero[0], zero[1]
-            )));
+            return Err(Error::UnsupportedSteps {
+                d: zero[0],
+                f: zero[1],
+            });
         }
         let cache = dir.join("cache");
         let (learning_rate, step, step_cached) = match settings.learning_rate {
@@ -307,10 +307,7 @@ impl SocialNav {
             ),
         );
         let mut extra = BTreeMap::new();
-        extra.insert(
-            "claims".to_string(),
-            serde_json::to_value(&claims).map_err(io_json)?,
-        );
+        extra.insert("claims".to_string(), serde_json::to_value(&claims)?);
         extra.insert("elapsed_s".to_string(), serde_json::json!(elapsed));
         // The process's maximum resident set at the end of the run (null
         // where the platform does not report it).
@@ -346,7 +343,7 @@ impl SocialNav {
         );
         extra.insert(
             "transition_counts".to_string(),
-            serde_json::to_value(&built.counts).map_err(io_json)?,
+            serde_json::to_value(&built.counts)?,
         );
         extra.insert(
             "ground_truth".to_string(),
@@ -366,10 +363,7 @@ impl SocialNav {
                 "key": gt.key,
             }),
         );
-        extra.insert(
-            "validation".to_string(),
-            serde_json::to_value(&validation).map_err(io_json)?,
-        );
+        extra.insert("validation".to_string(), serde_json::to_value(&validation)?);
         extra.insert(
             "step".to_string(),
             serde_json::json!({
@@ -383,10 +377,7 @@ impl SocialNav {
             learning_rate: Some(learning_rate),
             ..settings.clone()
         };
-        extra.insert(
-            "settings".to_string(),
-            serde_json::to_value(&recorded).map_err(io_json)?,
-        );
+        extra.insert("settings".to_string(), serde_json::to_value(&recorded)?);
         let summary = Summary {
             domain: "socialnav".to_string(),
             model,

@@ -202,7 +202,7 @@ impl GroundTruthInput<'_> {
         let s_n = self.settings.grid.n_states();
         let n = self.transition.n_states();
         if n != s_n {
-            return Err(Error::Model(format!(
+            return Err(Error::Mismatch(format!(
                 "the transition has {n} states; the settings' grid has {s_n}"
             )));
         }

@@ -93,6 +93,25 @@ pub enum Error {
     /// The counted model is inconsistent.
     #[error("counted model: {0}")]
     Model(String),
+    /// A transition, a feature map or a grid that do not fit each other.
+    #[error("sizes do not fit: {0}")]
+    Mismatch(String),
+    /// Demonstrated steps the counted model gives probability zero.
+    #[error(
+        "{d} of D's and {f} of F's demonstrated steps have probability zero in the counted model"
+    )]
+    UnsupportedSteps {
+        /// Steps of D.
+        d: usize,
+        /// Steps of F.
+        f: usize,
+    },
+    /// A protocol result lacks what the claims are judged on.
+    #[error("the result has no {0}")]
+    IncompleteResult(String),
+    /// A part of the summary could not be written as JSON.
+    #[error("writing the summary as JSON: {0}")]
+    Json(#[from] serde_json::Error),
     /// A setting is out of range.
     #[error("setting {name} = {value}: expected {expected}")]
     Setting {

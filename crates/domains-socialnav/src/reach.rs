@@ -68,7 +68,7 @@ impl Reachable {
     ) -> Result<Self, Error> {
         let n_p = grid.n_person();
         if transition.factor_states() != [grid.n_robot(), n_p] {
-            return Err(Error::Model(format!(
+            return Err(Error::Mismatch(format!(
                 "the transition's factors have {:?} states; the grid has [{}, {}]",
                 transition.factor_states(),
                 grid.n_robot(),

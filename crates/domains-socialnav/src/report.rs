@@ -9,7 +9,6 @@ use experiment::{ScenarioResult, LEARNERS};
 use crate::behaviour::CellStats;
 use crate::generate::Run;
 use crate::ground_truth::{GroundTruth, GroundTruthFit, StepChoice};
-use crate::Error;
 
 /// Statistics of a generated set: acceptance, continuous path length and
 /// closest distance from the simulator, and `cells`, its cell-based rates
@@ -124,8 +123,4 @@ pub(crate) fn step_line(learning_rate: f64, step: Option<&StepChoice>) -> String
             if c.rule_met { "" } else { "; no candidate met the rule, so the smallest is used" },
         ),
     }
-}
-
-pub(crate) fn io_json(e: serde_json::Error) -> Error {
-    Error::Model(format!("serialising the summary: {e}"))
 }
