@@ -58,6 +58,13 @@ fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_bundle, m)?)?;
     m.add_class::<PySocialNav>()?;
     m.add_function(wrap_pyfunction!(socialnav, m)?)?;
+    // The learners' defaults, read by the Python layer: the paper's
+    // simulated-domain step and fixed lambda.
+    m.add(
+        "DEFAULT_LEARNING_RATE",
+        experiment::Protocol::AUTHORS_LEARNING_RATE,
+    )?;
+    m.add("DEFAULT_LAMBDA", experiment::Protocol::AUTHORS_LAMBDA_FIXED)?;
     let py = m.py();
     m.add("Error", py.get_type::<Error>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;

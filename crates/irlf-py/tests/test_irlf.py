@@ -704,3 +704,12 @@ def test_adam_step_is_relative_for_irlf_and_absolute_for_mce_irl_unless_told(mdp
             for r in (None, False)]
     np.testing.assert_allclose(np.abs(both[0].history_["weights"][1]), 0.1 * g0, rtol=1e-6)
     np.testing.assert_allclose(np.abs(both[1].history_["weights"][1]), 0.1, rtol=1e-6)
+
+
+def test_the_learners_defaults_are_the_rust_constants():
+    import inspect
+    assert irlf._irlf.DEFAULT_LEARNING_RATE == 0.08
+    assert irlf._irlf.DEFAULT_LAMBDA == 1 / 0.9
+    learner = inspect.signature(irlf.MaxEntIRL.__init__).parameters
+    assert learner["learning_rate"].default == irlf._irlf.DEFAULT_LEARNING_RATE
+    assert inspect.signature(irlf.IRLF.__init__).parameters["lam"].default == 1 / 0.9

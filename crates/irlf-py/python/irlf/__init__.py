@@ -528,7 +528,8 @@ class FitFailureWarning(UserWarning):
 
 
 class _Learner:
-    def __init__(self, horizon: int = 15, learning_rate: float = 0.08, max_iter: int = 60,
+    def __init__(self, horizon: int = 15, learning_rate: float = _irlf.DEFAULT_LEARNING_RATE,
+                 max_iter: int = 60,
                  tol: float = 0.0, optimizer: str = "fixed", discount: float = 1.0,
                  dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
                  adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
@@ -603,7 +604,8 @@ class IRLF(_Learner):
     learns ``weights_`` (``w^D``) and ``weights_failure_`` (``w^F``, eq. 38)
     with ``lam`` fixed or :class:`Annealed`."""
 
-    def __init__(self, *args: Any, lam: Union[float, Annealed] = 1 / 0.9, **kwargs: Any):
+    def __init__(self, *args: Any, lam: Union[float, Annealed] = _irlf.DEFAULT_LAMBDA,
+                 **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.lam = lam
 

@@ -7,6 +7,9 @@ import numpy.typing as npt
 
 class Error(ValueError): ...
 class ModelError(Error): ...
+
+DEFAULT_LEARNING_RATE: float
+DEFAULT_LAMBDA: float
 class ConfigError(Error): ...
 
 class Policy:
