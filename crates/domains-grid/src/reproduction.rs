@@ -437,7 +437,8 @@ fn claims(
     // "Similar": within a tenth of the distance between the two reference
     // policies on the same test value, the spread the metric can show here.
     let reference_gap = |r: &ScenarioResult| {
-        (r.reference["success_policy"].v_f_test - r.reference["failure_policy"].v_f_test).abs()
+        r.reference_gap()
+            .expect("the protocol records both reference policies")
     };
     for (l, name) in both {
         claim(

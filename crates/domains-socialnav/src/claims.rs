@@ -45,11 +45,13 @@ fn spread(x: &[f64]) -> f64 {
 pub fn claims(r: &ScenarioResult) -> Result<Vec<ClaimResult>, Error> {
     use Learner::{Irl, Irlf, IrlfAnnealed};
     let v_f = |name: &str| r.reference.get(name).map(|x| x.v_f_test);
-    let (Some(success_vf), Some(failure_vf)) = (v_f("success_policy"), v_f("failure_policy"))
-    else {
+    let (Some(success_vf), Some(failure_vf), Some(gap)) = (
+        v_f("success_policy"),
+        v_f("failure_policy"),
+        r.reference_gap(),
+    ) else {
         return Err(Error::IncompleteResult("reference policies".into()));
     };
-    let gap = (success_vf - failure_vf).abs();
     let spec = |source: &str, statement: &str, metric, statistic, a, b, direction| ClaimSpec {
         source: source.into(),
         statement: statement.into(),

@@ -262,6 +262,17 @@ pub struct ScenarioResult {
     pub reference_behaviour: std::collections::BTreeMap<String, Behaviour>,
 }
 
+impl ScenarioResult {
+    /// `|V_F,test(success policy) - V_F,test(failure policy)|`: how far
+    /// apart the two reference policies are on the failure value, the
+    /// spread a similarity claim's margin is measured against; `None` if
+    /// either reference is missing.
+    pub fn reference_gap(&self) -> Option<f64> {
+        let v_f = |name: &str| self.reference.get(name).map(|r| r.v_f_test);
+        Some((v_f("success_policy")? - v_f("failure_policy")?).abs())
+    }
+}
+
 fn draw_uniform(rng: &mut ChaCha8Rng, n: usize, n_states: usize) -> Vec<u32> {
     (0..n)
         .map(|_| rng.random_range(0..n_states) as u32)
