@@ -11,6 +11,9 @@ use std::process::{Command, Stdio};
 
 use irlf_cli::write::Out;
 
+mod common;
+use common::patch_size;
+
 /// What a refusal may cost: a fixed few tens of MB (the binary, its
 /// allocator, one decoding buffer), far below the 1 GiB the bombs inflate to.
 const REFUSAL_BUDGET: u64 = 100 << 20;
@@ -175,30 +178,6 @@ fn bomb(
     let bytes = zip.finish().unwrap().into_inner();
     std::fs::write(path, &bytes).unwrap();
     bytes
-}
-
-/// Overwrites every little-endian occurrence of `from` in `b` with `to`,
-/// as 8-byte and 4-byte integers (a zip entry's zip64 and classic size
-/// fields); returns how many were replaced.
-fn patch_size(b: &mut [u8], from: u64, to: u64) -> usize {
-    let mut n = 0;
-    let pairs: [(Vec<u8>, Vec<u8>); 2] = [
-        (from.to_le_bytes().to_vec(), to.to_le_bytes().to_vec()),
-        (
-            (from as u32).to_le_bytes().to_vec(),
-            (to as u32).to_le_bytes().to_vec(),
-        ),
-    ];
-    for (f, t) in pairs {
-        let w = f.len();
-        for i in 0..b.len().saturating_sub(w) {
-            if b[i..i + w] == f[..] {
-                b[i..i + w].copy_from_slice(&t);
-                n += 1;
-            }
-        }
-    }
-    n
 }
 
 const GIB: u64 = 1 << 30;

@@ -10,6 +10,9 @@ use irlf_cli::write::{npz_bytes, Out};
 use mdp_core::SyntheticMdp;
 use proptest::prelude::*;
 
+mod common;
+use common::patch_size;
+
 fn dir() -> PathBuf {
     let d = std::env::temp_dir().join(format!(
         "irlf-cli-{}-{:?}",
@@ -770,29 +773,6 @@ fn deflated_npz(entries: &[(&str, Vec<u8>)]) -> Vec<u8> {
         zip.write_all(bytes).unwrap();
     }
     zip.finish().unwrap().into_inner()
-}
-
-/// Overwrites every occurrence of `from` in `b` with `to`, as 8-byte and as
-/// 4-byte little-endian integers (an entry's size fields: zip64 and classic).
-fn patch_size(b: &mut [u8], from: u64, to: u64) -> usize {
-    let mut n = 0;
-    let pairs: [(Vec<u8>, Vec<u8>); 2] = [
-        (from.to_le_bytes().to_vec(), to.to_le_bytes().to_vec()),
-        (
-            (from as u32).to_le_bytes().to_vec(),
-            (to as u32).to_le_bytes().to_vec(),
-        ),
-    ];
-    for (f, t) in pairs {
-        let w = f.len();
-        for i in 0..b.len().saturating_sub(w) {
-            if b[i..i + w] == f[..] {
-                b[i..i + w].copy_from_slice(&t);
-                n += 1;
-            }
-        }
-    }
-    n
 }
 
 #[test]
