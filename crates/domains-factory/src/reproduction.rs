@@ -7,8 +7,8 @@ use experiment::claims::{
     evaluate, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
 use experiment::domain::{
-    check_options, scenario_of, BadOption, Domain, DomainError, Figure, Instance, InstanceRequest,
-    Preset, Progress, Reproduction, Request,
+    BadOption, Domain, DomainError, Figure, Instance, InstanceRequest, Preset, Progress,
+    Reproduction, Request,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -373,8 +373,7 @@ impl Domain for Factory {
         request: &InstanceRequest,
         _: &dyn Progress,
     ) -> Result<Instance, DomainError> {
-        check_options(self.name(), self.instance_options(), &request.options)?;
-        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let name = request.checked_scenario(self)?;
         let variant = match request.options.get("variant") {
             Some(v) => parse_variant(v)?,
             None => FactoryVariant::Canonical,

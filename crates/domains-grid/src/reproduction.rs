@@ -11,8 +11,8 @@ use experiment::claims::{
     Statistic,
 };
 use experiment::domain::{
-    check_options, scenario_of, BadOption, Domain, DomainError, Figure, Instance, InstanceRequest,
-    Preset as RunPreset, Progress, Reproduction, Request,
+    BadOption, Domain, DomainError, Figure, Instance, InstanceRequest, Preset as RunPreset,
+    Progress, Reproduction, Request,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -624,8 +624,7 @@ impl Domain for GridDomain {
         request: &InstanceRequest,
         _: &dyn Progress,
     ) -> Result<Instance, DomainError> {
-        check_options(self.name(), self.instance_options(), &request.options)?;
-        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let name = request.checked_scenario(self)?;
         let (_, d, f) = SCENARIOS
             .iter()
             .find(|s| s.0 == name)

@@ -8,8 +8,7 @@ use std::time::Instant;
 
 use experiment::claims::judge;
 use experiment::domain::{
-    check_options, scenario_of, Domain, DomainError, Figure, Instance, InstanceRequest, Progress,
-    Reproduction, Request,
+    Domain, DomainError, Figure, Instance, InstanceRequest, Progress, Reproduction, Request,
 };
 use experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, Behaviour,
@@ -482,8 +481,7 @@ impl Domain for SocialNav {
         request: &InstanceRequest,
         progress: &dyn Progress,
     ) -> Result<Instance, DomainError> {
-        check_options(self.name(), self.instance_options(), &request.options)?;
-        let name = scenario_of(self.name(), self.scenarios(), request.scenario.as_deref())?;
+        let name = request.checked_scenario(self)?;
         let built = build(&Settings::preset(request.preset, request.seed))?;
         let (gt, _) = ground_truth(&built, request.cache.as_deref(), progress)?;
         let d = built.dataset(&built.d)?;

@@ -219,6 +219,26 @@ pub struct UnknownOption {
     pub known: &'static [&'static str],
 }
 
+impl InstanceRequest {
+    /// Checks this request against `domain`: every option one of its
+    /// [`Domain::instance_options`], and the scenario one of its
+    /// [`Domain::scenarios`] (its first when none is given), which it returns.
+    ///
+    /// # Errors
+    /// [`UnknownOption`] or [`UnknownScenario`].
+    pub fn checked_scenario<D: Domain + ?Sized>(
+        &self,
+        domain: &D,
+    ) -> Result<&'static str, DomainError> {
+        check_options(domain.name(), domain.instance_options(), &self.options)?;
+        Ok(scenario_of(
+            domain.name(),
+            domain.scenarios(),
+            self.scenario.as_deref(),
+        )?)
+    }
+}
+
 /// `scenario`, or `domain`'s first scenario, checked against `known`.
 ///
 /// # Errors
