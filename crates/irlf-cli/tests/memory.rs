@@ -3,7 +3,8 @@
 //! them measured (`wait4`'s `ru_maxrss` of the child, run from a small
 //! helper process), a header length of
 //! 4 GiB is refused under a 2 GiB address-space limit (exit 2, never an
-//! abort), and a header one byte over the limit is refused.
+//! abort), a header one byte over the limit is refused, and JSON lists
+//! too long for the address space are refused the same way.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -370,4 +371,80 @@ fn accepting_a_valid_bundle_costs_at_most_twice_its_arrays() {
         peak <= 2 * arrays + fixed,
         "peak {peak} bytes for {arrays} bytes of arrays (fixed part {fixed})"
     );
+}
+
+/// Writes `[` `head`, then `n` times `,0`, then `tail` to `path`, streamed.
+fn long_list(path: &Path, head: &str, n: usize, tail: &str) {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    w.write_all(head.as_bytes()).unwrap();
+    let block = ",0".repeat(1 << 16);
+    for _ in 0..n >> 16 {
+        w.write_all(block.as_bytes()).unwrap();
+    }
+    w.write_all(tail.as_bytes()).unwrap();
+    w.flush().unwrap();
+}
+
+#[test]
+fn json_lists_too_long_for_the_address_space_are_exit_2_not_an_abort() {
+    let d = dir("json-lists");
+    let bundle = d.join("b.npz");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&bundle).unwrap());
+    let options = zip::write::FileOptions::default();
+    for (name, bytes) in other_entries()
+        .into_iter()
+        .chain([("transition_data".to_string(), {
+            Out::f64s("transition_data", &[6], &[1.0, 0.2, 0.8, 1.0, 0.5, 0.5]).npy()
+        })])
+    {
+        zip.start_file(format!("{name}.npy"), options).unwrap();
+        zip.write_all(&bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    // 2^26 + 2^16 values in 134 MB of text: growing the vector past 2^26
+    // values asks for 1 GiB, which a 1 GiB address space cannot give.
+    let n = (1 << 26) + (1 << 16);
+    let weights = d.join("w.json");
+    long_list(&weights, "[0", n, "]");
+    let start = d.join("start.json");
+    long_list(&start, "[0", n, "]");
+    let demos = d.join("demos.jsonl");
+    long_list(&demos, "{\"states\": [0", n, "], \"actions\": [0]}\n");
+    let ones = d.join("one.json");
+    std::fs::write(&ones, "[0.0]").unwrap();
+    let irlf = env!("CARGO_BIN_EXE_irlf");
+    let (b, o) = (bundle.display(), d.join("out").display().to_string());
+    for (what, args) in [
+        (
+            "weights",
+            format!(
+                "plan '{b}' --weights '{}' --horizon 2 --out '{o}'",
+                weights.display()
+            ),
+        ),
+        (
+            "start states",
+            format!(
+                "plan '{b}' --weights '{}' --start '{}' --horizon 2 --out '{o}'",
+                ones.display(),
+                start.display()
+            ),
+        ),
+        (
+            "demonstrations",
+            format!(
+                "learn '{b}' --success '{}' --horizon 2 --out '{o}'",
+                demos.display()
+            ),
+        ),
+    ] {
+        let script = format!("ulimit -v 1048576 && exec '{irlf}' {args}");
+        let (code, err, _) = run_measured(&["sh", "-c", &script]);
+        assert_eq!(code, 2, "{what}: {err}");
+        assert!(
+            err.contains("cannot allocate room for more than 67108864 values"),
+            "{what}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
 }

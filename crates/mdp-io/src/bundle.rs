@@ -6,6 +6,7 @@ use std::path::Path;
 use mdp_core::{Dataset, Features, Mdp, StartDistribution, Support, Trajectory, Transition};
 
 use crate::error::{InputError, Result};
+use crate::json::{try_map, TryVec};
 use crate::limits::{read_text, Limits};
 use crate::npz::{Npy, Npz};
 use crate::write::Out;
@@ -255,8 +256,9 @@ fn is_json(path: &Path) -> bool {
 pub fn read_weights(path: &Path, features: &Features, limits: &Limits) -> Result<Vec<f64>> {
     let w = if is_json(path) {
         let text = read_text(path, limits)?;
-        serde_json::from_str::<Vec<f64>>(&text)
+        serde_json::from_str::<TryVec<f64>>(&text)
             .map_err(|e| InputError::new(path, format!("expected a JSON list of numbers: {e}")))?
+            .0
     } else {
         let npy = Npy::open(path, limits)?;
         let k = features.n_features() as u64;
@@ -285,13 +287,15 @@ pub fn read_weights(path: &Path, features: &Features, limits: &Limits) -> Result
 pub fn read_start(path: &Path, n_states: usize, limits: &Limits) -> Result<StartDistribution> {
     let r = if is_json(path) {
         let text = read_text(path, limits)?;
-        let states = serde_json::from_str::<Vec<u64>>(&text).map_err(|e| {
-            InputError::new(path, format!("expected a JSON list of state indices: {e}"))
-        })?;
-        let states: Vec<u32> = states
-            .into_iter()
-            .map(|s| s.min(u32::MAX as u64) as u32)
-            .collect();
+        let states = serde_json::from_str::<TryVec<u64>>(&text)
+            .map_err(|e| {
+                InputError::new(path, format!("expected a JSON list of state indices: {e}"))
+            })?
+            .0;
+        // An index past `u32::MAX` is out of range for any model; saturating
+        // keeps it out of range, so `from_states` names it.
+        let states = try_map(&states, |&s| s.min(u64::from(u32::MAX)) as u32)
+            .ok_or_else(|| no_room(path, states.len(), "start states"))?;
         StartDistribution::from_states(&states, n_states)
     } else {
         let npy = Npy::open(path, limits)?;
@@ -312,8 +316,12 @@ pub fn read_start(path: &Path, n_states: usize, limits: &Limits) -> Result<Start
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct JsonTrajectory {
-    states: Vec<i64>,
-    actions: Vec<i64>,
+    states: TryVec<i64>,
+    actions: TryVec<i64>,
+}
+
+fn no_room(path: &Path, n: usize, what: &str) -> InputError {
+    InputError::new(path, format!("cannot allocate {n} {what}"))
 }
 
 /// Reads demonstrations: JSON Lines of `{"states": [...], "actions": [...]}`
@@ -327,7 +335,7 @@ pub fn read_demos(
     n_actions: usize,
     limits: &Limits,
 ) -> Result<Dataset> {
-    let check = |v: Vec<i64>, what: &str, line: usize| -> Result<Vec<u32>> {
+    let check = |v: &[i64], what: &str, line: usize| -> Result<Vec<u32>> {
         match v.iter().position(|&x| x < 0 || x > u32::MAX as i64) {
             Some(i) => Err(InputError::new(
                 path,
@@ -336,7 +344,7 @@ pub fn read_demos(
                     v[i]
                 ),
             )),
-            None => Ok(v.into_iter().map(|x| x as u32).collect()),
+            None => try_map(v, |&x| x as u32).ok_or_else(|| no_room(path, v.len(), what)),
         }
     };
     let mut trajs = Vec::new();
@@ -372,7 +380,8 @@ pub fn read_demos(
             InputError::new(path, format!("cannot allocate {} trajectories", s.shape[0]))
         })?;
         for (st, ac) in s.data.chunks_exact(h).zip(a.data.chunks_exact(h)) {
-            trajs.push(Trajectory::new(st.to_vec(), ac.to_vec()));
+            let copy = |v: &[u32], what| try_map(v, |&x| x).ok_or_else(|| no_room(path, h, what));
+            trajs.push(Trajectory::new(copy(st, "states")?, copy(ac, "actions")?));
         }
     } else {
         let text = read_text(path, limits)?;
@@ -391,10 +400,14 @@ pub fn read_demos(
                 )
             })?;
             let n = trajs.len();
-            trajs.push(Trajectory::new(
-                check(t.states, "states", n)?,
-                check(t.actions, "actions", n)?,
-            ));
+            let traj = Trajectory::new(
+                check(&t.states.0, "states", n)?,
+                check(&t.actions.0, "actions", n)?,
+            );
+            trajs
+                .try_reserve(1)
+                .map_err(|_| no_room(path, n + 1, "trajectories"))?;
+            trajs.push(traj);
         }
     }
     Dataset::new(trajs, n_states, n_actions).map_err(|e| InputError::new(path, e.to_string()))

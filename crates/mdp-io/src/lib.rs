@@ -19,7 +19,10 @@
 //! - each array is then decoded into a vector reserved once, fallibly, for
 //!   exactly its declared size, converted straight to its target type (an
 //!   `int32` index array becomes `u32` without an `i64` copy), and an entry
-//!   that inflates beyond the declared bytes is refused at that point.
+//!   that inflates beyond the declared bytes is refused at that point;
+//! - JSON lists (weights, start states, JSON Lines demonstrations) grow
+//!   fallibly, so a list the machine cannot hold is an [`InputError`],
+//!   never an abort.
 //!
 //! Main items: [`bundle::read_bundle`] / [`bundle::bundle_from_bytes`],
 //! [`bundle::read_weights`], [`bundle::read_start`], [`bundle::read_demos`],
@@ -43,6 +46,7 @@
 
 pub mod bundle;
 mod error;
+mod json;
 mod limits;
 pub mod npy;
 pub mod npz;
