@@ -21,9 +21,14 @@ pub(crate) fn slice<'a, T: numpy::Element>(
 
 /// Indices from int64 values: each in `0..=max`, or an error naming `what`
 /// and the entry.
-pub(crate) fn indices<T: TryFrom<i64>>(v: &[i64], what: &str, max: i64) -> PyResult<Vec<T>> {
+pub(crate) fn indices<'a, T: TryFrom<i64>>(
+    v: impl IntoIterator<Item = &'a i64, IntoIter: ExactSizeIterator>,
+    what: &str,
+    max: i64,
+) -> PyResult<Vec<T>> {
+    let v = v.into_iter();
     let mut out = reserved(v.len(), what)?;
-    for (i, &x) in v.iter().enumerate() {
+    for (i, &x) in v.enumerate() {
         if x < 0 || x > max {
             return Err(ModelError::new_err(format!(
                 "{what}[{i}] = {x} is not a valid index"
@@ -75,7 +80,10 @@ pub(crate) fn start_rows(a: &ArrayView2<'_, f64>, s_n: usize) -> PyResult<Vec<St
         .into_iter()
         .enumerate()
         .map(|(i, r)| {
-            StartDistribution::new(r.to_vec(), s_n)
+            let what = format!("start distribution {i}");
+            let mut p = reserved(r.len(), &what)?;
+            p.extend(r.iter().copied());
+            StartDistribution::new(p, s_n)
                 .map_err(|e| ModelError::new_err(format!("start distribution {i}: {e}")))
         })
         .collect()

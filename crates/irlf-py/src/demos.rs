@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 
 use pyo3::prelude::*;
 
-use crate::convert::{indices, reserved, slice};
+use crate::convert::{copied, indices, reserved, slice};
 use crate::errors::{irl_error, model_error, ModelError};
 use crate::model::{with_dynamics, PyModel};
 
@@ -28,9 +28,12 @@ impl PyDemos {
         start: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Self> {
         let s_n = model.n_states();
-        let start = StartDistribution::new(slice(&start, "start")?.to_vec(), s_n)
+        let start = StartDistribution::new(copied(slice(&start, "start")?, "start")?, s_n)
             .map_err(|e| ModelError::new_err(format!("start: {e}")))?;
-        let mu = slice(&feature_expectations, "feature_expectations")?.to_vec();
+        let mu = copied(
+            slice(&feature_expectations, "feature_expectations")?,
+            "feature_expectations",
+        )?;
         let demos =
             Demonstrations::from_expectations(mu, start, &model.features).map_err(irl_error)?;
         Ok(PyDemos { demos })
@@ -60,8 +63,8 @@ impl PyDemos {
         let (s_n, a_n) = (model.n_states(), model.n_actions());
         let mut trajectories = reserved(s.nrows(), "trajectories")?;
         for (i, (sr, ar)) in s.rows().into_iter().zip(a.rows()).enumerate() {
-            let sv = indices::<u32>(&sr.to_vec(), &format!("states[{i}]"), u32::MAX as i64)?;
-            let av = indices::<u32>(&ar.to_vec(), &format!("actions[{i}]"), u32::MAX as i64)?;
+            let sv = indices::<u32>(sr, &format!("states[{i}]"), u32::MAX as i64)?;
+            let av = indices::<u32>(ar, &format!("actions[{i}]"), u32::MAX as i64)?;
             trajectories.push(Trajectory::new(sv, av));
         }
         let data = Dataset::new(trajectories, s_n, a_n).map_err(model_error)?;

@@ -296,7 +296,7 @@ impl PyModel {
         discount: f64,
         stationary: bool,
     ) -> PyResult<PyPolicy> {
-        let w = slice(&weights, "weights")?.to_vec();
+        let w = copied(slice(&weights, "weights")?, "weights")?;
         let phi = &self.features;
         phi.check_weights("weights", &w).map_err(model_error)?;
         let spec = if stationary {
