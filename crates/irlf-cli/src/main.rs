@@ -20,7 +20,9 @@ use irlf_cli::npz::{Limits, Npz};
 use irlf_cli::output::{check_finite, check_outputs, write_outputs, Output};
 use irlf_cli::write::Out;
 use irlf_cli::{CliError, Result};
-use mdp_core::{CompactTransition, Dynamics, Mdp, Par, StartDistribution, Transition};
+use mdp_core::{
+    with_transition, AnyTransition, CompactTransition, Mdp, Par, StartDistribution, Transition,
+};
 use serde_json::json;
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
@@ -263,28 +265,16 @@ struct Storage {
     compact: bool,
 }
 
-/// The transition the algorithms run on: the exact model, or its compact
-/// form (`--compact`).
-enum Model<'a> {
-    Exact(&'a Transition),
-    Compact(CompactTransition),
-}
-
-impl<'a> Model<'a> {
-    fn new(t: &'a Transition, storage: &Storage) -> Result<Self> {
-        Ok(if storage.compact {
-            Model::Compact(CompactTransition::from_transition(t)?)
+impl Storage {
+    /// The transition the algorithms run on: the exact model, or its
+    /// compact form (`--compact`), which replaces it (the f64 rows are
+    /// dropped once the f32 ones are built).
+    fn transition(&self, t: Transition) -> Result<AnyTransition> {
+        Ok(if self.compact {
+            CompactTransition::from_transition(&t)?.into()
         } else {
-            Model::Exact(t)
+            t.into()
         })
-    }
-
-    /// The model as the algorithms see it.
-    fn get(&self) -> &dyn Dynamics {
-        match self {
-            Model::Exact(t) => *t,
-            Model::Compact(c) => c,
-        }
     }
 }
 
@@ -347,23 +337,29 @@ fn run(cli: Cli) -> Result<()> {
             let mut inputs = vec![mdp.as_path(), weights.as_path()];
             inputs.extend(start.as_deref());
             check_outputs(&[&out], &inputs)?;
-            let m = read_bundle(&mdp, &limits)?;
-            let model = Model::new(m.transition(), &storage)?;
-            let w = read_weights(&weights, m.features(), &limits)?;
+            let (t, phi) = read_bundle(&mdp, &limits)?.into_parts();
+            let model = storage.transition(t)?;
+            let s_n = model.n_states();
+            let w = read_weights(&weights, &phi, &limits)?;
             let spec = if stationary {
                 PlanSpec::stationary(horizon, discount, horizon)
             } else {
                 PlanSpec::time_indexed(horizon).with_discount(discount)
             };
-            let pi =
-                SoftPlanner::new(spec, Par::Rayon).plan(model.get(), &m.features().reward(&w))?;
+            let reward = phi.reward(&w);
+            let pi = with_transition!(&model, |t| SoftPlanner::new(spec, Par::Rayon)
+                .plan(t, &reward))?;
             let start = match start {
-                Some(p) => read_start(&p, m.n_states(), &limits)?,
-                None => StartDistribution::uniform(m.n_states()),
+                Some(p) => read_start(&p, s_n, &limits)?,
+                None => StartDistribution::uniform(s_n),
             };
-            let occ =
-                ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], discount)?;
-            let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
+            let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
+                t,
+                &pi,
+                &[&start],
+                discount
+            ))?;
+            let mu = feature_expectations(&occ, &phi, Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = if no_policy {
                 Vec::new()
@@ -418,16 +414,16 @@ fn run(cli: Cli) -> Result<()> {
             let mut inputs = vec![mdp.as_path(), success.as_path()];
             inputs.extend(failure.as_deref());
             check_outputs(&[&out, &summary_path], &inputs)?;
-            let m = read_bundle(&mdp, &limits)?;
-            let model = Model::new(m.transition(), &storage)?;
-            let (s_n, a_n) = (m.n_states(), m.n_actions());
-            let phi = m.features();
+            let (t, phi) = read_bundle(&mdp, &limits)?.into_parts();
+            let model = storage.transition(t)?;
+            let (s_n, a_n) = (model.n_states(), model.n_actions());
+            let phi = &phi;
             let demos = |path: &Path| -> Result<Demonstrations, CliError> {
                 let data = read_demos(path, s_n, a_n, &limits)?;
                 let built = if unchecked_demos {
                     Demonstrations::from_dataset_unchecked(data, phi, s_n, a_n, 1.0)
                 } else {
-                    Demonstrations::from_dataset(data, phi, model.get(), 1.0)
+                    with_transition!(&model, |t| Demonstrations::from_dataset(data, phi, t, 1.0))
                 };
                 built.map_err(|e| {
                     let hint = match e {
@@ -497,28 +493,35 @@ fn run(cli: Cli) -> Result<()> {
                             return Err(CliError::Usage("--lambda-min needs --lambda-decay".into()))
                         }
                     };
-                    Irlf::new(IrlfConfig {
+                    let irlf = Irlf::new(IrlfConfig {
                         learn,
                         lambda: schedule,
-                    })
-                    .fit_with(
-                        model.get(),
+                    });
+                    let failures = Some(Failures::new(phi, f));
+                    with_transition!(&model, |t| irlf.fit_with(
+                        t,
                         phi,
                         &d,
-                        Some(Failures::new(phi, f)),
+                        failures,
                         &[],
-                        &mut observer,
-                    )?
+                        &mut observer
+                    ))?
                 }
-                _ => MaxEntIrl::new(learn).fit_with(model.get(), phi, &d, &[], &mut observer)?,
+                _ => with_transition!(&model, |t| MaxEntIrl::new(learn).fit_with(
+                    t,
+                    phi,
+                    &d,
+                    &[],
+                    &mut observer
+                ))?,
             };
             bar.finish_and_clear();
-            let occ = ForwardPass::new(Par::Rayon).occupancy(
-                model.get(),
+            let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
+                t,
                 &fit.policy,
                 &[d.start()],
-                1.0,
-            )?;
+                1.0
+            ))?;
             let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
             let visitation = occ.state_action(0);
             let mut arrays: Vec<Out> = policy_arrays(&fit.policy).into_iter().collect();
@@ -586,9 +589,15 @@ fn run(cli: Cli) -> Result<()> {
             let w = read_weights(&weights, m.features(), &limits)?;
             let pi = read_policy(&policy, &m, &limits)?;
             let start = read_start(&start, m.n_states(), &limits)?;
-            let model = Model::new(m.transition(), &storage)?;
-            let occ = ForwardPass::new(Par::Rayon).occupancy(model.get(), &pi, &[&start], 1.0)?;
-            let mu = feature_expectations(&occ, m.features(), Par::Rayon)?.remove(0);
+            let (t, phi) = m.into_parts();
+            let model = storage.transition(t)?;
+            let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
+                t,
+                &pi,
+                &[&start],
+                1.0
+            ))?;
+            let mu = feature_expectations(&occ, &phi, Par::Rayon)?.remove(0);
             let v = value(&w, &mu);
             check_finite(&[
                 Out::f64s("value", &[1], &[v]),
