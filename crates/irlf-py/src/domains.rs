@@ -11,7 +11,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::{indices, slice};
 use crate::errors::{irl_error, model_error, ConfigError, ModelError};
-use crate::model::{GroundTruthArrays, ModelDynamics, PyModel, RunArrays};
+use crate::model::{GroundTruthArrays, PyModel, RunArrays};
 use crate::policy::PyPolicy;
 
 /// A model with its ground-truth `w^D` and `w^F`.
@@ -291,7 +291,7 @@ impl PySocialNav {
         if starts.is_empty() {
             return Err(ModelError::new_err("starts is empty"));
         }
-        let ModelDynamics::Factored(transition) = &model.dynamics else {
+        let Some(transition) = model.dynamics.as_factored() else {
             return Err(ModelError::new_err(
                 "the social-navigation model is not factored",
             ));
@@ -332,7 +332,7 @@ impl PySocialNav {
         cache_dir: Option<std::path::PathBuf>,
     ) -> PyResult<GroundTruthArrays<'py>> {
         let model = self.model.get();
-        let ModelDynamics::Factored(transition) = &model.dynamics else {
+        let Some(transition) = model.dynamics.as_factored() else {
             return Err(ModelError::new_err(
                 "the social-navigation model is not factored",
             ));

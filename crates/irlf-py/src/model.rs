@@ -1,7 +1,9 @@
 //! `_irlf.Model`: a CSR or factored transition with its features, and the
 //! buffers of its last dropped policy.
 
-use mdp_core::{FactoredTransition, Features, Mdp, Par, StartDistribution, Support, Transition};
+use mdp_core::{
+    AnyTransition, FactoredTransition, Features, Mdp, Par, StartDistribution, Support, Transition,
+};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
@@ -21,7 +23,7 @@ use crate::policy::PyPolicy;
 /// buffers of its last dropped policy kept for the next plan.
 #[pyclass(frozen, module = "irlf._irlf", name = "Model")]
 pub struct PyModel {
-    pub(crate) dynamics: ModelDynamics,
+    pub(crate) dynamics: AnyTransition,
     pub(crate) features: Features,
     pub(crate) spare: Arc<Spare>,
 }
@@ -43,22 +45,12 @@ pub(crate) type GroundTruthArrays<'py> = (
 /// Runs as `(states, actions)`, each `(N, T)`.
 pub(crate) type RunArrays<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
 
-/// The two transition representations a model can hold.
-pub(crate) enum ModelDynamics {
-    Csr(Transition),
-    Factored(FactoredTransition),
-}
-
 /// Evaluates `$body` with `$t` bound to the model's transition as its
-/// concrete type, so that the planner's and forward pass's kernels stay
-/// monomorphised for each representation (no virtual call per row block).
-#[allow(clippy::crate_in_macro_def)]
+/// concrete type ([`mdp_core::with_transition!`]), so that the planner's and
+/// forward pass's kernels stay monomorphised for each storage.
 macro_rules! with_dynamics {
     ($model:expr, |$t:ident| $body:expr) => {
-        match &$model.dynamics {
-            $crate::model::ModelDynamics::Csr($t) => $body,
-            $crate::model::ModelDynamics::Factored($t) => $body,
-        }
+        mdp_core::with_transition!(&$model.dynamics, |$t| $body)
     };
 }
 pub(crate) use with_dynamics;
@@ -190,13 +182,13 @@ impl PyModel {
     /// Number of states.
     #[getter]
     pub(crate) fn n_states(&self) -> usize {
-        with_dynamics!(self, |t| t.n_states())
+        self.dynamics.n_states()
     }
 
     /// Number of actions.
     #[getter]
     pub(crate) fn n_actions(&self) -> usize {
-        with_dynamics!(self, |t| t.n_actions())
+        self.dynamics.n_actions()
     }
 
     /// Number of features.
@@ -214,29 +206,20 @@ impl PyModel {
     /// `"csr"` or `"factored"`.
     #[getter]
     pub(crate) fn kind(&self) -> &'static str {
-        match self.dynamics {
-            ModelDynamics::Csr(_) => "csr",
-            ModelDynamics::Factored(_) => "factored",
-        }
+        self.dynamics.kind()
     }
 
     /// Stored transition entries: the CSR's, or both factors' together.
     #[getter]
     pub(crate) fn nnz(&self) -> usize {
-        match &self.dynamics {
-            ModelDynamics::Csr(t) => t.nnz(),
-            ModelDynamics::Factored(t) => t.factor_nnz().iter().sum(),
-        }
+        self.dynamics.nnz()
     }
 
     /// Entries of the transition as CSR (`nnz` for a CSR model; for a
     /// factored one, the product's entries it never stores).
     #[getter]
     pub(crate) fn nnz_equivalent(&self) -> usize {
-        match &self.dynamics {
-            ModelDynamics::Csr(t) => t.nnz(),
-            ModelDynamics::Factored(t) => t.nnz_equivalent(),
-        }
+        self.dynamics.nnz_equivalent()
     }
 
     /// The transition as CSR arrays `(indptr, indices, data)` of the
@@ -245,14 +228,7 @@ impl PyModel {
     pub(crate) fn transition_csr<'py>(&self, py: Python<'py>) -> PyResult<CsrArrays<'py>> {
         let (ip, ix, v) = py
             .detach(|| {
-                let product;
-                let t = match &self.dynamics {
-                    ModelDynamics::Csr(t) => t,
-                    ModelDynamics::Factored(f) => {
-                        product = f.to_csr()?;
-                        &product
-                    }
-                };
+                let t = self.dynamics.to_csr()?;
                 Ok::<_, mdp_core::MdpError>((
                     t.indptr().iter().map(|&x| x as i64).collect::<Vec<_>>(),
                     t.indices()
@@ -388,7 +364,7 @@ impl PyModel {
     pub(crate) fn from_mdp(mdp: Mdp) -> Self {
         let (transition, features) = mdp.into_parts();
         PyModel {
-            dynamics: ModelDynamics::Csr(transition),
+            dynamics: transition.into(),
             features,
             spare: Arc::default(),
         }
@@ -397,7 +373,7 @@ impl PyModel {
     /// A factored model (its features already checked against it).
     pub(crate) fn factored(transition: FactoredTransition, features: Features) -> Self {
         PyModel {
-            dynamics: ModelDynamics::Factored(transition),
+            dynamics: transition.into(),
             features,
             spare: Arc::default(),
         }

@@ -66,6 +66,25 @@ impl AnyTransition {
         with_transition!(self, |t| t.n_actions())
     }
 
+    /// Stored transition entries: the CSR's, or both factors' together.
+    pub fn nnz(&self) -> usize {
+        match self {
+            AnyTransition::Csr(t) => t.nnz(),
+            AnyTransition::Compact(t) => t.nnz(),
+            AnyTransition::Factored(t) => t.factor_nnz().iter().sum(),
+        }
+    }
+
+    /// Entries of the transition as CSR: [`nnz`](Self::nnz) for a CSR or
+    /// compact transition; for a factored one, the product's entries it
+    /// never stores.
+    pub fn nnz_equivalent(&self) -> usize {
+        match self {
+            AnyTransition::Factored(t) => t.nnz_equivalent(),
+            _ => self.nnz(),
+        }
+    }
+
     /// The CSR form with f64 probabilities: borrowed if that is the
     /// storage, built for a factored model.
     ///
@@ -140,5 +159,14 @@ mod tests {
         assert_eq!(any.n_states(), factored.n_states());
         assert_eq!(*any.to_csr().unwrap(), factored.to_csr().unwrap());
         assert!(any.as_csr().is_none() && any.as_factored() == Some(&factored));
+        // The CSR's entries are the count of the product it stands for.
+        let product = any.to_csr().unwrap().nnz();
+        assert_eq!(any.nnz_equivalent(), product);
+        assert_eq!(any.nnz(), factored.factor_nnz().iter().sum::<usize>());
+        assert!(any.nnz() < product);
+        for flat in [&csr, &compact] {
+            assert_eq!(flat.nnz(), mdp.transition().nnz());
+            assert_eq!(flat.nnz_equivalent(), flat.nnz());
+        }
     }
 }
