@@ -8,7 +8,7 @@ use experiment::claims::{
 };
 use experiment::domain::{
     BadOption, Domain, DomainError, Figure, Instance, InstanceRequest, Preset, Progress,
-    Reproduction, Request,
+    Reproduction, Request, UnknownOption,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -27,8 +27,8 @@ pub enum ReproductionError {
     #[error("factory: {0}")]
     Option(#[from] BadOption),
     /// An option this domain does not know.
-    #[error("factory does not take --{0}")]
-    UnknownOption(String),
+    #[error("{0}")]
+    UnknownOption(#[from] UnknownOption),
     /// A model error.
     #[error(transparent)]
     Mdp(#[from] mdp_core::MdpError),
@@ -92,16 +92,13 @@ impl Factory {
         request: &Request,
         progress: &dyn Progress,
     ) -> Result<Reproduction, ReproductionError> {
-        let mut variant = FactoryVariant::Canonical;
+        request.check_options(self)?;
+        let variant = match request.options.get("variant") {
+            Some(v) => parse_variant(v)?,
+            None => FactoryVariant::Canonical,
+        };
         let experts = request.expert_options()?;
         let (sampled, beta) = (experts.sampled, experts.beta.unwrap_or(1.0));
-        for (name, value) in &request.options {
-            match name.as_str() {
-                "variant" => variant = parse_variant(value)?,
-                "sampled" | "beta" => {}
-                other => return Err(ReproductionError::UnknownOption(other.to_string())),
-            }
-        }
         let mdp = build(variant)?;
         // Two readings of "demonstrations drawn from the optimal policy"
         // unless the request fixes one: the exact expectations of the soft

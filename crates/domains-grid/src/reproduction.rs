@@ -12,7 +12,7 @@ use experiment::claims::{
 };
 use experiment::domain::{
     BadOption, Domain, DomainError, Figure, Instance, InstanceRequest, Preset as RunPreset,
-    Progress, Reproduction, Request,
+    Progress, Reproduction, Request, UnknownOption,
 };
 use experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
@@ -33,8 +33,8 @@ pub enum GridError {
     #[error("grid: {0}")]
     Option(#[from] BadOption),
     /// An option this domain does not know.
-    #[error("grid does not take --{0}")]
-    UnknownOption(String),
+    #[error("{0}")]
+    UnknownOption(#[from] UnknownOption),
     /// A model error.
     #[error(transparent)]
     Mdp(#[from] mdp_core::MdpError),
@@ -651,30 +651,21 @@ impl Domain for GridDomain {
 }
 
 fn reproduce(request: &Request, progress: &dyn Progress) -> Result<Vec<Reproduction>, GridError> {
-    let mut which = "both".to_string();
+    request.check_options(&GridDomain)?;
     let experts = request.expert_options()?;
     let (sampled, beta) = (experts.sampled, experts.beta.unwrap_or(1.0));
-    for (name, value) in &request.options {
-        match name.as_str() {
-            "preset" => {
-                if !["default", "authors", "both"].contains(&value.as_str()) {
-                    return Err(BadOption {
-                        name: name.clone(),
-                        value: value.clone(),
-                        expected: "default, authors or both",
-                    }
-                    .into());
-                }
-                which = value.clone();
+    let presets: Vec<Preset> = match request.options.get("preset").map(String::as_str) {
+        Some("default") => vec![Preset::Default],
+        Some("authors") => vec![Preset::Authors],
+        None | Some("both") => vec![Preset::Default, Preset::Authors],
+        Some(other) => {
+            return Err(BadOption {
+                name: "preset".into(),
+                value: other.into(),
+                expected: "default, authors or both",
             }
-            "sampled" | "beta" => {}
-            other => return Err(GridError::UnknownOption(other.to_string())),
+            .into())
         }
-    }
-    let presets: Vec<Preset> = match which.as_str() {
-        "default" => vec![Preset::Default],
-        "authors" => vec![Preset::Authors],
-        _ => vec![Preset::Default, Preset::Authors],
     };
     let grid = Grid::default();
     let mdp = grid.build()?;

@@ -501,9 +501,7 @@ impl Domain for SocialNav {
         request: &Request,
         progress: &dyn Progress,
     ) -> Result<Vec<Reproduction>, DomainError> {
-        if let Some(k) = request.options.keys().next() {
-            return Err(Box::new(Error::UnknownOption(k.clone())));
-        }
+        request.check_options(self)?;
         let mut s = Settings::preset(request.preset, request.seed);
         if let Some(r) = request.runs {
             s.runs = r;

@@ -126,8 +126,8 @@ pub enum Error {
     #[error("interrupted")]
     Interrupted,
     /// An option this domain does not know.
-    #[error("socialnav does not take --{0}")]
-    UnknownOption(String),
+    #[error("{0}")]
+    UnknownOption(#[from] experiment::domain::UnknownOption),
     /// A model error.
     #[error(transparent)]
     Mdp(#[from] mdp_core::MdpError),

@@ -89,10 +89,14 @@ pub fn generated() -> Vec<&'static str> {
 }
 
 /// Whether a domain's error is the request's fault (an unknown scenario or
-/// option, a bad option value) rather than the domain's.
+/// option, a bad option value) rather than the domain's: the error itself
+/// or any error in its chain of sources (a domain's own error type wraps
+/// them).
 pub fn is_usage_error(e: &experiment::domain::DomainError) -> bool {
     use experiment::domain::{BadOption, UnknownOption, UnknownScenario};
-    e.is::<UnknownScenario>() || e.is::<UnknownOption>() || e.is::<BadOption>()
+    let first: &(dyn std::error::Error + 'static) = e.as_ref();
+    std::iter::successors(Some(first), |e| e.source())
+        .any(|e| e.is::<UnknownScenario>() || e.is::<UnknownOption>() || e.is::<BadOption>())
 }
 
 /// One line per domain for a front end's help: its name, what it is, its
@@ -172,5 +176,40 @@ mod tests {
         let factory = find("factory").unwrap();
         r.options.insert("variant".into(), "prototype2015".into());
         assert!(factory.instance(&r, &Silent).is_ok());
+    }
+
+    #[test]
+    fn a_reproduction_refuses_bad_options_as_the_request_s_fault() {
+        let request = |name: &str, value: &str| experiment::domain::Request {
+            preset: experiment::domain::Preset::Quick,
+            runs: None,
+            iterations: None,
+            seed: 0,
+            dir: std::env::temp_dir().join("domains-bad-options-never-written"),
+            options: [(name.to_string(), value.to_string())].into(),
+        };
+        for d in registry() {
+            // Every domain refuses an option it does not take, before it
+            // runs anything, whatever error type wraps the refusal.
+            let e = d.reproduce(&request("colour", "red"), &Silent).unwrap_err();
+            assert!(is_usage_error(&e), "{}: {e}", d.name());
+            assert!(e.to_string().contains("--colour does not apply"), "{e}");
+        }
+        let cases = [
+            ("grid", "preset", "nonsense"),
+            ("grid", "sampled", "0"),
+            ("factory", "variant", "nonsense"),
+            ("factory", "beta", "hot"),
+        ];
+        for (domain, name, value) in cases {
+            let e = find(domain)
+                .unwrap()
+                .reproduce(&request(name, value), &Silent)
+                .unwrap_err();
+            assert!(is_usage_error(&e), "{domain} --{name} {value}: {e}");
+        }
+        // A domain's own failure is not the request's fault.
+        let own: experiment::domain::DomainError = "the model is broken".into();
+        assert!(!is_usage_error(&own));
     }
 }

@@ -68,6 +68,15 @@ pub struct ExpertOptions {
 }
 
 impl Request {
+    /// Checks that every option is one `domain` takes
+    /// ([`Domain::options`]).
+    ///
+    /// # Errors
+    /// [`UnknownOption`] for the first that is not.
+    pub fn check_options(&self, domain: &dyn Domain) -> Result<(), UnknownOption> {
+        check_options(domain.name(), domain.options(), &self.options)
+    }
+
     /// Reads `sampled` (an integer >= 1) and `beta` (a number); other
     /// options are left to the domain.
     ///
