@@ -7,8 +7,8 @@
 //! - Every Rust source file opens with a `//!` doc comment and holds at
 //!   most 750 lines before its test module.
 //! - No front end (xtask, irlf-cli, irlf-py) depends on a domain crate or
-//!   names one: they go through the `domains` registry (one exception,
-//!   [`FRONT_END_EXCEPTIONS`], with its reason).
+//!   names one: they go through the `domains` registry (and what one
+//!   domain has beyond the `Domain` trait, through its module there).
 
 use std::path::Path;
 
@@ -118,25 +118,17 @@ const DOMAIN_CRATES: &[(&str, &str)] = &[
     ("domains-socialnav", "domains_socialnav"),
 ];
 
-/// The one exception, and why: Python's `irlf.SocialNav` exposes what only
-/// that domain has (its runs by kind, its simulator's rollouts, its
-/// target region, an interruptible ground truth) in `src/domains.rs`.
-const FRONT_END_EXCEPTIONS: &[(&str, &str)] = &[("crates/irlf-py", "domains-socialnav")];
-
 /// No front end depends on a domain crate or names one in its source
-/// (tests included), but for [`FRONT_END_EXCEPTIONS`].
+/// (tests included).
 fn check_front_ends(root: &Path, problems: &mut Vec<String>) -> Result<()> {
     for fe in FRONT_ENDS {
         let dir = root.join(fe);
         let manifest = std::fs::read_to_string(dir.join("Cargo.toml"))?;
-        let allowed = |krate: &str| FRONT_END_EXCEPTIONS.contains(&(*fe, krate));
         for dep in dependencies(&manifest) {
             if let Some((krate, _)) = DOMAIN_CRATES.iter().find(|(k, _)| *k == dep) {
-                if !allowed(krate) {
-                    problems.push(format!(
-                        "{fe} depends on {krate}: a front end reaches domains through the `domains` registry"
-                    ));
-                }
+                problems.push(format!(
+                    "{fe} depends on {krate}: a front end reaches domains through the `domains` registry"
+                ));
             }
         }
         let mut files = Vec::new();
@@ -145,8 +137,8 @@ fn check_front_ends(root: &Path, problems: &mut Vec<String>) -> Result<()> {
         }
         for file in files {
             let text = std::fs::read_to_string(&file)?;
-            for (krate, path) in DOMAIN_CRATES {
-                if text.contains(&format!("{path}::")) && !allowed(krate) {
+            for (_, path) in DOMAIN_CRATES {
+                if text.contains(&format!("{path}::")) {
                     problems.push(format!(
                         "{}: names `{path}`: a front end reaches domains through the `domains` registry",
                         file.display()

@@ -90,7 +90,11 @@ fn options_are_parsed_and_checked() {
         ("variant", "x", "canonical or prototype2015"),
         ("sampled", "0", "trajectories"),
         ("beta", "hot", "inverse temperature"),
-        ("colour", "red", "does not take --colour"),
+        (
+            "colour",
+            "red",
+            "--colour does not apply to the factory domain",
+        ),
     ] {
         let err = Factory.reproduce(&request(&[(k, v)]), &Silent).unwrap_err();
         assert!(err.to_string().contains(needle), "{k}: {err}");

@@ -8,7 +8,9 @@
 //! ([`Domain::reproduce`]) or its model with its ground truth
 //! ([`Domain::instance`]). Adding a domain is one crate and one line of
 //! [`registry`]; its options, scenarios and help text come from its own
-//! `Domain` implementation.
+//! `Domain` implementation. What one domain has beyond the trait (the
+//! social-navigation simulator's rollouts, its interruptible ground truth)
+//! is in that domain's module here ([`socialnav`]).
 //!
 //! ## Example
 //! ```
@@ -22,6 +24,8 @@
 //! assert!(domains::find("kitchen").is_err());
 //! # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
 //! ```
+
+pub mod socialnav;
 
 pub use experiment::domain::{Domain, Instance, InstanceRequest};
 

@@ -99,7 +99,7 @@ pub(crate) fn builtin<'py>(
 /// (MCE IRL on D and on F, as `cargo xtask reproduce` learns it).
 #[pyclass(frozen, module = "irlf._irlf", name = "SocialNav")]
 pub struct PySocialNav {
-    pub(crate) settings: domains_socialnav::Settings,
+    pub(crate) settings: domains::socialnav::Settings,
     pub(crate) d: Dataset,
     pub(crate) f: Dataset,
     /// What each run of D and of F demonstrates (`RunKind::key`).
@@ -107,10 +107,10 @@ pub struct PySocialNav {
     pub(crate) model: Py<PyModel>,
 }
 
-pub(crate) fn socialnav_error(e: domains_socialnav::Error) -> PyErr {
+pub(crate) fn socialnav_error(e: domains::socialnav::Error) -> PyErr {
     match e {
-        domains_socialnav::Error::Setting { .. } => ConfigError::new_err(e.to_string()),
-        domains_socialnav::Error::Learn(e) => irl_error(e),
+        domains::socialnav::Error::Setting { .. } => ConfigError::new_err(e.to_string()),
+        domains::socialnav::Error::Learn(e) => irl_error(e),
         e => ModelError::new_err(e.to_string()),
     }
 }
@@ -252,7 +252,7 @@ impl PySocialNav {
         seed: u64,
     ) -> Bound<'py, PyArray1<i64>> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        domains_socialnav::draw_start_states(&self.settings.grid, n, &mut rng)
+        domains::socialnav::draw_start_states(&self.settings.grid, n, &mut rng)
             .into_iter()
             .map(i64::from)
             .collect::<Vec<_>>()
@@ -298,7 +298,7 @@ impl PySocialNav {
         };
         let grid = &self.settings.grid;
         let stats = py.detach(|| {
-            domains_socialnav::behaviour(grid, transition, pi, &starts, per_start, seed)
+            domains::socialnav::behaviour(grid, transition, pi, &starts, per_start, seed)
         });
         let out = PyDict::new(py);
         let summary = PyDict::new(py);
@@ -337,7 +337,7 @@ impl PySocialNav {
                 "the social-navigation model is not factored",
             ));
         };
-        let input = domains_socialnav::GroundTruthInput {
+        let input = domains::socialnav::GroundTruthInput {
             settings: &self.settings,
             transition,
             features: &model.features,
@@ -355,7 +355,7 @@ impl PySocialNav {
                     }
                 })
             };
-            domains_socialnav::ground_truth_of(
+            domains::socialnav::ground_truth_of(
                 &input,
                 cache_dir.as_deref(),
                 &experiment::domain::Silent,
@@ -395,8 +395,8 @@ pub(crate) fn socialnav(
     ground_truth_tolerance: Option<f64>,
 ) -> PyResult<PySocialNav> {
     let mut settings = match preset {
-        "full" => domains_socialnav::Settings::full(seed),
-        "quick" => domains_socialnav::Settings::quick(seed),
+        "full" => domains::socialnav::Settings::full(seed),
+        "quick" => domains::socialnav::Settings::quick(seed),
         other => {
             return Err(ConfigError::new_err(format!(
                 "preset must be 'full' or 'quick', not {other:?}"
@@ -414,14 +414,14 @@ pub(crate) fn socialnav(
     }
     let (built, d, f) = py
         .detach(|| {
-            let built = domains_socialnav::build(&settings)?;
+            let built = domains::socialnav::build(&settings)?;
             let d = built.dataset(&built.d)?;
             let f = built.dataset(&built.f)?;
-            Ok::<_, domains_socialnav::Error>((built, d, f))
+            Ok::<_, domains::socialnav::Error>((built, d, f))
         })
         .map_err(socialnav_error)?;
     let kinds = [&built.d, &built.f].map(|runs| runs.iter().map(|r| r.kind.key()).collect());
-    let domains_socialnav::Built {
+    let domains::socialnav::Built {
         settings,
         transition,
         features,
