@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use experiment::{ScenarioResult, LEARNERS};
+use experiment::ScenarioResult;
 
 use crate::behaviour::CellStats;
 use crate::generate::Run;
@@ -43,34 +43,17 @@ pub(crate) fn data_stats(runs: &[Run], cells: &CellStats) -> serde_json::Value {
 
 /// Markdown table of the behavioural metrics.
 pub(crate) fn behaviour_table(result: &ScenarioResult) -> String {
-    let keys = [
-        "reach_rate",
-        "reach_without_contact_rate",
-        "contact_rate",
-        "walker_path_rate",
-        "mean_min_distance_m",
-    ];
-    let mut t = String::from("\nBehaviour from the test starts (seeded rollouts in the MDP, distances between cell centres; learners: mean ± s.e.m. over runs of the final policy):\n\n| policy | reach target | reach without contact | contact | walker's path | mean min distance (m) |\n|---|---|---|---|---|---|\n");
-    for (name, b) in &result.reference_behaviour {
-        t.push_str(&format!("| {} |", name.replace('_', " ")));
-        for k in keys {
-            t.push_str(&format!(" {:.3} |", b[k]));
-        }
-        t.push('\n');
-    }
-    for l in LEARNERS {
-        let runs = &result.learners[l].behaviour;
-        if runs.is_empty() {
-            continue;
-        }
-        t.push_str(&format!("| {l} |"));
-        for k in keys {
-            let s = experiment::Stat::of(&runs.iter().map(|b| b[k]).collect::<Vec<_>>());
-            t.push_str(&format!(" {:.3} ± {:.3} |", s.mean, s.sem));
-        }
-        t.push('\n');
-    }
-    t
+    experiment::behaviour_table(
+        "Behaviour from the test starts (seeded rollouts in the MDP, distances between cell centres; learners: mean ± s.e.m. over runs of the final policy):",
+        &[
+            ("reach_rate", "reach target"),
+            ("reach_without_contact_rate", "reach without contact"),
+            ("contact_rate", "contact"),
+            ("walker_path_rate", "walker's path"),
+            ("mean_min_distance_m", "mean min distance (m)"),
+        ],
+        result,
+    )
 }
 
 /// The report's sentence on the ground truth: how each fit ended.

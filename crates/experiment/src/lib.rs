@@ -49,6 +49,6 @@ pub use protocol::{
     PARALLEL_RUNS_MAX_POLICY_BYTES,
 };
 pub use report::{
-    claims_section, finals_table, peak_rss_bytes, settings_line, value_panels, write_outputs,
-    Summary,
+    behaviour_table, claims_section, finals_table, peak_rss_bytes, settings_line, value_panels,
+    write_outputs, Summary,
 };

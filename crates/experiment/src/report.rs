@@ -116,6 +116,40 @@ pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>
     t
 }
 
+/// A Markdown table of behavioural metrics ([`ScenarioResult`]'s
+/// `reference_behaviour` and each learner's per-run `behaviour`): one row
+/// per reference policy (its value of each metric) and per learner that
+/// has behaviour (mean ± s.e.m. over runs), one column per
+/// `(key, header)` of `columns`, under the sentence `caption`.
+pub fn behaviour_table(caption: &str, columns: &[(&str, &str)], r: &ScenarioResult) -> String {
+    let mut t = format!("\n{caption}\n\n| policy |");
+    for (_, header) in columns {
+        t.push_str(&format!(" {header} |"));
+    }
+    t.push_str(&format!("\n|---|{}\n", "---|".repeat(columns.len())));
+    let cell = |b: &crate::protocol::Behaviour, k: &str| b.get(k).copied().unwrap_or(f64::NAN);
+    for (name, b) in &r.reference_behaviour {
+        t.push_str(&format!("| {} |", name.replace('_', " ")));
+        for (k, _) in columns {
+            t.push_str(&format!(" {:.3} |", cell(b, k)));
+        }
+        t.push('\n');
+    }
+    for l in LEARNERS {
+        let runs = &r.learners[l].behaviour;
+        if runs.is_empty() {
+            continue;
+        }
+        t.push_str(&format!("| {l} |"));
+        for (k, _) in columns {
+            let s = crate::Stat::of(&runs.iter().map(|b| cell(b, k)).collect::<Vec<_>>());
+            t.push_str(&format!(" {:.3} ± {:.3} |", s.mean, s.sem));
+        }
+        t.push('\n');
+    }
+    t
+}
+
 /// The protocol's settings as one sentence for the reports.
 pub fn settings_line(protocol: &Protocol) -> String {
     format!(

@@ -305,3 +305,36 @@ fn every_run_names_its_stop_and_the_report_lists_the_failed_ones() {
     let table = experiment::finals_table(&results);
     assert!(table.contains("factory irl: 1 of 2 unbounded"), "{table}");
 }
+
+#[test]
+fn the_behaviour_table_has_a_row_per_policy_with_behaviour_and_a_column_per_metric() {
+    let mdp = model();
+    let mut r = run_scenario(Model::of(&mdp), &scenario(), &protocol(2, 2), &|| {}).unwrap();
+    let b = |pairs: &[(&str, f64)]| -> experiment::Behaviour {
+        pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
+    };
+    r.reference_behaviour.insert(
+        "success_policy".into(),
+        b(&[("reach", 0.9), ("contact", 0.05)]),
+    );
+    r.learners.get_mut("irlf").unwrap().behaviour =
+        vec![b(&[("reach", 0.2), ("contact", 0.0)]), b(&[("reach", 0.4)])];
+    let t = experiment::behaviour_table(
+        "Behaviour:",
+        &[("reach", "reach target"), ("contact", "contact")],
+        &r,
+    );
+    let lines: Vec<&str> = t.lines().filter(|l| !l.is_empty()).collect();
+    assert_eq!(
+        lines,
+        [
+            "Behaviour:",
+            "| policy | reach target | contact |",
+            "|---|---|---|",
+            "| success policy | 0.900 | 0.050 |",
+            // Two runs: mean 0.3, sample s.d. 0.1414, s.e.m. 0.1; a metric
+            // a run did not record is NaN, not a silent zero.
+            "| irlf | 0.300 ± 0.100 | NaN ± NaN |",
+        ]
+    );
+}
