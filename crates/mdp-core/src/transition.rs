@@ -262,6 +262,13 @@ impl Transition {
         &self.values
     }
 
+    /// The three CSR arrays at once, `(indptr, indices, values)`: row
+    /// `s*A + a` holds successors `indices[indptr[r]..indptr[r + 1]]` with
+    /// probabilities `values[..]` of the same range.
+    pub fn csr(&self) -> (&[usize], &[u32], &[f64]) {
+        (&self.indptr, &self.indices, &self.values)
+    }
+
     /// A zero-copy `sprs` view of shape `(S * A, S)`.
     pub fn as_sprs(&self) -> sprs::CsMatViewI<'_, f64, u32, usize> {
         // The arrays were validated on construction (sorted, in range), so

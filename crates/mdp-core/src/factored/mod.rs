@@ -264,16 +264,8 @@ impl FactoredTransition {
     pub fn to_csr(&self) -> Result<Transition> {
         let (a_n, n_p) = (self.n_actions, self.n_passive);
         let n_c = self.controlled.n_states();
-        let (ci, cv, cp) = (
-            self.controlled.indices(),
-            self.controlled.values(),
-            self.controlled.indptr(),
-        );
-        let (pi, pv, pp) = (
-            self.passive.indices(),
-            self.passive.values(),
-            self.passive.indptr(),
-        );
+        let (cp, ci, cv) = self.controlled.csr();
+        let (pp, pi, pv) = self.passive.csr();
         let rows = self.n_states * a_n;
         let mut indptr = Vec::with_capacity(rows + 1);
         indptr.push(0usize);
@@ -325,29 +317,20 @@ impl FactoredTransition {
     #[inline]
     fn passive_gather(&self, v_line: &[f64], out: &mut [f64]) {
         assert!(v_line.len() >= self.passive.n_states());
+        let (indptr, indices, values) = self.passive.csr();
         // SAFETY: the passive factor is a validated `Transition` (pointers
         // non-decreasing up to its entry count, successors below its state
         // count), and `v_line` has that many values.
         #[allow(unsafe_code)]
         unsafe {
-            kernels::gather(
-                self.passive.indptr(),
-                self.passive.indices(),
-                self.passive.values(),
-                v_line,
-                out,
-            )
+            kernels::gather(indptr, indices, values, v_line, out)
         };
     }
 
     /// `sum_p' P_P(p' | p) v[c', p']` for one `(c', p)`.
     #[inline]
     fn passive_dot(&self, v: &[f64], c2: usize, p: usize) -> f64 {
-        let (pp, pi, pv) = (
-            self.passive.indptr(),
-            self.passive.indices(),
-            self.passive.values(),
-        );
+        let (pp, pi, pv) = self.passive.csr();
         let line = &v[c2 * self.n_passive..(c2 + 1) * self.n_passive];
         let mut acc = 0.0;
         for q in pp[p]..pp[p + 1] {

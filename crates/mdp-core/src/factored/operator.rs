@@ -69,11 +69,7 @@ impl Dynamics for FactoredTransition {
         let a_n = self.n_actions;
         debug_assert_eq!(v.len(), self.n_states);
         debug_assert_eq!(out.len(), states.len() * a_n);
-        let (cp, ci, cv) = (
-            self.controlled.indptr(),
-            self.controlled.indices(),
-            self.controlled.values(),
-        );
+        let (cp, ci, cv) = self.controlled.csr();
         let s_start = states.start;
         for (c, p0, s0, s1) in self.runs(states) {
             for (i, row) in out[(s0 - s_start) * a_n..(s1 - s_start) * a_n]
@@ -125,11 +121,7 @@ impl Dynamics for FactoredTransition {
         }
         let (a_n, n_p) = (self.n_actions, self.n_passive);
         debug_assert_eq!(out.len(), states.len() * a_n);
-        let (cp, ci, cv) = (
-            self.controlled.indptr(),
-            self.controlled.indices(),
-            self.controlled.values(),
-        );
+        let (cp, ci, cv) = self.controlled.csr();
         // Each run of one controlled state is computed action by action
         // into `tmp` (laid out `a * len + i`, so the inner loop runs over
         // consecutive states and reads `U` contiguously), then transposed
@@ -211,16 +203,8 @@ impl Dynamics for FactoredTransition {
         let (a_n, n_p, m_n) = (self.n_actions, self.n_passive, n_dists);
         debug_assert_eq!(mass.len(), states.len() * a_n * m_n);
         debug_assert_eq!(out.len(), self.n_states * m_n);
-        let (cp, ci, cv) = (
-            self.controlled.indptr(),
-            self.controlled.indices(),
-            self.controlled.values(),
-        );
-        let (pp, pi, pv) = (
-            self.passive.indptr(),
-            self.passive.indices(),
-            self.passive.values(),
-        );
+        let (cp, ci, cv) = self.controlled.csr();
+        let (pp, pi, pv) = self.passive.csr();
         let mut span = Span::new();
         let s_start = states.start;
         for (c, p0, s0, s1) in self.runs(states) {
@@ -273,11 +257,7 @@ impl Dynamics for FactoredTransition {
         let (a_n, n_p, m_n) = (self.n_actions, self.n_passive, n_dists);
         debug_assert_eq!(mass.len(), states.len() * a_n * m_n);
         debug_assert_eq!(out.len(), self.n_states * m_n);
-        let (cp, ci, cv) = (
-            self.controlled.indptr(),
-            self.controlled.indices(),
-            self.controlled.values(),
-        );
+        let (cp, ci, cv) = self.controlled.csr();
         let mut span = Span::new();
         let s_start = states.start;
         let row = a_n * m_n;
@@ -329,11 +309,7 @@ impl Dynamics for FactoredTransition {
             work.clear();
             work.resize(staged.len(), 0.0);
         }
-        let (pp, pi, pv) = (
-            self.passive.indptr(),
-            self.passive.indices(),
-            self.passive.values(),
-        );
+        let (pp, pi, pv) = self.passive.csr();
         let line = n_p * m_n;
         par.for_each_block2(staged, line, work, line, |_, out, w| {
             w.copy_from_slice(out);
