@@ -31,14 +31,13 @@ use std::time::Instant;
 
 use anyhow::Result;
 use experiment::domain::{InstanceRequest, Silent};
-use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{Adam, Demonstrations, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
 use mdp_core::{with_transition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
-use soft_planner::{PlanSpec, SoftPlanner};
+use soft_planner::PlanSpec;
 
 /// The horizon of every model.
 const HORIZON: usize = 15;
@@ -137,11 +136,7 @@ fn compare<D: Dynamics + Sync>(
     budget: usize,
 ) -> Result<Value> {
     let spec = PlanSpec::time_indexed(HORIZON);
-    let expert = SoftPlanner::new(spec, Par::Rayon).plan(dynamics, &phi.reward(w_star))?;
-    let occ = ForwardPass::new(Par::Rayon).occupancy(dynamics, &expert, &[&start], 1.0)?;
-    let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
-    drop(expert);
-    drop(occ);
+    let mu = feature_expect::of_weights(dynamics, phi, w_star, spec, &start, Par::Rayon)?;
     let demos = Demonstrations::from_expectations(mu, start, phi)?;
     let mut out = serde_json::Map::new();
     out.insert(

@@ -13,10 +13,9 @@
 //! mismatch of 1e-10.
 
 use domains_grid::{weights, Grid, HORIZON};
-use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{Adam, Demonstrations, Fit, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
 use mdp_core::{Mdp, Par, StartDistribution};
-use soft_planner::{PlanSpec, SoftPlanner};
+use soft_planner::PlanSpec;
 
 fn setup() -> (Mdp, Demonstrations) {
     let mdp = Grid::default().build().unwrap();
@@ -24,15 +23,8 @@ fn setup() -> (Mdp, Demonstrations) {
     let states: Vec<u32> = (0..50u32).map(|i| (i * 61) % 3125).collect();
     let start = StartDistribution::from_states(&states, 3125).unwrap();
     let w_star = weights("reach_avoid", 5).unwrap();
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(HORIZON), Par::Rayon)
-        .plan(t, &phi.reward(&w_star))
-        .unwrap();
-    let occ = ForwardPass::new(Par::Rayon)
-        .occupancy(t, &pi, &[&start], 1.0)
-        .unwrap();
-    let mu = feature_expectations(&occ, phi, Par::Rayon)
-        .unwrap()
-        .remove(0);
+    let spec = PlanSpec::time_indexed(HORIZON);
+    let mu = feature_expect::of_weights(t, phi, &w_star, spec, &start, Par::Rayon).unwrap();
     let demos = Demonstrations::from_expectations(mu, start, phi).unwrap();
     (mdp, demos)
 }

@@ -1,6 +1,6 @@
 //! The protocol: scenarios, runs, learners and aggregation.
 
-use feature_expect::{feature_expectations, value, ForwardPass};
+use feature_expect::value;
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Result};
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use mdp_core::{Dataset, Dynamics, Features, Mdp, Par, StartDistribution, Trajectory, Transition};
@@ -325,8 +325,14 @@ fn expectations<D: Dynamics + ?Sized>(
     start: &StartDistribution,
     discount: f64,
 ) -> Result<Vec<f64>> {
-    let occ = ForwardPass::new(Par::Rayon).occupancy(model.dynamics, pi, &[start], discount)?;
-    Ok(feature_expectations(&occ, model.features, Par::Rayon)?.remove(0))
+    Ok(feature_expect::of_policy(
+        model.dynamics,
+        model.features,
+        pi,
+        start,
+        discount,
+        Par::Rayon,
+    )?)
 }
 
 /// Samples `per_start` trajectories of `policy`'s horizon from each state in

@@ -47,4 +47,7 @@ pub enum ExpectError {
     /// The model or features are malformed or do not fit.
     #[error(transparent)]
     Model(#[from] mdp_core::MdpError),
+    /// Planning the policy failed ([`crate::of_weights`]).
+    #[error(transparent)]
+    Planner(#[from] soft_planner::PlannerError),
 }

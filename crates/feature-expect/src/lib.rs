@@ -10,6 +10,10 @@
 //!   `h` steps ([`ForwardPass`], [`Occupancy`], [`feature_expectations`]);
 //! - the value of a policy, eq. (4): `V = w . mu` ([`value`]).
 //!
+//! For the common single-start case, [`of_policy`] runs the forward pass and
+//! the expectations in one call, and [`of_weights`] also plans the soft
+//! policy of a reward `w . phi` first (an expert's exact expectations).
+//!
 //! Third in the stack (`mdp-core` ← `soft-planner` ← **`feature-expect`** ←
 //! `irl-maxent` ← `irlf`). Several start distributions (D's, F's, a test
 //! set's) are pushed together: one read of the model per step serves all of
@@ -50,7 +54,48 @@ pub use error::{ExpectError, Result};
 pub use expect::{feature_expectations, value};
 pub use forward::{ForwardPass, Granularity, Occupancy, DEFAULT_CHUNKS};
 
-use mdp_core::{Dataset, Features};
+use mdp_core::{Dataset, Dynamics, Features, Par, StartDistribution};
+use soft_planner::{PlanSpec, Policy, SoftPlanner};
+
+/// `mu^pi` of eq. (6) for one start distribution: `policy` pushed from
+/// `start` for its horizon ([`ForwardPass::occupancy`], discounted by
+/// `discount^(t-1)`), then [`feature_expectations`].
+///
+/// # Errors
+/// Those of [`ForwardPass::occupancy`] and [`feature_expectations`].
+pub fn of_policy<D: Dynamics + ?Sized>(
+    dynamics: &D,
+    features: &Features,
+    policy: &Policy,
+    start: &StartDistribution,
+    discount: f64,
+    par: Par,
+) -> Result<Vec<f64>> {
+    let occ = ForwardPass::new(par).occupancy(dynamics, policy, &[start], discount)?;
+    Ok(feature_expectations(&occ, features, par)?.swap_remove(0))
+}
+
+/// The feature expectations of the soft-optimal policy for the reward
+/// `weights . phi`: planned by `spec` ([`SoftPlanner`]), then
+/// [`of_policy`] from `start` with the spec's discount. This is what an
+/// expert of those weights demonstrates exactly.
+///
+/// # Errors
+/// [`ExpectError::Model`] for weights that do not fit the features,
+/// [`ExpectError::Planner`] for a plan that fails, and those of
+/// [`of_policy`].
+pub fn of_weights<D: Dynamics + ?Sized>(
+    dynamics: &D,
+    features: &Features,
+    weights: &[f64],
+    spec: PlanSpec,
+    start: &StartDistribution,
+    par: Par,
+) -> Result<Vec<f64>> {
+    features.check_weights("weights", weights)?;
+    let pi = SoftPlanner::new(spec, par).plan(dynamics, &features.reward(weights))?;
+    of_policy(dynamics, features, &pi, start, spec.discount, par)
+}
 
 /// The empirical feature expectation of eq. (5) (discounted by `gamma^(t-1)`
 /// when `discount < 1`).

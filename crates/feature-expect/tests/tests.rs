@@ -374,3 +374,33 @@ fn same_bits_for_any_thread_count_with_a_compact_model_close_to_exact() {
     }
     assert!((occ.total(0) - base.1.total(0)).abs() < h as f64 * 1e-6);
 }
+
+#[test]
+fn of_weights_is_the_soft_policy_s_expectation_by_hand() {
+    // Two states; action 0 stays, action 1 switches; feature "in state 1".
+    // With weight w and h = 2 from state 0, the last step's value is
+    // V_2(s) = w phi(s) + ln 2, so the first step switches with probability
+    // e^w / (1 + e^w) and mu = P(state 1 at t = 2): 3/4 for w = ln 3.
+    let mut b = TransitionBuilder::new(2, 2);
+    for s in 0..2 {
+        b.add(s, 0, s, 1.0).unwrap().add(s, 1, 1 - s, 1.0).unwrap();
+    }
+    let t = b.build().unwrap();
+    let phi = Features::sparse_binary_from_rows(Support::State, 1, &[vec![], vec![0u32]]).unwrap();
+    let start = StartDistribution::from_states(&[0], 2).unwrap();
+    let spec = PlanSpec::time_indexed(2);
+    let w = [3f64.ln()];
+    let mu = feature_expect::of_weights(&t, &phi, &w, spec, &start, Par::Seq).unwrap();
+    assert!((mu[0] - 0.75).abs() < 1e-12, "{mu:?}");
+    // The same as planning and pushing by hand.
+    let pi = SoftPlanner::new(spec, Par::Seq)
+        .plan(&t, &phi.reward(&w))
+        .unwrap();
+    let by_policy = feature_expect::of_policy(&t, &phi, &pi, &start, 1.0, Par::Seq).unwrap();
+    assert_eq!(by_policy, mu);
+    // Weights that do not fit the features are a typed error.
+    assert!(matches!(
+        feature_expect::of_weights(&t, &phi, &[1.0, 2.0], spec, &start, Par::Seq),
+        Err(ExpectError::Model(mdp_core::MdpError::FeatureCount { .. }))
+    ));
+}

@@ -2,7 +2,6 @@
 //! long fixed-step run, L-BFGS's dual decreases at every iterate, and the
 //! planner calls and stop reasons are reported as they happen.
 
-use feature_expect::{feature_expectations, ForwardPass};
 use irl_maxent::{
     Adam, Demonstrations, Fit, IrlError, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, Returned,
     StopReason,
@@ -12,15 +11,8 @@ use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
 /// Exact expert feature expectations of the soft-optimal policy for `w`.
 fn expert(mdp: &Mdp, w: &[f64], start: &StartDistribution, h: usize) -> Vec<f64> {
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
-        .plan(mdp.transition(), &mdp.features().reward(w))
-        .unwrap();
-    let occ = ForwardPass::new(Par::Seq)
-        .occupancy(mdp.transition(), &pi, &[start], 1.0)
-        .unwrap();
-    feature_expectations(&occ, mdp.features(), Par::Seq)
-        .unwrap()
-        .remove(0)
+    let spec = PlanSpec::time_indexed(h);
+    feature_expect::of_weights(mdp.transition(), mdp.features(), w, spec, start, Par::Seq).unwrap()
 }
 
 struct Case {

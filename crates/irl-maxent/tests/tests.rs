@@ -14,15 +14,7 @@ use soft_planner::{PlanSpec, SoftPlanner};
 
 /// Exact expert feature expectations of the soft-optimal policy for `w`.
 fn expert(mdp: &Mdp, w: &[f64], start: &StartDistribution, spec: PlanSpec) -> Vec<f64> {
-    let pi = SoftPlanner::new(spec, Par::Seq)
-        .plan(mdp.transition(), &mdp.features().reward(w))
-        .unwrap();
-    let occ = ForwardPass::new(Par::Seq)
-        .occupancy(mdp.transition(), &pi, &[start], spec.discount)
-        .unwrap();
-    feature_expectations(&occ, mdp.features(), Par::Seq)
-        .unwrap()
-        .remove(0)
+    feature_expect::of_weights(mdp.transition(), mdp.features(), w, spec, start, Par::Seq).unwrap()
 }
 
 /// Trajectories sampled from the soft-optimal policy for `w` (for a

@@ -591,13 +591,14 @@ fn run(cli: Cli) -> Result<()> {
             let start = read_start(&start, m.n_states(), &limits)?;
             let (t, phi) = m.into_parts();
             let model = storage.transition(t)?;
-            let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
+            let mu = with_transition!(&model, |t| feature_expect::of_policy(
                 t,
+                &phi,
                 &pi,
-                &[&start],
-                1.0
+                &start,
+                1.0,
+                Par::Rayon
             ))?;
-            let mu = feature_expectations(&occ, &phi, Par::Rayon)?.remove(0);
             let v = value(&w, &mu);
             check_finite(&[
                 Out::f64s("value", &[1], &[v]),

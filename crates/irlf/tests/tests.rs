@@ -616,15 +616,8 @@ fn grid_example() -> (
         .chain(ramp.iter().copied())
         .collect();
     let ex = |w: &[f64]| {
-        let pi = SoftPlanner::new(PlanSpec::time_indexed(12), Par::Seq)
-            .plan(&t, &phi.reward(w))
-            .unwrap();
-        let occ = ForwardPass::new(Par::Seq)
-            .occupancy(&t, &pi, &[&start], 1.0)
-            .unwrap();
-        feature_expectations(&occ, &phi, Par::Seq)
-            .unwrap()
-            .remove(0)
+        let spec = PlanSpec::time_indexed(12);
+        feature_expect::of_weights(&t, &phi, w, spec, &start, Par::Seq).unwrap()
     };
     let d = Demonstrations::from_expectations(ex(&good), start.clone(), &phi).unwrap();
     let f = Demonstrations::from_expectations(ex(&bad), start, &phi).unwrap();
