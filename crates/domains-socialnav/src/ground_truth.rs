@@ -134,15 +134,11 @@ impl GroundTruth {
 /// Version of the ground-truth computation (part of the cache key).
 const GROUND_TRUTH_VERSION: u32 = 3;
 
-/// FNV-1a, 64 bits: a stable hash for the cache key.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
 fn key_of(basis: serde_json::Value) -> String {
-    format!("{:016x}", fnv1a(basis.to_string().as_bytes()))
+    format!(
+        "{:016x}",
+        mdp_core::hash::fnv1a(basis.to_string().as_bytes())
+    )
 }
 
 fn ground_truth_key(s: &Settings) -> String {

@@ -74,6 +74,7 @@ mod dynamics;
 mod error;
 mod factored;
 mod features;
+pub mod hash;
 mod kernels;
 mod model;
 mod par;

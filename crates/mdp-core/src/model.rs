@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{MdpError, Result};
 use crate::features::Features;
+use crate::hash::fnv1a_words;
 use crate::transition::Transition;
 
 const MAGIC: &[u8; 8] = b"IRLFMDP\0";
@@ -85,7 +86,7 @@ impl Mdp {
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        out.extend_from_slice(&fnv1a_words(&payload).to_le_bytes());
         out.extend_from_slice(&payload);
         out
     }
@@ -127,7 +128,7 @@ impl Mdp {
                 payload.len()
             )));
         }
-        if fnv1a(payload) != sum {
+        if fnv1a_words(payload) != sum {
             return Err(decode("checksum mismatch".to_string()));
         }
         // Validation errors surface through serde as strings; decode again
@@ -179,21 +180,4 @@ impl RawMdpUnchecked {
         let features = self.features.validate()?;
         Mdp::new(transition, features)
     }
-}
-
-/// 64-bit FNV-1a, over 8-byte words for speed (with the tail bytewise).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-    let mut h = OFFSET;
-    let mut chunks = bytes.chunks_exact(8);
-    for c in &mut chunks {
-        h ^= u64::from_le_bytes(c.try_into().expect("8 bytes"));
-        h = h.wrapping_mul(PRIME);
-    }
-    for &b in chunks.remainder() {
-        h ^= b as u64;
-        h = h.wrapping_mul(PRIME);
-    }
-    h
 }
