@@ -53,7 +53,7 @@ mod timing;
 
 use anyhow::{Context, Result};
 use mdp_core::SyntheticMdp;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use self::core::measure;
 use self::factored::{
@@ -79,9 +79,7 @@ pub fn run(args: &[String]) -> Result<()> {
         .unwrap_or(if quick { 1 } else { 2 });
     let seed: u64 = flags.value("--seed")?.unwrap_or(2016);
     let out: Option<String> = flags.value("--out")?;
-    let models: String = flags
-        .value("--models")?
-        .unwrap_or_else(|| "all".to_string());
+    let models: Models = flags.value("--models")?.unwrap_or(Models::All);
     // Internal: one factored phase in a process of its own (see `factored`).
     let phase: Option<String> = flags.value("--phase")?;
     let stream_arg: Option<String> = flags.value("--stream-gbps")?;
@@ -98,7 +96,7 @@ pub fn run(args: &[String]) -> Result<()> {
         let report = factored_phase(&phase, &opts, &stream)?;
         return write_json(std::path::Path::new(&out), &report);
     }
-    if models == "convergence" {
+    if models == Models::Convergence {
         let report = crate::convergence::run(quick, seed)?;
         let path = match out {
             Some(p) => std::path::PathBuf::from(p),
@@ -108,15 +106,7 @@ pub fn run(args: &[String]) -> Result<()> {
         println!("wrote {}", path.display());
         return Ok(());
     }
-    let (with_main, with_uniform, with_factored) = match models.as_str() {
-        "all" => (true, true, true),
-        "both" => (true, true, false),
-        "main" => (true, false, false),
-        "factored" => (false, false, true),
-        other => {
-            anyhow::bail!("--models takes all, both, main, factored or convergence, not {other:?}")
-        }
-    };
+    let (with_main, with_uniform, with_factored) = models.parts();
 
     let n_states = if quick { 50_000 } else { 837_808 };
     let local = SyntheticMdp {
@@ -151,33 +141,27 @@ pub fn run(args: &[String]) -> Result<()> {
     let stream_end = &host_end.stream_gbps;
     let peak = peak_rss_bytes();
 
-    let mut report = if with_main {
-        local_report.clone()
-    } else {
-        json!({})
+    let report = CoreReport {
+        main: match &local_report {
+            Value::Object(m) => m.clone(),
+            _ => serde_json::Map::new(),
+        },
+        stream_read_gbps: stream.clone(),
+        stream_read_gbps_end: stream_end.clone(),
+        host: HostReport {
+            start: host_start.report.clone(),
+            end: host_end.report.clone(),
+        },
+        uniform_successors: with_uniform.then(|| uniform_report.clone()),
+        factored: factored_report.as_ref().map(|(f, _)| f.clone()),
+        factored_csr: factored_report.as_ref().map(|(_, c)| c.clone()),
+        peak_rss_bytes: peak,
+        versions: Versions {
+            rustc: rustc_version(),
+            irlf_rs: env!("CARGO_PKG_VERSION"),
+        },
     };
-    let obj = report.as_object_mut().expect("an object");
-    obj.insert("stream_read_gbps".into(), Value::Object(stream.clone()));
-    obj.insert(
-        "stream_read_gbps_end".into(),
-        Value::Object(stream_end.clone()),
-    );
-    obj.insert(
-        "host".into(),
-        json!({ "start": host_start.report, "end": host_end.report }),
-    );
-    if with_uniform {
-        obj.insert("uniform_successors".into(), uniform_report.clone());
-    }
-    if let Some((f, c)) = &factored_report {
-        obj.insert("factored".into(), f.clone());
-        obj.insert("factored_csr".into(), c.clone());
-    }
-    obj.insert("peak_rss_bytes".into(), json!(peak));
-    obj.insert(
-        "versions".into(),
-        json!({ "rustc": rustc_version(), "irlf-rs": env!("CARGO_PKG_VERSION") }),
-    );
+    let report = serde_json::to_value(&report)?;
 
     let path = match out {
         Some(p) => std::path::PathBuf::from(p),
@@ -254,6 +238,85 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// What `--models` selects.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Models {
+    /// The main and uniform-successor CSR models and the factored one.
+    All,
+    /// The main and uniform-successor CSR models.
+    Both,
+    /// The main CSR model only.
+    Main,
+    /// The factored model (and its CSR form) only.
+    Factored,
+    /// The optimizers' convergence instead of the kernels.
+    Convergence,
+}
+
+impl Models {
+    const NAMES: &'static str = "all, both, main, factored or convergence";
+
+    /// Whether the main, the uniform-successor and the factored models run.
+    fn parts(self) -> (bool, bool, bool) {
+        match self {
+            Models::All => (true, true, true),
+            Models::Both => (true, true, false),
+            Models::Main => (true, false, false),
+            Models::Factored => (false, false, true),
+            Models::Convergence => (false, false, false),
+        }
+    }
+}
+
+impl std::str::FromStr for Models {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "all" => Models::All,
+            "both" => Models::Both,
+            "main" => Models::Main,
+            "factored" => Models::Factored,
+            "convergence" => Models::Convergence,
+            other => return Err(format!("takes {}, not {other:?}", Models::NAMES)),
+        })
+    }
+}
+
+/// `core.json`: the main model's measurements at the top level (when it
+/// ran), then the host, the other models and the versions.
+#[derive(serde::Serialize)]
+struct CoreReport {
+    #[serde(flatten)]
+    main: serde_json::Map<String, Value>,
+    stream_read_gbps: serde_json::Map<String, Value>,
+    stream_read_gbps_end: serde_json::Map<String, Value>,
+    host: HostReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    uniform_successors: Option<Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    factored: Option<Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    factored_csr: Option<Value>,
+    peak_rss_bytes: u64,
+    versions: Versions,
+}
+
+/// The host probes at the start and at the end of the run.
+#[derive(serde::Serialize)]
+struct HostReport {
+    start: Value,
+    end: Value,
+}
+
+/// What built the numbers.
+#[derive(serde::Serialize)]
+struct Versions {
+    rustc: String,
+    #[serde(rename = "irlf-rs")]
+    irlf_rs: &'static str,
+}
+
 /// Settings shared by every measurement.
 pub(crate) struct Opts {
     pub(crate) quick: bool,
@@ -290,6 +353,18 @@ mod tests {
     use super::host::{compute_probe, PROBE_LEN, PROBE_TASKS};
     use super::timing::{interleaved, median, Gaps, Timings};
     use super::*;
+
+    #[test]
+    fn models_parse_and_name_what_runs() {
+        assert_eq!("all".parse::<Models>().unwrap().parts(), (true, true, true));
+        assert_eq!("factored".parse(), Ok(Models::Factored));
+        assert_eq!("convergence".parse(), Ok(Models::Convergence));
+        let e = "cuda".parse::<Models>().unwrap_err();
+        assert!(
+            e.contains("all, both, main, factored or convergence"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn median_of_odd_even_and_empty_samples() {
