@@ -46,16 +46,19 @@ const FIXED_STEP: f64 = experiment::Protocol::AUTHORS_LEARNING_RATE;
 /// D's start states on the simulated domains.
 const N_STARTS: usize = 50;
 
-/// Runs the comparison and returns the report (also printed as a table).
-pub fn run(quick: bool, seed: u64) -> Result<Value> {
-    let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
+/// Every optimizer on each of `list` whose model is fixed (not generated
+/// and learned), from its first scenario's D ground truth: in the registry,
+/// the gridworld's contrasting scenario (D's reward `reach_avoid`) and the
+/// Factory (canonical, `W_D`).
+fn compare_domains(
+    list: Vec<Box<dyn domains::Domain>>,
+    seed: u64,
+    budget: usize,
+) -> Result<serde_json::Map<String, Value>> {
     let mut report = serde_json::Map::new();
-
-    // The simulated domains from the registry: the gridworld's first
-    // scenario (contrasting, D's reward `reach_avoid`) and the Factory
-    // (canonical, `W_D`), each with D's ground truth.
-    for name in ["grid", "factory"] {
-        let instance = domains::find(name)?
+    for domain in list.into_iter().filter(|d| !d.instance_is_generated()) {
+        let name = domain.name();
+        let instance = domain
             .instance(&InstanceRequest::new(), &Silent)
             .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
         let start = random_starts(instance.transition.n_states(), seed)?;
@@ -66,10 +69,19 @@ pub fn run(quick: bool, seed: u64) -> Result<Value> {
             &instance.w_d,
             start,
             1e-6,
-            budget_small,
+            budget,
         ))?;
         report.insert(name.into(), result);
     }
+    Ok(report)
+}
+
+/// Runs the comparison and returns the report (also printed as a table).
+pub fn run(quick: bool, seed: u64) -> Result<Value> {
+    let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
+    let mut report = serde_json::Map::new();
+
+    report.extend(compare_domains(domains::registry(), seed, budget_small)?);
 
     let n_states = if quick { 50_000 } else { 837_808 };
     eprintln!("building the paper-scale model ({n_states} states)");
@@ -201,6 +213,16 @@ fn compare<D: Dynamics + Sync>(
     Ok(Value::Object(out))
 }
 
+/// The report's compared models (each entry with a `model` section), by
+/// name.
+fn compared(report: &Value) -> impl Iterator<Item = (&String, &Value)> {
+    report
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(_, m)| m.get("model").is_some())
+}
+
 fn print_table(report: &Value) {
     println!(
         "\nTime to a converged reward (max-norm feature mismatch; h = {HORIZON}; fixed step {FIXED_STEP})\n"
@@ -209,8 +231,7 @@ fn print_table(report: &Value) {
         "| model | target | optimizer | planner calls | seconds | final mismatch | converged |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for model in ["grid", "factory", "paper_scale"] {
-        let m = &report[model];
+    for (model, m) in compared(report) {
         for o in ["fixed", "adam", "lbfgs"] {
             let r = &m[o];
             println!(
@@ -229,8 +250,7 @@ fn print_table(report: &Value) {
         }
     }
     println!();
-    for model in ["grid", "factory", "paper_scale"] {
-        let m = &report[model];
+    for (model, m) in compared(report) {
         if let Some(r) = m["lbfgs_over_fixed_calls"].as_f64() {
             println!("{model}: L-BFGS needs {r:.4} of the fixed step's planner calls");
         } else if let Some(r) = m["lbfgs_over_fixed_calls_at_most"].as_f64() {
@@ -240,5 +260,27 @@ fn print_table(report: &Value) {
         } else {
             println!("{model}: L-BFGS did not converge within its budget");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_domain_the_bench_was_not_written_for_is_compared_from_the_registry() {
+        let report =
+            compare_domains(vec![Box::new(domains::example::Example)], 7, 2_000).expect("runs");
+        let m = &report["example"];
+        assert_eq!(m["model"]["n_states"], json!(2));
+        for o in ["fixed", "adam", "lbfgs"] {
+            assert_eq!(m[o]["converged"], json!(true), "{o}: {}", m[o]);
+        }
+        // The print-out finds it as well.
+        let v = Value::Object(report);
+        assert_eq!(
+            compared(&v).map(|(k, _)| k.as_str()).collect::<Vec<_>>(),
+            ["example"]
+        );
     }
 }

@@ -25,17 +25,24 @@
 //! # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
 //! ```
 
+pub mod example;
 pub mod socialnav;
 
 pub use experiment::domain::{Domain, Instance, InstanceRequest};
 
-/// Every domain, in the order the reproduction runs them.
+/// Every domain, in the order the reproduction runs them: the paper's
+/// three, and [`example::Example`] after them when the environment
+/// variable [`example::EXAMPLE_SWITCH`] is `1`.
 pub fn registry() -> Vec<Box<dyn Domain>> {
-    vec![
+    let mut all: Vec<Box<dyn Domain>> = vec![
         Box::new(domains_grid::GridDomain),
         Box::new(domains_factory::Factory),
         Box::new(domains_socialnav::SocialNav),
-    ]
+    ];
+    if std::env::var_os(example::EXAMPLE_SWITCH).is_some_and(|v| v == "1") {
+        all.push(Box::new(example::Example));
+    }
+    all
 }
 
 /// The domains' names, in [`registry`] order.

@@ -1346,3 +1346,39 @@ fn the_socialnav_ground_truth_refits_from_its_export() {
     assert!(gap < 1e-4, "max |w_refit - w_d| = {gap}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `irlf export` of a domain the command was not written for: with the
+/// registry's example domain switched on, `export --help` lists it and the
+/// export writes its model and weights, with no line of the CLI naming it.
+#[test]
+fn the_registry_s_example_domain_is_exported() {
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_irlf"))
+            .args(args)
+            .env("IRLF_EXAMPLE_DOMAIN", "1")
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, help, e) = run(&["export", "--help"]);
+    assert_eq!(code, 0, "{e}");
+    assert!(help.contains("example"), "{help}");
+    let path = dir().join("example.npz");
+    let (code, _, e) = run(&["export", "example", "--out", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{e}");
+    let mdp = irlf_cli::bundle::read_bundle(&path, &Limits::default()).unwrap();
+    assert_eq!((mdp.n_states(), mdp.n_actions()), (2, 2));
+    let w_d = Npz::open(&path, &Limits::default())
+        .unwrap()
+        .f64s_of("w_d")
+        .unwrap()
+        .data;
+    assert_eq!(w_d, [1.0]);
+    // Without the switch, the command does not know it.
+    let (code, _, e) = irlf(&["export", "example", "--out", path.to_str().unwrap()]);
+    assert_eq!(code, 2, "{e}");
+}

@@ -344,6 +344,19 @@ def test_the_gil_is_released_while_rust_plans():
     assert len(ticks) > 0.2 * elapsed / 0.001 * 0.1, (len(ticks), elapsed)
 
 
+def test_builtin_takes_a_domain_it_was_not_written_for(monkeypatch):
+    # The registry's example domain, switched on by the environment: the
+    # package has no line naming it, and builds it all the same.
+    monkeypatch.setenv("IRLF_EXAMPLE_DOMAIN", "1")
+    model, w_d, w_f = irlf.builtin("example")
+    assert (model.n_states, model.n_actions, model.n_features) == (2, 2, 1)
+    np.testing.assert_array_equal(w_d, [1.0])
+    np.testing.assert_array_equal(w_f, [-1.0])
+    monkeypatch.delenv("IRLF_EXAMPLE_DOMAIN")
+    with pytest.raises(irlf.ConfigError, match="unknown domain `example`"):
+        irlf.builtin("example")
+
+
 def test_builtin_domains_and_bundles(tmp_path):
     model, w_d, w_f = irlf.builtin("grid", "contrasting")
     assert (model.n_states, model.n_actions, model.n_features) == (3125, 5, 20)
