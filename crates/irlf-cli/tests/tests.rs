@@ -686,7 +686,7 @@ proptest! {
 #[test]
 fn a_reward_too_large_to_plan_with_exits_2_and_writes_nothing() {
     // A finite weight of 6e307 on a feature that is 1 in state 1: three steps
-    // of it overflow f64, which used to come out as NaN with exit 0.
+    // of it overflow f64; unchecked, the plan would hold NaN and exit 0.
     let d = dir().join("overflow");
     std::fs::create_dir_all(&d).unwrap();
     let mdp = d.join("m.npz");
