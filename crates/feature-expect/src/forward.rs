@@ -365,11 +365,21 @@ impl ForwardPass {
                             *written = union(written, &w);
                         }
                     } else {
-                        mdp_core::spread_mass(d, p, a_n, m_n, mass);
-                        axpy(g, mass, o);
                         if push {
-                            let w = dynamics.push_partial(s0..s1, mass, m_n, buf);
+                            let w = dynamics.push_policy_occupancy_partial(
+                                s0..s1,
+                                d,
+                                p,
+                                m_n,
+                                g,
+                                o,
+                                mass,
+                                buf,
+                            );
                             *written = union(written, &w);
+                        } else {
+                            mdp_core::spread_mass(d, p, a_n, m_n, mass);
+                            axpy(g, mass, o);
                         }
                     }
                     s0 = s1;

@@ -201,6 +201,34 @@ pub trait Dynamics: Sync {
         self.push_partial(states, mass, n_dists, out)
     }
 
+    /// One block of a forward step that also keeps the state-action
+    /// occupancy: each row's mass, `x = d[k * n_dists + m] * pi[k * A + a]`
+    /// (as [`Dynamics::push_policy_partial`] computes it), is added times
+    /// `g` to `occ[(k * A + a) * n_dists + m]` and pushed as
+    /// `push_policy_partial` pushes it. `mass` is scratch of
+    /// `states.len() * A * n_dists` values, laid out as the implementation
+    /// needs. The default writes the mass with [`spread_mass`], adds it to
+    /// `occ` and calls [`Dynamics::push_partial`]; an implementation may
+    /// fuse the steps, with the same bits.
+    #[allow(clippy::too_many_arguments)]
+    fn push_policy_occupancy_partial(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        g: f64,
+        occ: &mut [f64],
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        spread_mass(d, pi, self.n_actions(), n_dists, mass);
+        for (o, &x) in occ.iter_mut().zip(mass.iter()) {
+            *o += g * x;
+        }
+        self.push_partial(states, mass, n_dists, out)
+    }
+
     /// The once-per-step stage of a two-stage push: turns the summed output
     /// of [`Dynamics::push_partial`] (`S * n_dists` values) into successor
     /// mass in place, with `work` as the caller's scratch buffer. The

@@ -879,6 +879,71 @@ fn factored_push_of_several_distributions_is_each_pushed_alone_bit_for_bit() {
 }
 
 #[test]
+fn factored_policy_pushes_equal_spreading_then_pushing_bit_for_bit() {
+    // The factored model writes a block's mass action-major and updates the
+    // occupancy as it goes; the outputs, the occupancy and the spans must be
+    // the bits of spreading the mass row-major, adding it, and pushing it.
+    use mdp_core::{spread_mass, Dynamics};
+    for (f, _) in factored_models() {
+        let (s_n, a_n) = (f.n_states(), f.n_actions());
+        for n in 1..=5 {
+            // Some states without mass (whole runs of them at the start),
+            // so that skipped runs are compared too.
+            let d: Vec<f64> = noise(s_n * n, 40 + n as u64, 1.0)
+                .into_iter()
+                .enumerate()
+                .map(|(k, x)| {
+                    if k < 2 * n * 37 || k % 5 == 0 {
+                        0.0
+                    } else {
+                        x.abs()
+                    }
+                })
+                .collect();
+            let pi: Vec<f64> = noise(s_n * a_n, 50 + n as u64, 1.0)
+                .into_iter()
+                .map(|x| if x < -0.8 { 0.0 } else { x.abs() })
+                .collect();
+            let g = 0.7;
+            let (mut out_a, mut out_b) = (vec![0.0; s_n * n], vec![0.0; s_n * n]);
+            let (mut occ_a, mut occ_b) = (vec![0.25; s_n * a_n * n], vec![0.25; s_n * a_n * n]);
+            let mut out_c = vec![0.0; s_n * n];
+            for lo in (0..s_n).step_by(53) {
+                let hi = (lo + 53).min(s_n);
+                let (dk, pk) = (&d[lo * n..hi * n], &pi[lo * a_n..hi * a_n]);
+                let rows = (hi - lo) * a_n * n;
+                let mut mass = vec![0.0; rows];
+                spread_mass(dk, pk, a_n, n, &mut mass);
+                for (o, &x) in occ_a[lo * a_n * n..hi * a_n * n].iter_mut().zip(&mass) {
+                    *o += g * x;
+                }
+                let want = f.push_partial(lo..hi, &mass, n, &mut out_a);
+                let mut scratch = vec![f64::NAN; rows];
+                let got = f.push_policy_occupancy_partial(
+                    lo..hi,
+                    dk,
+                    pk,
+                    n,
+                    g,
+                    &mut occ_b[lo * a_n * n..hi * a_n * n],
+                    &mut scratch,
+                    &mut out_b,
+                );
+                assert_eq!(got, want, "span of block {lo}, {n} distributions");
+                let mut scratch = vec![f64::NAN; rows];
+                let got = f.push_policy_partial(lo..hi, dk, pk, n, &mut scratch, &mut out_c);
+                assert_eq!(got, want, "span of block {lo}, {n} distributions");
+            }
+            assert!(out_a.iter().any(|&x| x > 0.0));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&out_b), bits(&out_a), "{n} distributions");
+            assert_eq!(bits(&out_c), bits(&out_a), "{n} distributions");
+            assert_eq!(bits(&occ_b), bits(&occ_a), "{n} distributions");
+        }
+    }
+}
+
+#[test]
 fn factored_push_reports_exactly_the_span_it_wrote() {
     use mdp_core::Dynamics;
     let (f, _) = mdp_core::SyntheticFactored::small(9).build().unwrap();

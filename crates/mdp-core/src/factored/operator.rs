@@ -44,6 +44,126 @@ fn add_columns<const M: usize>(dst: &mut [f64], m: &[f64], row: usize, a: usize,
     }
 }
 
+/// `dst[k] += src[k] * w`: one action's mass over a run, laid out
+/// action-major and so contiguous, pushed along one controlled successor.
+/// Each output is the same product added in the same order as
+/// [`add_column`]'s, so the bits do not change.
+#[inline(never)]
+fn add_contiguous(dst: &mut [f64], src: &[f64], w: f64) {
+    for (o, &x) in dst.iter_mut().zip(src) {
+        *o += x * w;
+    }
+}
+
+impl FactoredTransition {
+    /// Writes a block's mass action-major, `mass[(a * len + k) * M + m] =
+    /// d[k * M + m] * pi[k * A + a]` for the block's `len` states, and, with
+    /// `occ`, first adds `g` times each value to `occ[(k * A + a) * M + m]`
+    /// (row-major, so that pass streams the policy and the occupancy once;
+    /// the transposing pass then reads the block's policy from cache). The
+    /// product is computed once in each pass, the same bits in both.
+    fn spread_action_major(
+        &self,
+        len: usize,
+        d: &[f64],
+        pi: &[f64],
+        m_n: usize,
+        occ: Option<(f64, &mut [f64])>,
+        mass: &mut [f64],
+    ) {
+        let a_n = self.n_actions;
+        debug_assert_eq!(mass.len(), len * a_n * m_n);
+        if m_n == 1 {
+            if let Some((g, occ)) = occ {
+                for ((&dk, pk), ok) in d
+                    .iter()
+                    .zip(pi.chunks_exact(a_n))
+                    .zip(occ.chunks_exact_mut(a_n))
+                {
+                    for (o, &p) in ok.iter_mut().zip(pk) {
+                        *o += g * (dk * p);
+                    }
+                }
+            }
+            for (a, col) in mass.chunks_exact_mut(len).enumerate() {
+                for ((x, &dk), pk) in col.iter_mut().zip(d).zip(pi.chunks_exact(a_n)) {
+                    *x = dk * pk[a];
+                }
+            }
+            return;
+        }
+        if let Some((g, occ)) = occ {
+            for ((dk, pk), ok) in d
+                .chunks_exact(m_n)
+                .zip(pi.chunks_exact(a_n))
+                .zip(occ.chunks_exact_mut(a_n * m_n))
+            {
+                for (&p, o) in pk.iter().zip(ok.chunks_exact_mut(m_n)) {
+                    for (o, &dm) in o.iter_mut().zip(dk) {
+                        *o += g * (dm * p);
+                    }
+                }
+            }
+        }
+        for (a, col) in mass.chunks_exact_mut(len * m_n).enumerate() {
+            for ((x, dk), pk) in col
+                .chunks_exact_mut(m_n)
+                .zip(d.chunks_exact(m_n))
+                .zip(pi.chunks_exact(a_n))
+            {
+                let p = pk[a];
+                for (x, &dm) in x.iter_mut().zip(dk) {
+                    *x = dm * p;
+                }
+            }
+        }
+    }
+
+    /// [`Dynamics::push_partial`] of mass laid out action-major by
+    /// [`Self::spread_action_major`]: the same sums in the same order, with
+    /// each action's mass over a run contiguous (one vectorised pass per
+    /// controlled successor rather than a strided one).
+    fn push_action_major(
+        &self,
+        states: Range<usize>,
+        mass: &[f64],
+        m_n: usize,
+        out: &mut [f64],
+    ) -> Range<usize> {
+        let (a_n, n_p) = (self.n_actions, self.n_passive);
+        let len = states.len();
+        debug_assert_eq!(mass.len(), len * a_n * m_n);
+        debug_assert_eq!(out.len(), self.n_states * m_n);
+        let (cp, ci, cv) = self.controlled.csr();
+        let mut span = Span::new();
+        let s_start = states.start;
+        for (c, p0, s0, s1) in self.runs(states) {
+            let (k0, k1) = (s0 - s_start, s1 - s_start);
+            let column = |a: usize| &mass[(a * len + k0) * m_n..(a * len + k1) * m_n];
+            if (0..a_n).all(|a| column(a).iter().all(|&x| x == 0.0)) {
+                continue;
+            }
+            for a in 0..a_n {
+                let r = c * a_n + a;
+                let (lo, hi) = (cp[r], cp[r + 1]);
+                if lo == hi {
+                    continue;
+                }
+                span.add(
+                    ci[lo] as usize * n_p + p0,
+                    ci[hi - 1] as usize * n_p + p0 + (s1 - s0) - 1,
+                );
+                let src = column(a);
+                for q in lo..hi {
+                    let base = (ci[q] as usize * n_p + p0) * m_n;
+                    add_contiguous(&mut out[base..base + src.len()], src, cv[q]);
+                }
+            }
+        }
+        span.range()
+    }
+}
+
 impl Dynamics for FactoredTransition {
     fn n_states(&self) -> usize {
         self.n_states
@@ -298,6 +418,39 @@ impl Dynamics for FactoredTransition {
             }
         }
         span.range()
+    }
+
+    /// The mass written action-major ([`Self::spread_action_major`]) and
+    /// pushed from there ([`Self::push_action_major`]): the same bits as the
+    /// default's.
+    fn push_policy_partial(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        self.spread_action_major(states.len(), d, pi, n_dists, None, mass);
+        self.push_action_major(states, mass, n_dists, out)
+    }
+
+    /// As [`Self::push_policy_partial`], with the occupancy updated while
+    /// the mass is written.
+    fn push_policy_occupancy_partial(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        g: f64,
+        occ: &mut [f64],
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        self.spread_action_major(states.len(), d, pi, n_dists, Some((g, occ)), mass);
+        self.push_action_major(states, mass, n_dists, out)
     }
 
     /// `out[c', p'] = sum_p P_P(p' | p) W[c', p]`, one controlled line at a
