@@ -132,7 +132,7 @@ impl GroundTruth {
 }
 
 /// Version of the ground-truth computation (part of the cache key).
-const GROUND_TRUTH_VERSION: u32 = 3;
+const GROUND_TRUTH_VERSION: u32 = 4;
 
 fn key_of(basis: serde_json::Value) -> String {
     format!(

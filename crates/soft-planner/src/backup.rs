@@ -50,10 +50,50 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 // Below ln(2^-1022) the result would be subnormal; it is returned as 0.
 const MIN_ARG: f64 = -708.396_418_532_264_1;
 
+/// `sum_{i <= 13} r^i / i!` as `1 + (r + r^2 P(r))`, `P` the remaining
+/// degree-11 part by Estrin's scheme (pairs `c_i + c_{i+1} r`, then pairs
+/// of pairs with `r^2`, `r^4`, `r^8`): the longest chain of dependent
+/// operations is 9 rather than Horner's 26, and only the last two
+/// additions round at the result's magnitude (within 1 ulp of `f64::exp`,
+/// as Horner's rule; Estrin's scheme for the whole polynomial rounds four
+/// times there and reaches 2 ulp).
+#[inline(always)]
+fn taylor13_estrin(r: f64) -> f64 {
+    const C: [f64; 12] = [
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let a0 = C[0] + C[1] * r;
+    let a1 = C[2] + C[3] * r;
+    let a2 = C[4] + C[5] * r;
+    let a3 = C[6] + C[7] * r;
+    let a4 = C[8] + C[9] * r;
+    let a5 = C[10] + C[11] * r;
+    let b0 = a0 + a1 * r2;
+    let b1 = a2 + a3 * r2;
+    let b2 = a4 + a5 * r2;
+    let p = (b0 + b1 * r4) + b2 * r8;
+    1.0 + (r + r2 * p)
+}
+
 /// `exp(x)` for `x <= 0`, written without branches or calls so that loops
 /// over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
-/// degree-13 Taylor polynomial (truncation below 1e-17 relative), and `2^k`
-/// assembled from bits. Within 1 ulp of `f64::exp` for `x >= -708.39`
+/// degree-13 Taylor polynomial (truncation below 1e-17 relative) evaluated
+/// by Estrin's scheme ([`taylor13_estrin`]), and `2^k` assembled from
+/// bits. Within 1 ulp of `f64::exp` for `x >= -708.39`
 /// (tested on 6 million arguments); `0` below (where `exp(x) < 2.3e-308`). Rust does not
 /// contract `a * b + c` into fused multiply-adds, so the bits are the same on
 /// every x86-64 or ARM machine and with any vector width.
@@ -62,20 +102,7 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let y = x * LOG2E + ROUND;
     let k = y - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    let p = taylor13_estrin(r);
     let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
     let scale = f64::from_bits(((ki + 1023) as u64) << 52);
     if x >= MIN_ARG {
@@ -125,63 +152,14 @@ pub fn ln_normal(x: f64) -> f64 {
     s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
 
-/// Values per group of [`exp_nonpositive_slice`]: four AVX2 vectors (two
-/// AVX-512 ones).
-const EXP_LANES: usize = 8;
-
 /// [`exp_nonpositive`] of every element of `x`, in place, the same bits as
-/// the scalar function. Elements go through it [`EXP_LANES`] at a time, each
-/// step of the polynomial applied to the whole group before the next, so
-/// that several independent vectors are in flight at once: Horner's rule is
-/// one chain of 26 dependent operations per vector, and one vector at a time
-/// leaves the core waiting on that chain's latency.
+/// the scalar function: a plain loop, which the compiler vectorises for the
+/// instruction set it is compiled for (the polynomial's short dependency
+/// chains, Estrin's scheme, leave enough independent work in each vector).
 #[inline(always)]
 pub(crate) fn exp_nonpositive_slice(x: &mut [f64]) {
-    let mut groups = x.chunks_exact_mut(EXP_LANES);
-    for g in &mut groups {
-        let g: &mut [f64; EXP_LANES] = g.try_into().expect("chunks_exact gives EXP_LANES");
-        exp_nonpositive_group(g);
-    }
-    for q in groups.into_remainder() {
+    for q in x.iter_mut() {
         *q = exp_nonpositive(*q);
-    }
-}
-
-/// [`exp_nonpositive`] of each of `x`, step by step over the group.
-#[inline(always)]
-fn exp_nonpositive_group(x: &mut [f64; EXP_LANES]) {
-    const C: [f64; 13] = [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ];
-    let mut y = [0.0; EXP_LANES];
-    let mut r = [0.0; EXP_LANES];
-    let mut p = [1.0 / 6_227_020_800.0; EXP_LANES];
-    for i in 0..EXP_LANES {
-        y[i] = x[i] * LOG2E + ROUND;
-        let k = y[i] - ROUND;
-        r[i] = (x[i] - k * LN2_HI) - k * LN2_LO;
-    }
-    for c in C {
-        for i in 0..EXP_LANES {
-            p[i] = p[i] * r[i] + c;
-        }
-    }
-    for i in 0..EXP_LANES {
-        let ki = y[i].to_bits().wrapping_sub(ROUND.to_bits()) as i64;
-        let scale = f64::from_bits(((ki + 1023) as u64) << 52);
-        x[i] = if x[i] >= MIN_ARG { p[i] * scale } else { 0.0 };
     }
 }
 
