@@ -149,14 +149,21 @@ fn fixed_and_adam_make_one_planner_call_per_iterate() {
 fn the_returned_policy_is_the_returned_weights_policy_whatever_the_stop() {
     // A planner budget can end L-BFGS in the middle of a line search, after
     // refused trials; the run must still return the iterate it names (the
-    // best by gradient, or the last) with that iterate's own policy.
+    // best by gradient, or the last) with that iterate's own policy. An
+    // Armijo constant near its bound of 1/2 refuses trials that the default
+    // accepts, so that path is taken whatever the rounding of the plans.
     let c = &cases()[0];
     let mut stops = std::collections::BTreeSet::new();
+    let strict = Lbfgs {
+        armijo: 0.49,
+        ..Lbfgs::default()
+    };
     for budget in 1..40 {
         for o in [
             Optimizer::Fixed,
             Optimizer::Adam(Adam::default()),
             Optimizer::Lbfgs(Lbfgs::default()),
+            Optimizer::Lbfgs(strict),
         ] {
             for returned in [Returned::Best, Returned::Last] {
                 let config = LearnConfig {
