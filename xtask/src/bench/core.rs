@@ -54,7 +54,10 @@ pub(crate) fn measure(
         rounds,
         opts,
         stream,
-        true,
+        Extras {
+            baseline_isa: true,
+            protocol: false,
+        },
     )?;
     let compact = if with_compact {
         let t0 = Instant::now();
@@ -65,7 +68,11 @@ pub(crate) fn measure(
             c.memory_bytes() as f64 / 1e6,
             c.max_row_error()
         );
-        let mut r = measure_kernels(&c, mdp.features(), HORIZON, rounds, opts, stream, true)?;
+        let extras = Extras {
+            baseline_isa: true,
+            protocol: false,
+        };
+        let mut r = measure_kernels(&c, mdp.features(), HORIZON, rounds, opts, stream, extras)?;
         let obj = r.as_object_mut().expect("an object");
         obj.insert("transition_bytes".into(), json!(c.memory_bytes()));
         obj.insert("max_row_error".into(), json!(c.max_row_error()));
@@ -149,6 +156,16 @@ pub(crate) fn learner_stats(what: &str, g: &Gaps) -> LearnerStats {
     st
 }
 
+/// What [`measure_kernels`] times beside the kernels and learners.
+#[derive(Clone, Copy)]
+pub(crate) struct Extras {
+    /// The backward pass on the baseline instruction set as well.
+    pub(crate) baseline_isa: bool,
+    /// The protocol's learner-iteration (MCE IRL with a test set's
+    /// columns): `protocol_iteration_s`.
+    pub(crate) protocol: bool,
+}
+
 /// Times every kernel on `dynamics` (with the features of `mdp`) with 1 and
 /// 2 threads, interleaved: `threads`, `speedup_2_threads`,
 /// `speedup_2_threads_paired` and `bytes_per_pass`.
@@ -159,7 +176,7 @@ pub(crate) fn measure_kernels<D: Dynamics>(
     rounds: &Rounds,
     opts: &Opts,
     stream: &serde_json::Map<String, Value>,
-    with_baseline: bool,
+    extras: Extras,
 ) -> Result<Value> {
     let (repeats, learner_runs, seed) = (opts.repeats, opts.learner_runs, opts.seed);
     let s_n = dynamics.n_states();
@@ -181,7 +198,7 @@ pub(crate) fn measure_kernels<D: Dynamics>(
             .expect("valid request")
     });
     log_pair(&format!("backward ({:?} kernel)", planner.isa()), &backward);
-    let backward_baseline = with_baseline.then(|| {
+    let backward_baseline = extras.baseline_isa.then(|| {
         let t = rounds.run(repeats, || {
             baseline
                 .plan_into(dynamics, &reward, &mut policy)
@@ -270,6 +287,35 @@ pub(crate) fn measure_kernels<D: Dynamics>(
     })?;
     let irlf = learner_stats("IRLF iteration", &irlf);
 
+    // A learner-iteration as the experiment's protocol runs it: MCE IRL
+    // with a test set's columns (100 start states) pushed in the same
+    // forward pass as the training columns, and read by the observer.
+    let test_starts = StartDistribution::from_states(
+        &(0..100u32)
+            .map(|i| (i * 8_101 + 7) % s_n as u32)
+            .collect::<Vec<_>>(),
+        s_n,
+    )?;
+    let protocol = if extras.protocol {
+        let g = rounds.learner(learner_runs, |obs| {
+            irl_maxent::MaxEntIrl::new(config.clone())
+                .fit_with(
+                    dynamics,
+                    phi,
+                    &demos,
+                    std::slice::from_ref(&test_starts),
+                    obs,
+                )
+                .map(|_| ())
+        })?;
+        Some(learner_stats(
+            "protocol iteration (MCE IRL, test columns)",
+            &g,
+        ))
+    } else {
+        None
+    };
+
     let bw = |b: usize, s: f64| b as f64 / s / 1e9;
     let mut per_threads = serde_json::Map::new();
     for (i, threads) in THREADS.iter().enumerate() {
@@ -288,6 +334,9 @@ pub(crate) fn measure_kernels<D: Dynamics>(
                 "maxent_iteration_median_s": maxent.median[i],
                 "irlf_iteration_s": irlf.min[i],
                 "irlf_iteration_median_s": irlf.median[i],
+                "protocol_iteration_s": protocol.as_ref().map(|p| p.min[i]),
+                "protocol_iteration_median_s": protocol.as_ref().map(|p| p.median[i]),
+                "protocol_over_maxent_iteration": protocol.as_ref().map(|p| p.min[i] / maxent.min[i]),
                 "backward_gbps": bw(bytes.backward, backward.min(i)),
                 "forward_gbps": bw(bytes.forward, forward.min(i)),
                 "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa.min(i)),

@@ -8,7 +8,7 @@ use mdp_core::{Dynamics, Features};
 use serde_json::{json, Value};
 use soft_planner::Isa;
 
-use super::core::{log_pair, measure_kernels};
+use super::core::{log_pair, measure_kernels, Extras};
 use super::timing::{Rounds, THREADS};
 use super::{peak_rss_bytes, Opts};
 use crate::project_root;
@@ -191,7 +191,11 @@ pub(crate) fn measure_horizons<D: Dynamics>(
     let mut r = serde_json::Map::new();
     for h in FACTORED_HORIZONS {
         eprintln!("[{phase}] h = {h}");
-        let mut v = measure_kernels(d, phi, h, rounds, opts, stream, false)?;
+        let extras = Extras {
+            baseline_isa: false,
+            protocol: phase == "factored",
+        };
+        let mut v = measure_kernels(d, phi, h, rounds, opts, stream, extras)?;
         if phase == "factored" {
             measure_floor(&mut v, d.n_states(), d.n_actions(), h, rounds, opts.repeats);
         }

@@ -20,6 +20,11 @@ pub(crate) fn print_table(name: &str, r: &Value, m: &Value, horizon: usize) {
         ("maxent_iteration_median_s", "  median over iterations [s]"),
         ("irlf_iteration_s", "IRLF iteration [s]"),
         ("irlf_iteration_median_s", "  median over iterations [s]"),
+        ("protocol_iteration_s", "protocol iteration (test cols) [s]"),
+        (
+            "protocol_over_maxent_iteration",
+            "protocol / MCE IRL iteration",
+        ),
         ("floor_s", "floor: streaming only [s]"),
         ("exp_s", "floor: exponentials only [s]"),
         (
@@ -37,8 +42,8 @@ pub(crate) fn print_table(name: &str, r: &Value, m: &Value, horizon: usize) {
             .map(|t| r["threads"][t][key].as_f64().unwrap_or(f64::NAN))
             .collect();
         if v.iter().all(|x| x.is_nan()) {
-            // Not measured for this model (the floor probe runs on the
-            // factored model only).
+            // Not measured for this model (the floor probe and the
+            // protocol iteration run on the factored model only).
             continue;
         }
         println!("{label:<34} {:>10.3} {:>10.3}", v[0], v[1]);
