@@ -92,7 +92,7 @@ fn taylor13_estrin(r: f64) -> f64 {
 /// `exp(x)` for `x <= 0`, written without branches or calls so that loops
 /// over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
 /// degree-13 Taylor polynomial (truncation below 1e-17 relative) evaluated
-/// by Estrin's scheme ([`taylor13_estrin`]), and `2^k` assembled from
+/// by Estrin's scheme (`taylor13_estrin`), and `2^k` assembled from
 /// bits. Within 1 ulp of `f64::exp` for `x >= -708.39`
 /// (tested on 6 million arguments); `0` below (where `exp(x) < 2.3e-308`). Rust does not
 /// contract `a * b + c` into fused multiply-adds, so the bits are the same on

@@ -420,9 +420,9 @@ impl Dynamics for FactoredTransition {
         span.range()
     }
 
-    /// The mass written action-major ([`Self::spread_action_major`]) and
-    /// pushed from there ([`Self::push_action_major`]): the same bits as the
-    /// default's.
+    /// The mass written action-major (`spread_action_major`) and pushed
+    /// from there (`push_action_major`), each action's column over a run
+    /// contiguous: the same bits as the default's.
     fn push_policy_partial(
         &self,
         states: Range<usize>,
