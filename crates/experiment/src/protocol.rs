@@ -355,7 +355,7 @@ pub fn sample_dataset<D: Dynamics + ?Sized>(
             let mut s = s0 as usize;
             let (mut ss, mut aa) = (Vec::new(), Vec::new());
             for step in 0..policy.horizon() {
-                let a = draw(&policy.at(step)[s * a_n..(s + 1) * a_n], rng);
+                let a = soft_planner::draw(&policy.at(step)[s * a_n..(s + 1) * a_n], rng);
                 ss.push(s as u32);
                 aa.push(a as u32);
                 s = t.sample_next(s, a, rng);
@@ -364,21 +364,6 @@ pub fn sample_dataset<D: Dynamics + ?Sized>(
         }
     }
     Ok(Dataset::new(trajs, t.n_states(), a_n)?)
-}
-
-/// Index of the entry a uniform draw falls on in a row of probabilities
-/// (the last if rounding leaves the sum at or below the draw), as
-/// [`Dynamics::sample_next`] draws successors.
-fn draw(probs: &[f64], rng: &mut ChaCha8Rng) -> usize {
-    let u: f64 = rng.random();
-    let mut acc = 0.0;
-    for (i, &p) in probs.iter().enumerate() {
-        acc += p;
-        if u < acc {
-            return i;
-        }
-    }
-    probs.len().saturating_sub(1)
 }
 
 /// Largest learner policy (`h S A` values, in bytes) for which the runs of a

@@ -250,6 +250,58 @@ impl ForwardPass {
         discount: f64,
         out: &mut Occupancy,
     ) -> Result<()> {
+        self.pass(dynamics, policy, starts, discount, out, None)
+    }
+
+    /// The state marginals `P(s_t = s)` of every start distribution for
+    /// `t = 0, ..., h`: the `h` states the policy acts in and the state
+    /// reached after its last action. Laid out `(m * (h + 1) + t) * S + s`
+    /// for start `m`; each step's row sums to one (up to rounding). They
+    /// are the distributions the forward pass propagates, so the
+    /// occupancy is their discounted sum over `t < h`.
+    ///
+    /// # Errors
+    /// As [`ForwardPass::occupancy_into`], and [`mdp_core::MdpError::TooLarge`]
+    /// for marginals the allocator cannot hold.
+    pub fn state_marginals<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &D,
+        policy: &Policy,
+        starts: &[&StartDistribution],
+    ) -> Result<Vec<f64>> {
+        let len = checked_len(
+            "the state marginals",
+            &[starts.len(), policy.horizon() + 1, dynamics.n_states()],
+        )?;
+        let mut marginals = Vec::new();
+        try_resize_buffer(&mut marginals, len, "the state marginals")?;
+        let granularity = self.granularity;
+        self.granularity = Granularity::State;
+        let mut occ = Occupancy::new();
+        let r = self.pass(
+            dynamics,
+            policy,
+            starts,
+            1.0,
+            &mut occ,
+            Some(&mut marginals),
+        );
+        self.granularity = granularity;
+        r.map(|()| marginals)
+    }
+
+    /// The forward pass: the occupancy into `out` and, with `marginals`
+    /// (of the length [`ForwardPass::state_marginals`] gives), each step's
+    /// distribution, the one after the last action included.
+    fn pass<D: Dynamics + ?Sized>(
+        &mut self,
+        dynamics: &D,
+        policy: &Policy,
+        starts: &[&StartDistribution],
+        discount: f64,
+        out: &mut Occupancy,
+        mut marginals: Option<&mut Vec<f64>>,
+    ) -> Result<()> {
         let (s_n, a_n) = (dynamics.n_states(), dynamics.n_actions());
         if policy.n_states() != s_n || policy.n_actions() != a_n {
             return Err(ExpectError::PolicyShape {
@@ -334,9 +386,22 @@ impl ForwardPass {
 
         let cur = &mut self.cur;
         let mut g = 1.0;
+        let record = |t: usize, cur: &[f64], marginals: &mut Option<&mut Vec<f64>>| {
+            if let Some(mg) = marginals.as_deref_mut() {
+                for m in 0..m_n {
+                    let row = &mut mg[(m * (h + 1) + t) * s_n..(m * (h + 1) + t + 1) * s_n];
+                    for (s, x) in row.iter_mut().enumerate() {
+                        *x = cur[s * m_n + m];
+                    }
+                }
+            }
+        };
+        // With marginals the last step pushes too: its result is s_h.
+        let final_push = marginals.is_some();
         for t in 0..h {
+            record(t, cur, &mut marginals);
             let pi = policy.at(t);
-            let push = t + 1 < h;
+            let push = t + 1 < h || final_push;
             let step = |part: &mut ChunkPart<'_>| {
                 let ChunkPart {
                     states: range,
@@ -421,6 +486,9 @@ impl ForwardPass {
                 dynamics.finish_push(cur, m_n, &mut self.stage_work, self.par);
             }
             g *= discount;
+        }
+        if final_push {
+            record(h, cur, &mut marginals);
         }
         Ok(())
     }

@@ -404,3 +404,67 @@ fn of_weights_is_the_soft_policy_s_expectation_by_hand() {
         Err(ExpectError::Model(mdp_core::MdpError::FeatureCount { .. }))
     ));
 }
+
+#[test]
+fn state_marginals_by_hand_and_summing_to_the_occupancy() {
+    // The deterministic chain 0 -> 1 -> 2 -> 2 for h = 4 from state 0:
+    // s_0..s_4 = 0, 1, 2, 2, 2.
+    let mut b = TransitionBuilder::new(3, 1);
+    b.add(0, 0, 1, 1.0)
+        .unwrap()
+        .add(1, 0, 2, 1.0)
+        .unwrap()
+        .add(2, 0, 2, 1.0)
+        .unwrap();
+    let t = b.build().unwrap();
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(4), Par::Seq)
+        .plan(&t, &mdp_core::Reward::per_state(vec![0.0; 3]))
+        .unwrap();
+    let start = StartDistribution::from_states(&[0], 3).unwrap();
+    let m = ForwardPass::new(Par::Seq)
+        .state_marginals(&t, &pi, &[&start])
+        .unwrap();
+    let one_hot = |s: usize| {
+        (0..3)
+            .map(|i| f64::from(u8::from(i == s)))
+            .collect::<Vec<_>>()
+    };
+    let expected: Vec<f64> = [0, 1, 2, 2, 2].iter().flat_map(|&s| one_hot(s)).collect();
+    assert_eq!(m, expected);
+
+    // A stochastic model and two starts: every step a distribution, the
+    // sum over t < h the occupancy, the bits the same on any thread count,
+    // and the occupancy pass unchanged by having served marginals.
+    let mdp = SyntheticMdp::small(70, 4, 3, 5).build().unwrap();
+    let t = mdp.transition();
+    let h = 7;
+    let pi = SoftPlanner::new(PlanSpec::time_indexed(h), Par::Seq)
+        .plan(t, &mdp.features().reward(&[1.0, -0.5, 0.25]))
+        .unwrap();
+    let a = StartDistribution::uniform(70);
+    let b = StartDistribution::from_states(&[4, 4, 60], 70).unwrap();
+    let mut fp = ForwardPass::new(Par::Rayon);
+    let before = fp.occupancy(t, &pi, &[&a, &b], 1.0).unwrap();
+    let m = fp.state_marginals(t, &pi, &[&a, &b]).unwrap();
+    assert_eq!(m.len(), 2 * (h + 1) * 70);
+    for row in m.chunks(70) {
+        let sum: f64 = row.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-12 && row.iter().all(|x| *x >= 0.0));
+    }
+    let after = fp.occupancy(t, &pi, &[&a, &b], 1.0).unwrap();
+    assert_eq!(before.as_slice(), after.as_slice());
+    for (k, start) in [&a, &b].into_iter().enumerate() {
+        let occ = before.state(k);
+        assert_eq!(&m[k * (h + 1) * 70..k * (h + 1) * 70 + 70], start.probs());
+        for s in 0..70 {
+            let sum: f64 = (0..h).map(|t_| m[(k * (h + 1) + t_) * 70 + s]).sum();
+            assert!((sum - occ[s]).abs() < 1e-12, "{k} {s}: {sum} vs {}", occ[s]);
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let one = pool.install(|| fp.state_marginals(t, &pi, &[&a, &b]).unwrap());
+    assert_eq!(one, m);
+}

@@ -139,7 +139,7 @@ pub enum MdpError {
         value: f64,
     },
     /// A transition row does not sum to one.
-    #[error("transition row (state {state}, action {action}) sums to {sum}, not 1 (tolerance {tolerance:e}); make absorbing states self-loops")]
+    #[error("transition row (state {state}, action {action}) sums to {sum}, not 1 (tolerance {tolerance:e}); {hint}", hint = row_sum_hint(*sum))]
     RowNotStochastic {
         /// State of the row.
         state: usize,
@@ -390,4 +390,15 @@ pub enum MdpError {
         /// Version in the file.
         found: u32,
     },
+}
+
+/// What a transition row's sum suggests is wrong with it.
+fn row_sum_hint(sum: f64) -> &'static str {
+    if sum == 0.0 {
+        "the row is empty: give an absorbing state a self-loop, P(s | s, a) = 1"
+    } else if (sum - 1.0).abs() <= 1e-5 {
+        "the row is off by rounding only (values stored in float32, or printed with few digits): normalise each row in float64"
+    } else {
+        "row s*A + a must be the distribution P(. | s, a) over successors"
+    }
 }

@@ -146,16 +146,23 @@ fn transition_errors_name_what_and_where() {
     )
     .unwrap_err();
     assert!(matches!(e, MdpError::RowNotStochastic { state: 0, action: 0, sum, .. } if sum == 0.0));
-    // The tolerance is 1e-9.
+    assert!(e.to_string().contains("self-loop"), "{e}");
+    // The tolerance is 1e-9; an error that large is rounding, said so.
     let mut near = v.clone();
     near[2] += 5e-10;
     assert!(csr(2, 2, p.clone(), i.clone(), near).is_ok());
     let mut off = v.clone();
     off[2] += 2e-9;
-    assert!(matches!(
-        csr(2, 2, p, i, off).unwrap_err(),
-        MdpError::RowNotStochastic { .. }
-    ));
+    let e = csr(2, 2, p.clone(), i.clone(), off).unwrap_err();
+    assert!(matches!(e, MdpError::RowNotStochastic { .. }));
+    assert!(e.to_string().contains("off by rounding only"), "{e}");
+    let mut far = v.clone();
+    far[2] = 0.5;
+    let e = csr(2, 2, p, i, far).unwrap_err();
+    assert!(
+        e.to_string().contains("the distribution P(. | s, a)"),
+        "{e}"
+    );
 }
 
 #[test]

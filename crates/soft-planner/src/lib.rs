@@ -51,11 +51,13 @@
 mod backup;
 mod error;
 mod policy;
+mod sample;
 mod spec;
 
 pub use backup::{exp_nonpositive, ln_normal, softmax_in_place, Isa};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
+pub use sample::{draw, draw_index, Episodes};
 pub use spec::{PlanMode, PlanSpec, Sweeps};
 
 use mdp_core::{checked_len, try_resize_buffer, Dynamics, Par, Reward};
