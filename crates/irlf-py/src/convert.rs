@@ -88,3 +88,26 @@ pub(crate) fn start_rows(a: &ArrayView2<'_, f64>, s_n: usize) -> PyResult<Vec<St
         })
         .collect()
 }
+
+/// A non-negative integer argument (a count, a horizon): anything else,
+/// a negative number included, is an `irlf.ConfigError` naming it, not an
+/// `OverflowError`.
+pub(crate) fn count(x: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    let bad = || {
+        crate::errors::ConfigError::new_err(format!(
+            "{what} must be a non-negative integer, got {}",
+            x.repr().map_or_else(|_| "?".to_string(), |r| r.to_string())
+        ))
+    };
+    if x.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(bad());
+    }
+    let v: i128 = x.extract().map_err(|_| bad())?;
+    usize::try_from(v).map_err(|_| bad())
+}
+
+/// A seed: an integer in `[0, 2^64)`, or an `irlf.ConfigError`.
+pub(crate) fn seed(x: &Bound<'_, PyAny>) -> PyResult<u64> {
+    let v = count(x, "seed")?;
+    u64::try_from(v).map_err(|_| crate::errors::ConfigError::new_err("seed must be below 2^64"))
+}

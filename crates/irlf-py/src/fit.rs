@@ -217,6 +217,7 @@ pub(crate) fn fit<'py>(
             PyPolicy {
                 policy: fit.policy,
                 discount,
+                has_values: true,
                 spare: Weak::new(),
             },
         )?,

@@ -294,6 +294,7 @@ impl PyModel {
         Ok(PyPolicy {
             policy,
             discount,
+            has_values: true,
             spare: Arc::downgrade(&self.spare),
         })
     }
@@ -343,6 +344,120 @@ impl PyModel {
         let k = self.features.n_features();
         let m = mu.len() / k.max(1);
         mu.into_pyarray(py).reshape([m, k])
+    }
+
+    /// State marginals `(M, h + 1, S)`: `P(s_t = s)` from each row of
+    /// `starts` for `t = 0, ..., h` (the state after the last action
+    /// included), undiscounted.
+    pub(crate) fn state_marginals<'py>(
+        &self,
+        py: Python<'py>,
+        policy: &PyPolicy,
+        starts: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let s_n = self.n_states();
+        let starts = start_rows(&starts.as_array(), s_n)?;
+        let pi = &policy.policy;
+        let m = py
+            .detach(|| {
+                let refs: Vec<&StartDistribution> = starts.iter().collect();
+                let mut forward = self.spare.take_forward();
+                let m = with_dynamics!(self, |t| forward.state_marginals(t, pi, &refs));
+                self.spare.put_forward(forward);
+                m
+            })
+            .map_err(model_error)?;
+        m.into_pyarray(py)
+            .reshape([starts.len(), pi.horizon() + 1, s_n])
+    }
+
+    /// `n` episodes of `policy` from `start` `(S,)`, seeded: `(states (n,
+    /// h + 1), actions (n, h))`, int64.
+    pub(crate) fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        policy: &PyPolicy,
+        start: PyReadonlyArray1<'py, f64>,
+        n: usize,
+        seed: u64,
+    ) -> PyResult<RunArrays<'py>> {
+        let s_n = self.n_states();
+        let start = StartDistribution::new(copied(slice(&start, "start")?, "start")?, s_n)
+            .map_err(|e| ModelError::new_err(format!("start: {e}")))?;
+        let pi = &policy.policy;
+        let ep = py
+            .detach(|| with_dynamics!(self, |t| pi.sample(t, &start, n, seed, Par::Rayon)))
+            .map_err(planner_error)?;
+        let h = ep.horizon;
+        let wide = |v: Vec<u32>, what: &str| -> PyResult<Vec<i64>> {
+            let mut out = reserved(v.len(), what)?;
+            out.extend(v.into_iter().map(i64::from));
+            Ok(out)
+        };
+        let states = wide(ep.states, "the sampled states")?
+            .into_pyarray(py)
+            .reshape([n, h + 1])?;
+        let actions = wide(ep.actions, "the sampled actions")?
+            .into_pyarray(py)
+            .reshape([n, h])?;
+        Ok((states, actions))
+    }
+
+    /// `P(s_next | s, a)`.
+    pub(crate) fn probability(&self, s: usize, a: usize, s_next: usize) -> PyResult<f64> {
+        let (s_n, a_n) = (self.n_states(), self.n_actions());
+        if s >= s_n || s_next >= s_n || a >= a_n {
+            return Err(ModelError::new_err(format!(
+                "probability({s}, {a}, {s_next}): the model has {s_n} states and {a_n} actions"
+            )));
+        }
+        Ok(with_dynamics!(self, |t| mdp_core::Dynamics::probability(
+            t, s, a, s_next
+        )))
+    }
+
+    /// The reward `w . phi` of every row of the features: `(S,)` per state
+    /// or `(S*A,)` per state-action (rows `s*A + a`).
+    pub(crate) fn reward<'py>(
+        &self,
+        py: Python<'py>,
+        weights: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let w = slice(&weights, "weights")?;
+        self.features
+            .check_weights("weights", w)
+            .map_err(model_error)?;
+        let mut out = reserved(self.features.rows(), "the reward")?;
+        out.resize(self.features.rows(), 0.0);
+        py.detach(|| self.features.reward_into(w, &mut out));
+        Ok(out.into_pyarray(py))
+    }
+
+    /// A policy from its probabilities, laid out `t * S * A + s * A + a`
+    /// (`horizon` steps, or one stationary step applied `horizon` times),
+    /// each row checked to be a distribution (within 1e-9). It has no soft
+    /// values.
+    pub(crate) fn policy_from_probs(
+        &self,
+        probs: PyReadonlyArray1<'_, f64>,
+        horizon: usize,
+        stationary: bool,
+        discount: f64,
+    ) -> PyResult<PyPolicy> {
+        if !(discount > 0.0 && discount <= 1.0) {
+            return Err(planner_error(soft_planner::PlannerError::InvalidDiscount {
+                discount,
+            }));
+        }
+        let p = copied(slice(&probs, "probs")?, "probs")?;
+        let policy = Policy::from_probs(self.n_states(), self.n_actions(), horizon, stationary, p)
+            .map_err(planner_error)?;
+        Ok(PyPolicy {
+            policy,
+            discount,
+            has_values: false,
+            spare: std::sync::Weak::new(),
+        })
     }
 
     /// State-action visitation `(M, S*A)`: `sum_t P(s_t = s, a_t = a)` from

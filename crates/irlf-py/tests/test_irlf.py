@@ -564,8 +564,9 @@ def test_the_example_of_docs_python_md_runs(tmp_path, monkeypatch):
     doc = pathlib.Path(__file__).resolve().parents[3] / "docs" / "python.md"
     code = re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)
     nav = [c for c in code if "irlf.socialnav(" in c]
-    rest = [c for c in code if c not in nav]
-    assert len(nav) == 1 and len(rest) == 1
+    gym = [c for c in code if "import gymnasium" in c]
+    rest = [c for c in code if c not in nav and c not in gym]
+    assert len(nav) == 1 and len(rest) == 1 and len(gym) == 1
     monkeypatch.chdir(tmp_path)
     scope = {}
     exec(compile(rest[0], str(doc), "exec"), scope)

@@ -34,6 +34,7 @@ __all__ = [
     "Annealed",
     "ConfigError",
     "Demonstrations",
+    "EnvModel",
     "Error",
     "FitFailureWarning",
     "IRLF",
@@ -63,6 +64,19 @@ def _index_array(x: Any, name: str, ndim: int) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.int64)
 
 
+def _trajectory_array(x: Any, name: str) -> np.ndarray:
+    """Trajectories ``(N, T)`` as int64; episodes of different lengths are
+    an :class:`irlf.Error` pointing at ``from_episodes``."""
+    if isinstance(x, (list, tuple)) and x and all(hasattr(r, "__len__") for r in x):
+        lengths = sorted({len(r) for r in x})
+        if len(lengths) > 1:
+            raise Error(
+                f"{name}: trajectories of different lengths ({lengths[0]} to {lengths[-1]} "
+                "steps); Demonstrations.from_episodes pads episodes to one horizon"
+            )
+    return _index_array(x, name, 2)
+
+
 def _float_array(x: Any, name: str, ndim: Optional[int] = None) -> np.ndarray:
     """``x`` as C-contiguous float64: floats up to 64 bits and integers that
     convert exactly; anything else (complex, objects, strings) is refused."""
@@ -79,6 +93,72 @@ def _float_array(x: Any, name: str, ndim: Optional[int] = None) -> np.ndarray:
     if ndim is not None and a.ndim != ndim:
         raise Error(f"{name}: expected {ndim} dimension(s), got shape {a.shape}")
     return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _count(x: Any, name: str) -> int:
+    """A non-negative integer argument (a horizon, a count), or an
+    :class:`irlf.ConfigError` naming it (never an ``OverflowError``)."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
+        raise ConfigError(f"{name} must be a non-negative integer, got {x!r}")
+    if int(x) < 0:
+        raise ConfigError(f"{name} must be a non-negative integer, got {int(x)}")
+    return int(x)
+
+
+def _low_precision(dtype: np.dtype) -> bool:
+    return dtype.kind == "f" and dtype.itemsize < 8
+
+
+def _float32_tolerance(n: Any) -> Any:
+    """How far from one a row of ``n`` float32 probabilities may sum: each
+    entry rounded to float32 is off by at most 2^-24 of itself, so a row
+    whose exact values sum to one sums to within ``n * 2^-24`` of it; twice
+    that, and at least 1e-6, allows for a row normalised in float32
+    arithmetic."""
+    return np.maximum(1e-6, np.asarray(n) * 2.0 ** -23)
+
+
+def _renormalised(data: np.ndarray, row_of: np.ndarray, n_rows: int, name: str,
+                  describe: Callable[[int], str]) -> np.ndarray:
+    """float32 probabilities (as float64) checked row by row against their
+    rounding bound and divided by their row sums in float64; a row off by
+    more is an :class:`irlf.ModelError` naming it."""
+    bad = np.flatnonzero(~np.isfinite(data) | (data < 0))
+    if bad.size:
+        r = int(row_of[bad[0]])
+        raise ModelError(f"{name}: {describe(r)} has the entry {data[bad[0]]}, not a probability")
+    sums = np.bincount(row_of, weights=data, minlength=n_rows)
+    counts = np.bincount(row_of, minlength=n_rows)
+    off = np.flatnonzero(np.abs(sums - 1.0) > _float32_tolerance(np.maximum(counts, 1)))
+    if off.size:
+        r = int(off[0])
+        raise ModelError(
+            f"{name}: {describe(r)} sums to {sums[r]!r}, not 1 within float32 rounding "
+            f"({float(_float32_tolerance(max(int(counts[r]), 1))):.1e} for its {int(counts[r])} "
+            "entries)"
+        )
+    return data / sums[row_of]
+
+
+def _stochastic_rows(x: Any, name: str) -> np.ndarray:
+    """``x`` as float64 whose last axis holds distributions. float64 values
+    are passed on as they are (the Rust checks allow 1e-9); float32 and
+    float16 rows are checked against their rounding and renormalised in
+    float64."""
+    a = np.asarray(x)
+    low = _low_precision(a.dtype)
+    a = _float_array(a, name)
+    if not low or a.size == 0:
+        return a
+    shape = a.shape
+    flat = a.reshape(-1)
+    width = shape[-1] if len(shape) else 1
+    row_of = np.repeat(np.arange(flat.size // width), width)
+
+    def describe(r: int) -> str:
+        return f"row {np.unravel_index(r, shape[:-1]) if len(shape) > 1 else r}"
+
+    return _renormalised(flat, row_of, flat.size // width, name, describe).reshape(shape)
 
 
 def _is_sparse(x: Any) -> bool:
@@ -122,10 +202,12 @@ class Model:
 
     def __init__(self, transition: Any, features: Any, n_actions: Optional[int] = None):
         if _is_sparse(transition):
+            low = _low_precision(transition.dtype)
             indptr, indices, data, shape = _csr_parts(transition, "transition")
             if n_actions is None:
                 raise Error("n_actions is needed with a (S*A, S) transition")
         else:
+            low = _low_precision(np.asarray(transition).dtype)
             t = _float_array(transition, "transition")
             if t.ndim == 3:
                 if n_actions is not None and n_actions != t.shape[1]:
@@ -147,6 +229,11 @@ class Model:
                 f"transition has shape {shape}; with {n_actions} actions it must be "
                 f"({n_states * n_actions}, {n_states}) (rows s*A + a)"
             )
+        if low:
+            A_ = n_actions
+            data = _renormalised(
+                data, np.repeat(np.arange(rows), np.diff(indptr)), rows, "transition",
+                lambda r: f"row (state {r // A_}, action {r % A_})")
         if _is_sparse(features):
             fp, fi, fd, fshape = _csr_parts(features, "features")
             self._native = _irlf.Model(
@@ -173,6 +260,38 @@ class Model:
         else 4 GiB). A malformed, truncated or oversized file is an
         :class:`irlf.ModelError` naming the file and what is wrong."""
         return cls._wrap(_irlf.read_bundle(os.fspath(path), max_decoded_bytes))
+
+    @classmethod
+    def from_gymnasium(cls, env: Any, features: Any = "state", start: Any = None) -> "EnvModel":
+        """A model from a gymnasium environment with a transition table
+        ``env.unwrapped.P`` (``FrozenLake``, ``CliffWalking``, ``Taxi`` and
+        other toy-text environments: ``P[s][a]`` a list of ``(probability,
+        next_state, reward, terminated)``). Returns an :class:`EnvModel`:
+        the model, the expected reward ``E[r | s, a]``, the start
+        distribution (``env.unwrapped.initial_state_distrib``, or ``start``),
+        the horizon (``env.spec.max_episode_steps``), the absorbing states
+        and the true weights where the features can express the reward.
+
+        Duplicate successors are summed; a state that any ``terminated``
+        transition enters becomes absorbing (every action stays there, with
+        reward 0), since the episode ends on entering it. ``features`` is
+        ``"state"`` (one-hot per state), ``"state-action"`` (one-hot per
+        state-action pair) or an array / SciPy matrix of ``(S, K)`` or
+        ``(S*A, K)``."""
+        return _adapters.from_gymnasium(cls, env, features, start)
+
+    @classmethod
+    def from_seals(cls, env: Any, features: Any = "observation") -> "EnvModel":
+        """A model from a seals tabular environment (``TabularModelPOMDP``:
+        ``CliffWorld``, ``Random``, ...) or any object with
+        ``transition_matrix`` ``(S, A, S)``, ``reward_matrix`` (``(S,)``,
+        ``(S, A)`` or ``(S, A, S)``), ``initial_state_dist``, ``horizon`` and
+        ``observation_matrix`` ``(S, O)``, the default features (per state).
+        float32 matrices, as seals ships them, are checked row by row
+        within float32 rounding and renormalised in float64. Returns an
+        :class:`EnvModel` (no state is made absorbing: seals episodes run
+        their horizon)."""
+        return _adapters.from_seals(cls, env, features)
 
     @property
     def n_states(self) -> int:
@@ -239,8 +358,57 @@ class Model:
         """Soft value iteration for ``R = weights . phi`` (eq. 18): a
         time-indexed policy of ``horizon`` steps, or a stationary one from
         ``horizon`` discounted sweeps."""
-        return self._native.plan(_float_array(weights, "weights", 1), int(horizon),
+        return self._native.plan(_float_array(weights, "weights", 1), _count(horizon, "horizon"),
                                  float(discount), bool(stationary))
+
+    def probability(self, state: int, action: int, next_state: int) -> float:
+        """``P(next_state | state, action)``."""
+        return self._native.probability(_count(state, "state"), _count(action, "action"),
+                                        _count(next_state, "next_state"))
+
+    def reward(self, weights: Any) -> np.ndarray:
+        """``R = weights . phi``: ``(S,)`` for per-state features, ``(S, A)``
+        for per-state-action ones."""
+        r = self._native.reward(_float_array(weights, "weights", 1))
+        return r.reshape(self.n_states, self.n_actions) if self.support == "per-state-action" else r
+
+    def evaluate(self, policy: Policy, weights_or_reward: Any, start: Any) -> Any:
+        """The expected return of ``policy`` from ``start`` over its horizon,
+        ``sum_t E[gamma^t R(s_t, a_t)]`` (``gamma`` the policy's discount):
+        for weights ``(K,)`` it is ``weights . mu`` (eq. 4), for a reward
+        table ``(S, A)`` (or ``(S, 1)`` for a reward per state) the
+        visitation times the table. A float, or ``(M,)`` from several
+        starts ``(M, S)``."""
+        r = _float_array(weights_or_reward, "weights_or_reward")
+        if r.ndim == 1:
+            if r.shape[0] != self.n_features:
+                raise Error(
+                    f"weights_or_reward: a 1-D array is weights and must have the model's "
+                    f"{self.n_features} features, got {r.shape[0]}; give a reward table as "
+                    f"(S, A) = ({self.n_states}, {self.n_actions}), or (S, 1) per state"
+                )
+            v = self.feature_expectations(policy, start) @ r
+        elif r.ndim == 2 and r.shape[0] == self.n_states and r.shape[1] in (1, self.n_actions):
+            table = np.broadcast_to(r, (self.n_states, self.n_actions)).reshape(-1)
+            v = self.visitation(policy, start) @ table
+        else:
+            raise Error(
+                f"weights_or_reward has shape {r.shape}; expected weights ({self.n_features},) "
+                f"or a reward table ({self.n_states}, {self.n_actions}) or ({self.n_states}, 1)"
+            )
+        return float(v) if np.ndim(v) == 0 else v
+
+    def state_marginals(self, policy: Policy, start: Any) -> np.ndarray:
+        """``P(s_t = s)`` for ``t = 0, ..., h``: ``(h + 1, S)`` from a start
+        distribution ``(S,)`` (``(M, h + 1, S)`` from several); row ``t < h``
+        is the distribution the policy acts in at step ``t``, row ``h`` the
+        one after its last action (so ``marginals[-1, goal].sum()`` is the
+        probability of ending in ``goal``, of having reached it if it is
+        absorbing). Undiscounted; the visitation is the sum of rows
+        ``0 .. h-1`` spread over the actions."""
+        p, one = self._starts(start)
+        m = self._native.state_marginals(policy, p)
+        return m[0] if one else m
 
     def release_memory(self) -> None:
         """Frees the buffers the model keeps from its last dropped policy
@@ -487,11 +655,35 @@ class Demonstrations:
         ``check=False`` for data the model is known not to cover."""
         d = cls.__new__(cls)
         d._native = _irlf.Demonstrations.from_trajectories(
-            model._native, _index_array(states, "states", 2),
-            _index_array(actions, "actions", 2), float(discount), bool(check))
+            model._native, _trajectory_array(states, "states"),
+            _trajectory_array(actions, "actions"), float(discount), bool(check))
         d._mu = d._native.feature_expectations
         d._start = d._native.start
         return d
+
+    @classmethod
+    def from_episodes(cls, model: Model, episodes: Any, horizon: Optional[int] = None,
+                      pad: str = "absorb", pad_action: int = 0, discount: float = 1.0,
+                      check: bool = True) -> "Demonstrations":
+        """From a list of episodes of any lengths, each an ``(observations,
+        actions)`` pair (gymnasium-style, as collected by stepping an
+        environment), a dict with ``"observations"`` / ``"obs"`` and
+        ``"actions"`` / ``"acts"``, or an imitation ``Trajectory``.
+
+        Observations are state indices: as many as the actions (the states
+        acted in) or one more (the state after the last action, as
+        gymnasium and imitation record it; its step is checked against the
+        model too). ``horizon`` (default: the longest episode) is the
+        length every episode is brought to: with ``pad="absorb"`` a shorter
+        episode is extended in its final state with ``pad_action``, which
+        the model must make absorbing there (``P(s | s, a) = 1``: the
+        episode ended, it was not cut short); ``pad="error"`` refuses it.
+        A longer episode, an episode with no actions, mismatched lengths,
+        observations that are not state indices (one-hot vectors, say) or
+        indices outside the model are :class:`irlf.Error` naming the episode
+        and what is wrong."""
+        return _adapters.from_episodes(model, episodes, horizon, pad, pad_action,
+                                       discount, check)
 
     @property
     def feature_expectations(self) -> np.ndarray:
@@ -556,12 +748,14 @@ class _Learner:
         out = _irlf.fit(
             model._native, demos._for(model),
             None if failures is None else failures._for(model),
-            int(self.horizon), float(self.learning_rate), int(self.max_iter), float(self.tol),
+            _count(self.horizon, "horizon"), float(self.learning_rate),
+            _count(self.max_iter, "max_iter"), float(self.tol),
             float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
             tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
             float(self.l2), bool(self.return_last),
             None if self.adam_relative is None else bool(self.adam_relative),
         )
+        self._model = model
         self.weights_ = out["weights"]
         self.history_ = out["history"]
         self.stop_ = out["stop"]
@@ -575,6 +769,24 @@ class _Learner:
         if self.failure_ is not None:
             warnings.warn(self.failure_, FitFailureWarning, stacklevel=3)
         return out
+
+    @property
+    def planning_weights_(self) -> np.ndarray:
+        """The weights the learned policy plans with: ``weights_`` for MCE
+        IRL, ``weights_ + weights_failure_`` (``w^D + w^F``, Algorithm 1)
+        for IRLF."""
+        if not hasattr(self, "weights_"):
+            raise AttributeError("planning_weights_ is set by fit()")
+        wf = getattr(self, "weights_failure_", None)
+        return self.weights_ if wf is None else self.weights_ + wf
+
+    @property
+    def reward_(self) -> np.ndarray:
+        """The learned reward ``planning_weights_ . phi`` on the fitted
+        model: ``(S,)`` or ``(S, A)`` (as :meth:`Model.reward`)."""
+        if not hasattr(self, "weights_"):
+            raise AttributeError("reward_ is set by fit()")
+        return self._model.reward(self.planning_weights_)
 
 
 class MaxEntIRL(_Learner):
@@ -621,3 +833,7 @@ class IRLF(_Learner):
         out = self._fit(model, demos, failures, spec)
         self.weights_failure_ = out["weights_failure"]
         return self
+
+
+from . import _adapters  # noqa: E402  (uses the names above)
+from ._adapters import EnvModel  # noqa: E402
