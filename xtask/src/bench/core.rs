@@ -9,10 +9,13 @@ use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig};
 use mdp_core::{CompactTransition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
-use serde_json::{json, Value};
 use soft_planner::{Isa, PlanSpec, Policy, SoftPlanner};
 
-use super::timing::{median, paired_speedup, Gaps, Rounds, Timings, THREADS};
+use super::report::{
+    BytesPerPass, CompactReport, CsrConfig, CsrModel, CsrReport, KernelReport, KernelStat, Num,
+    PerThreads, ThreadTimes,
+};
+use super::timing::{median, paired_speedup, Gaps, Rounds, Timings};
 use super::{Opts, HORIZON};
 
 /// Builds `spec` and times every kernel with 1 and 2 threads.
@@ -20,9 +23,9 @@ pub(crate) fn measure(
     spec: &SyntheticMdp,
     rounds: &Rounds,
     opts: &Opts,
-    stream: &serde_json::Map<String, Value>,
+    stream: &PerThreads<Num>,
     with_compact: bool,
-) -> Result<Value> {
+) -> Result<CsrReport> {
     let (repeats, learner_runs, seed) = (opts.repeats, opts.learner_runs, opts.seed);
     eprintln!(
         "building a random MDP: {} states x {} actions, {} successors ({}), {} features ({} active) ...",
@@ -72,54 +75,47 @@ pub(crate) fn measure(
             baseline_isa: true,
             protocol: false,
         };
-        let mut r = measure_kernels(&c, mdp.features(), HORIZON, rounds, opts, stream, extras)?;
-        let obj = r.as_object_mut().expect("an object");
-        obj.insert("transition_bytes".into(), json!(c.memory_bytes()));
-        obj.insert("max_row_error".into(), json!(c.max_row_error()));
-        obj.insert("build_s".into(), json!(compact_build_s));
-        obj.insert(
-            "storage".into(),
-            json!("f32 probabilities, u32 row pointers and successors (CompactTransition)"),
-        );
-        r
+        let kernels = measure_kernels(&c, mdp.features(), HORIZON, rounds, opts, stream, extras)?;
+        Some(CompactReport {
+            kernels,
+            transition_bytes: c.memory_bytes(),
+            max_row_error: Num(c.max_row_error()),
+            build_s: Num(compact_build_s),
+            storage: "f32 probabilities, u32 row pointers and successors (CompactTransition)"
+                .into(),
+        })
     } else {
-        Value::Null
+        None
     };
-    let mut report = json!({
-        "model": {
-            "n_states": s_n,
-            "n_actions": a_n,
-            "nnz": nnz,
-            "n_features": k,
-            "active_features_per_state": spec.active_features,
-            "successors": match spec.successor_window {
+    Ok(CsrReport {
+        model: CsrModel {
+            n_states: s_n,
+            n_actions: a_n,
+            nnz,
+            n_features: k,
+            active_features_per_state: spec.active_features,
+            successors: match spec.successor_window {
                 Some(w) => format!("{} distinct, uniform within +-{w} states of s", spec.successors),
                 None => format!("{} distinct, uniform over all states", spec.successors),
             },
-            "transition_bytes": mdp.transition().memory_bytes(),
-            "storage": "f64 probabilities, usize row pointers, u32 successors (Transition)",
-            "build_s": build_s,
-            "seed": seed,
+            transition_bytes: mdp.transition().memory_bytes(),
+            storage: "f64 probabilities, usize row pointers, u32 successors (Transition)".into(),
+            build_s: Num(build_s),
+            seed,
         },
-        "config": {
-            "horizon": HORIZON,
-            "plan": "time-indexed, undiscounted",
-            "start_distribution": "uniform over all states (every row is touched at every step); IRLF's F: 59 states",
-            "repeats": repeats,
-            "learner_runs": learner_runs,
-            "statistic": "kernels: one warm-up per thread count, then `repeats` rounds, each timing the kernel with 1 and 2 threads seconds apart (order alternating between rounds); `*_s` is the fastest, `*_median_s` the median. Learners: `learner_runs` rounds of one fit per thread count, 8 timed iterations each; fastest and median iteration. `speedup_2_threads` divides the fastest times; `speedup_2_threads_paired` is the median over rounds of the ratio within a round. `host_compute_speedup_paired` is the same statistic for the compute probe (L1-only work of fixed size) timed right after each kernel timing on the same pool: what the host gave a second thread in those rounds. `*_fraction_of_stream` divides the fastest pass's bandwidth by the fastest stream read (`stream_read_gbps`, taken at the start; `stream_read_gbps_end` at the end)",
-            "forward_chunks": feature_expect::DEFAULT_CHUNKS,
-            "backup_isa": format!("{:?}", Isa::detect()),
+        config: CsrConfig {
+            horizon: HORIZON,
+            plan: "time-indexed, undiscounted".into(),
+            start_distribution: "uniform over all states (every row is touched at every step); IRLF's F: 59 states".into(),
+            repeats,
+            learner_runs,
+            statistic: "kernels: one warm-up per thread count, then `repeats` rounds, each timing the kernel with 1 and 2 threads seconds apart (order alternating between rounds); `*_s` is the fastest, `*_median_s` the median. Learners: `learner_runs` rounds of one fit per thread count, 8 timed iterations each; fastest and median iteration. `speedup_2_threads` divides the fastest times; `speedup_2_threads_paired` is the median over rounds of the ratio within a round. `host_compute_speedup_paired` is the same statistic for the compute probe (L1-only work of fixed size) timed right after each kernel timing on the same pool: what the host gave a second thread in those rounds. `*_fraction_of_stream` divides the fastest pass's bandwidth by the fastest stream read (`stream_read_gbps`, taken at the start; `stream_read_gbps_end` at the end)".into(),
+            forward_chunks: feature_expect::DEFAULT_CHUNKS,
+            backup_isa: format!("{:?}", Isa::detect()),
         },
-    });
-    let obj = report.as_object_mut().expect("an object");
-    for (key, value) in exact.as_object().expect("an object") {
-        obj.insert(key.clone(), value.clone());
-    }
-    if !compact.is_null() {
-        obj.insert("compact".into(), compact);
-    }
-    Ok(report)
+        kernels: exact,
+        compact,
+    })
 }
 
 /// Learner iteration statistics (see [`learner_stats`]).
@@ -175,9 +171,9 @@ pub(crate) fn measure_kernels<D: Dynamics>(
     horizon: usize,
     rounds: &Rounds,
     opts: &Opts,
-    stream: &serde_json::Map<String, Value>,
+    stream: &PerThreads<Num>,
     extras: Extras,
-) -> Result<Value> {
+) -> Result<KernelReport> {
     let (repeats, learner_runs, seed) = (opts.repeats, opts.learner_runs, opts.seed);
     let s_n = dynamics.n_states();
     let k = phi.n_features();
@@ -316,70 +312,63 @@ pub(crate) fn measure_kernels<D: Dynamics>(
         None
     };
 
-    let bw = |b: usize, s: f64| b as f64 / s / 1e9;
-    let mut per_threads = serde_json::Map::new();
-    for (i, threads) in THREADS.iter().enumerate() {
-        let gbps = stream[&threads.to_string()].as_f64().unwrap_or(f64::NAN);
-        per_threads.insert(
-            threads.to_string(),
-            json!({
-                "backward_s": backward.min(i),
-                "backward_median_s": backward.median(i),
-                "backward_baseline_isa_s": backward_baseline.as_ref().map(|t| t.min(i)),
-                "forward_s": forward.min(i),
-                "forward_median_s": forward.median(i),
-                "forward_state_action_s": forward_sa.min(i),
-                "features_s": features.min(i),
-                "maxent_iteration_s": maxent.min[i],
-                "maxent_iteration_median_s": maxent.median[i],
-                "irlf_iteration_s": irlf.min[i],
-                "irlf_iteration_median_s": irlf.median[i],
-                "protocol_iteration_s": protocol.as_ref().map(|p| p.min[i]),
-                "protocol_iteration_median_s": protocol.as_ref().map(|p| p.median[i]),
-                "protocol_over_maxent_iteration": protocol.as_ref().map(|p| p.min[i] / maxent.min[i]),
-                "backward_gbps": bw(bytes.backward, backward.min(i)),
-                "forward_gbps": bw(bytes.forward, forward.min(i)),
-                "forward_state_action_gbps": bw(bytes.forward_state_action, forward_sa.min(i)),
-                "features_gbps": bw(bytes.features, features.min(i)),
-                "backward_fraction_of_stream": bw(bytes.backward, backward.min(i)) / gbps,
-                "forward_fraction_of_stream": bw(bytes.forward, forward.min(i)) / gbps,
-                "features_fraction_of_stream": bw(bytes.features, features.min(i)) / gbps,
-            }),
-        );
-    }
-    let t1 = &per_threads["1"];
-    let t2 = &per_threads["2"];
-    let speedup =
-        |key: &str| t1[key].as_f64().unwrap_or(f64::NAN) / t2[key].as_f64().unwrap_or(f64::NAN);
-    Ok(json!({
-        "threads": per_threads,
-        "speedup_2_threads": {
-            "backward": speedup("backward_s"),
-            "forward": speedup("forward_s"),
-            "maxent_iteration": speedup("maxent_iteration_s"),
-            "irlf_iteration": speedup("irlf_iteration_s"),
+    let bw = |b: usize, s: f64| Num(b as f64 / s / 1e9);
+    let of_stream = |b: usize, s: f64, i: usize| Num(bw(b, s).0 / stream.get(i));
+    let opt = |x: Option<f64>| Num(x.unwrap_or(f64::NAN));
+    let threads = PerThreads::from_fn(|i| ThreadTimes {
+        backward_s: Num(backward.min(i)),
+        backward_median_s: Num(backward.median(i)),
+        backward_baseline_isa_s: opt(backward_baseline.as_ref().map(|t| t.min(i))),
+        forward_s: Num(forward.min(i)),
+        forward_median_s: Num(forward.median(i)),
+        forward_state_action_s: Num(forward_sa.min(i)),
+        features_s: Num(features.min(i)),
+        maxent_iteration_s: Num(maxent.min[i]),
+        maxent_iteration_median_s: Num(maxent.median[i]),
+        irlf_iteration_s: Num(irlf.min[i]),
+        irlf_iteration_median_s: Num(irlf.median[i]),
+        protocol_iteration_s: opt(protocol.as_ref().map(|p| p.min[i])),
+        protocol_iteration_median_s: opt(protocol.as_ref().map(|p| p.median[i])),
+        protocol_over_maxent_iteration: opt(protocol.as_ref().map(|p| p.min[i] / maxent.min[i])),
+        backward_gbps: bw(bytes.backward, backward.min(i)),
+        forward_gbps: bw(bytes.forward, forward.min(i)),
+        forward_state_action_gbps: bw(bytes.forward_state_action, forward_sa.min(i)),
+        features_gbps: bw(bytes.features, features.min(i)),
+        backward_fraction_of_stream: of_stream(bytes.backward, backward.min(i), i),
+        forward_fraction_of_stream: of_stream(bytes.forward, forward.min(i), i),
+        features_fraction_of_stream: of_stream(bytes.features, features.min(i), i),
+        floor: None,
+    });
+    let ratio = |f: fn(&ThreadTimes) -> Num| Num(f(&threads.one).0 / f(&threads.two).0);
+    Ok(KernelReport {
+        speedup_2_threads: KernelStat {
+            backward: ratio(|t| t.backward_s),
+            forward: ratio(|t| t.forward_s),
+            maxent_iteration: ratio(|t| t.maxent_iteration_s),
+            irlf_iteration: ratio(|t| t.irlf_iteration_s),
         },
-        "speedup_2_threads_paired": {
-            "backward": backward.paired_speedup(),
-            "forward": forward.paired_speedup(),
-            "maxent_iteration": maxent.speedup,
-            "irlf_iteration": irlf.speedup,
+        speedup_2_threads_paired: KernelStat {
+            backward: Num(backward.paired_speedup()),
+            forward: Num(forward.paired_speedup()),
+            maxent_iteration: Num(maxent.speedup),
+            irlf_iteration: Num(irlf.speedup),
         },
-        "host_compute_speedup_paired": {
-            "backward": backward.probe_speedup(),
-            "forward": forward.probe_speedup(),
-            "maxent_iteration": maxent.probe_speedup,
-            "irlf_iteration": irlf.probe_speedup,
+        host_compute_speedup_paired: KernelStat {
+            backward: Num(backward.probe_speedup()),
+            forward: Num(forward.probe_speedup()),
+            maxent_iteration: Num(maxent.probe_speedup),
+            irlf_iteration: Num(irlf.probe_speedup),
         },
-        "bytes_per_pass": {
-            "backward": bytes.backward,
-            "forward": bytes.forward,
-            "forward_state_action": bytes.forward_state_action,
-            "features": bytes.features,
-            "forward_two_starts": bytes_two.forward,
-            "counting": "every byte a pass must read or write once: the transition's arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers",
+        bytes_per_pass: BytesPerPass {
+            backward: bytes.backward,
+            forward: bytes.forward,
+            forward_state_action: bytes.forward_state_action,
+            features: bytes.features,
+            forward_two_starts: bytes_two.forward,
+            counting: "every byte a pass must read or write once: the transition's arrays per backup or push, the value vector gathered, pi written (backward) or read (forward), occupancy read and written, state distributions; not cache misses, write-allocate reads or scratch buffers".into(),
         },
-    }))
+        threads,
+    })
 }
 
 pub(crate) fn log_pair(what: &str, t: &Timings) {

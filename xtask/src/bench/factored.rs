@@ -5,11 +5,12 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use mdp_core::{Dynamics, Features};
-use serde_json::{json, Value};
 use soft_planner::Isa;
 
 use super::core::{log_pair, measure_kernels, Extras};
-use super::timing::{Rounds, THREADS};
+use super::report::SpeedupOverCsr;
+use super::report::{FactoredModel, FactoredReport, FloorTimes, KernelReport, Num, PerThreads};
+use super::timing::Rounds;
 use super::{peak_rss_bytes, Opts};
 use crate::project_root;
 
@@ -22,16 +23,12 @@ pub(crate) const FACTORED_HORIZONS: [usize; 2] = [15, 30];
 /// stream read measured here is passed on for the bandwidth fractions.
 pub(crate) fn factored(
     opts: &Opts,
-    stream: &serde_json::Map<String, Value>,
-) -> Result<(Value, Value)> {
+    stream: &PerThreads<Num>,
+) -> Result<(FactoredReport, FactoredReport)> {
     let exe = std::env::current_exe().context("locating the xtask binary")?;
     let dir = project_root().join("target/bench");
     std::fs::create_dir_all(&dir)?;
-    let stream_arg = format!(
-        "{},{}",
-        stream["1"].as_f64().unwrap_or(f64::NAN),
-        stream["2"].as_f64().unwrap_or(f64::NAN)
-    );
+    let stream_arg = format!("{},{}", stream.get(0), stream.get(1));
     let mut reports = Vec::new();
     for phase in ["factored", "factored-csr"] {
         let out = dir.join(format!("{phase}.phase.json"));
@@ -50,42 +47,37 @@ pub(crate) fn factored(
             .with_context(|| format!("running phase {phase}"))?;
         anyhow::ensure!(status.success(), "bench phase {phase} failed: {status}");
         let text = std::fs::read_to_string(&out)?;
-        reports.push(serde_json::from_str::<Value>(&text)?);
+        reports.push(
+            serde_json::from_str::<FactoredReport>(&text)
+                .with_context(|| format!("reading {}", out.display()))?,
+        );
         std::fs::remove_file(&out).ok();
     }
     let csr = reports.pop().expect("two phases");
     let mut fac = reports.pop().expect("two phases");
     // How much faster the factored model runs each kernel, per horizon and
     // thread count (fastest / fastest, same run).
-    let mut ratio = serde_json::Map::new();
+    let mut ratio = std::collections::BTreeMap::new();
     for h in FACTORED_HORIZONS {
-        let key = format!("h{h}");
-        let mut per = serde_json::Map::new();
-        for t in ["1", "2"] {
-            let mut k = serde_json::Map::new();
-            for m in [
-                "backward_s",
-                "forward_s",
-                "features_s",
-                "maxent_iteration_s",
-                "irlf_iteration_s",
-            ] {
-                let f = fac[&key]["threads"][t][m].as_f64().unwrap_or(f64::NAN);
-                let c = csr[&key]["threads"][t][m].as_f64().unwrap_or(f64::NAN);
-                k.insert(m.trim_end_matches("_s").to_string(), json!(c / f));
+        let (f, c) = (&fac.at(h).threads, &csr.at(h).threads);
+        let per = PerThreads::from_fn(|i| {
+            let (f, c) = (f.at(i), c.at(i));
+            let r = |c: Num, f: Num| Num(c.0 / f.0);
+            SpeedupOverCsr {
+                backward: r(c.backward_s, f.backward_s),
+                forward: r(c.forward_s, f.forward_s),
+                features: r(c.features_s, f.features_s),
+                maxent_iteration: r(c.maxent_iteration_s, f.maxent_iteration_s),
+                irlf_iteration: r(c.irlf_iteration_s, f.irlf_iteration_s),
             }
-            per.insert(t.to_string(), Value::Object(k));
-        }
-        ratio.insert(key, Value::Object(per));
+        });
+        ratio.insert(format!("h{h}"), per);
     }
-    fac.as_object_mut()
-        .expect("an object")
-        .insert("speedup_over_csr".into(), Value::Object(ratio));
+    fac.speedup_over_csr = Some(ratio);
     Ok((fac, csr))
 }
 
-pub(crate) fn parse_stream(arg: Option<&str>) -> Result<serde_json::Map<String, Value>> {
-    let mut m = serde_json::Map::new();
+pub(crate) fn parse_stream(arg: Option<&str>) -> Result<PerThreads<Num>> {
     let parts: Vec<f64> = match arg {
         Some(a) => a
             .split(',')
@@ -94,9 +86,7 @@ pub(crate) fn parse_stream(arg: Option<&str>) -> Result<serde_json::Map<String, 
         None => vec![f64::NAN, f64::NAN],
     };
     anyhow::ensure!(parts.len() == 2, "--stream-gbps takes two numbers");
-    m.insert("1".into(), json!(parts[0]));
-    m.insert("2".into(), json!(parts[1]));
-    Ok(m)
+    Ok(PerThreads::from_fn(|i| Num(parts[i])))
 }
 
 /// One factored phase, in its own process: builds the navigation-sized
@@ -106,8 +96,8 @@ pub(crate) fn parse_stream(arg: Option<&str>) -> Result<serde_json::Map<String, 
 pub(crate) fn factored_phase(
     phase: &str,
     opts: &Opts,
-    stream: &serde_json::Map<String, Value>,
-) -> Result<Value> {
+    stream: &PerThreads<Num>,
+) -> Result<FactoredReport> {
     let spec = if opts.quick {
         mdp_core::SyntheticFactored {
             grid: (9, 9),
@@ -126,69 +116,73 @@ pub(crate) fn factored_phase(
     let (f, phi) = spec.build()?;
     let build_s = t0.elapsed().as_secs_f64();
     let rounds = Rounds::new()?;
-    let mut model = json!({
-        "n_states": f.n_states(),
-        "n_actions": f.n_actions(),
-        "n_features": phi.n_features(),
-        "factor_states": f.factor_states(),
-        "factor_nnz": f.factor_nnz(),
-        "nnz_equivalent": f.nnz_equivalent(),
-        "nnz": f.nnz_equivalent(),
-        "features_bytes": phi.memory_bytes(),
-        "seed": opts.seed,
-    });
-    let m = model.as_object_mut().expect("an object");
-    let mut report = serde_json::Map::new();
-    match phase {
-        "factored" => {
-            m.insert("bytes".into(), json!(f.memory_bytes()));
-            m.insert(
-                "csr_equivalent_bytes".into(),
-                json!(f.csr_equivalent_bytes()),
-            );
-            m.insert(
-                "storage".into(),
-                json!("FactoredTransition: a robot factor (rows c*A + a) and a person factor (rows p), f64 CSR each"),
-            );
-            m.insert("build_s".into(), json!(build_s));
-            report.extend(measure_horizons(&f, &phi, &rounds, opts, stream, phase)?);
-        }
+    let model = |bytes: usize, csr_equivalent_bytes, nnz, storage: &str, build_s| FactoredModel {
+        n_states: f.n_states(),
+        n_actions: f.n_actions(),
+        n_features: phi.n_features(),
+        factor_states: f.factor_states(),
+        factor_nnz: f.factor_nnz(),
+        nnz_equivalent: f.nnz_equivalent(),
+        nnz,
+        features_bytes: phi.memory_bytes(),
+        seed: opts.seed,
+        bytes,
+        csr_equivalent_bytes,
+        storage: storage.into(),
+        build_s: Num(build_s),
+    };
+    let (model, [h15, h30]) = match phase {
+        "factored" => (
+            model(
+                f.memory_bytes(),
+                Some(f.csr_equivalent_bytes()),
+                f.nnz_equivalent(),
+                "FactoredTransition: a robot factor (rows c*A + a) and a person factor (rows p), f64 CSR each",
+                build_s,
+            ),
+            measure_horizons(&f, &phi, &rounds, opts, stream, phase)?,
+        ),
         "factored-csr" => {
             let t0 = Instant::now();
             let csr = f.to_csr()?;
             let csr_s = t0.elapsed().as_secs_f64();
-            m.insert("bytes".into(), json!(csr.memory_bytes()));
-            m.insert("nnz".into(), json!(csr.nnz()));
-            m.insert(
-                "storage".into(),
-                json!("the factored model materialised by to_csr(): Transition, f64 probabilities, usize row pointers, u32 successors"),
-            );
-            m.insert("build_s".into(), json!(build_s + csr_s));
             eprintln!(
                 "[{phase}] CSR: {} non-zeros, {:.0} MB (built in {csr_s:.1} s)",
                 csr.nnz(),
                 csr.memory_bytes() as f64 / 1e6
             );
+            let m = model(
+                csr.memory_bytes(),
+                None,
+                csr.nnz(),
+                "the factored model materialised by to_csr(): Transition, f64 probabilities, usize row pointers, u32 successors",
+                build_s + csr_s,
+            );
             drop(f);
-            report.extend(measure_horizons(&csr, &phi, &rounds, opts, stream, phase)?);
+            (m, measure_horizons(&csr, &phi, &rounds, opts, stream, phase)?)
         }
         other => anyhow::bail!("unknown bench phase {other:?}"),
-    }
-    report.insert("model".into(), model);
-    report.insert("peak_rss_bytes".into(), json!(peak_rss_bytes()));
-    Ok(Value::Object(report))
+    };
+    Ok(FactoredReport {
+        model,
+        h15,
+        h30,
+        peak_rss_bytes: peak_rss_bytes(),
+        speedup_over_csr: None,
+    })
 }
 
-/// [`measure_kernels`] at every horizon of the factored comparison.
+/// [`measure_kernels`] at every horizon of the factored comparison, with
+/// the floor probe beside the factored model's.
 pub(crate) fn measure_horizons<D: Dynamics>(
     d: &D,
     phi: &Features,
     rounds: &Rounds,
     opts: &Opts,
-    stream: &serde_json::Map<String, Value>,
+    stream: &PerThreads<Num>,
     phase: &str,
-) -> Result<serde_json::Map<String, Value>> {
-    let mut r = serde_json::Map::new();
+) -> Result<[KernelReport; 2]> {
+    let mut out = Vec::with_capacity(FACTORED_HORIZONS.len());
     for h in FACTORED_HORIZONS {
         eprintln!("[{phase}] h = {h}");
         let extras = Extras {
@@ -199,18 +193,21 @@ pub(crate) fn measure_horizons<D: Dynamics>(
         if phase == "factored" {
             measure_floor(&mut v, d.n_states(), d.n_actions(), h, rounds, opts.repeats);
         }
-        r.insert(format!("h{h}"), v);
+        out.push(v);
     }
-    Ok(r)
+    let [a, b]: [KernelReport; 2] = out
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("two horizons"))?;
+    Ok([a, b])
 }
 
 /// The floor probe of [`crate::floor`] for `S` states, `A` actions and
-/// horizon `h` on both pools, written into `v["threads"][N]`:
+/// horizon `h` on both pools, written into each thread count's timings:
 /// `floor_backward_s`, `floor_forward_s`, their sum `floor_s`, `exp_s`, and
 /// the MCE IRL iteration's ratio to `floor_s + exp_s`
 /// (`maxent_iteration_over_floor`).
 pub(crate) fn measure_floor(
-    v: &mut Value,
+    v: &mut KernelReport,
     s_n: usize,
     a_n: usize,
     h: usize,
@@ -235,48 +232,50 @@ pub(crate) fn measure_floor(
         &format!("floor: the plan's exponentials alone ({isa:?})"),
         &exp,
     );
-    for (i, threads) in THREADS.iter().enumerate() {
-        let t = &mut v["threads"][threads.to_string()];
+    for (i, t) in [&mut v.threads.one, &mut v.threads.two]
+        .into_iter()
+        .enumerate()
+    {
         let floor = back.min(i) + fwd.min(i);
-        let iteration = t["maxent_iteration_s"].as_f64().unwrap_or(f64::NAN);
-        if let Some(t) = t.as_object_mut() {
-            t.insert("floor_backward_s".into(), json!(back.min(i)));
-            t.insert("floor_forward_s".into(), json!(fwd.min(i)));
-            t.insert("floor_s".into(), json!(floor));
-            t.insert("exp_s".into(), json!(exp.min(i)));
-            t.insert(
-                "maxent_iteration_over_floor".into(),
-                json!(iteration / (floor + exp.min(i))),
-            );
-        }
+        t.floor = Some(FloorTimes {
+            floor_backward_s: Num(back.min(i)),
+            floor_forward_s: Num(fwd.min(i)),
+            floor_s: Num(floor),
+            exp_s: Num(exp.min(i)),
+            maxent_iteration_over_floor: Num(t.maxent_iteration_s.0 / (floor + exp.min(i))),
+        });
     }
 }
 
-pub(crate) fn print_factored_summary(f: &Value, c: &Value) {
-    let m = &f["model"];
-    let gb = |v: &Value| v.as_f64().unwrap_or(f64::NAN) / 1e9;
+pub(crate) fn print_factored_summary(f: &FactoredReport, c: &FactoredReport) {
+    let m = &f.model;
+    let gb = |v: f64| v / 1e9;
     println!(
         "
 factored model: {} + {} factor non-zeros ({} as CSR), {:.4} GB against {:.2} GB as CSR; peak RSS {:.2} GB factored, {:.2} GB CSR (separate processes)",
-        m["factor_nnz"][0],
-        m["factor_nnz"][1],
-        m["nnz_equivalent"],
-        gb(&m["bytes"]),
-        gb(&c["model"]["bytes"]),
-        gb(&f["peak_rss_bytes"]),
-        gb(&c["peak_rss_bytes"])
+        m.factor_nnz[0],
+        m.factor_nnz[1],
+        m.nnz_equivalent,
+        gb(m.bytes as f64),
+        gb(c.model.bytes as f64),
+        gb(f.peak_rss_bytes as f64),
+        gb(c.peak_rss_bytes as f64)
     );
+    let Some(ratios) = &f.speedup_over_csr else {
+        return;
+    };
     for h in FACTORED_HORIZONS {
-        let r = &f["speedup_over_csr"][format!("h{h}")];
-        let s = |t: &str, k: &str| r[t][k].as_f64().unwrap_or(f64::NAN);
+        let Some(r) = ratios.get(&format!("h{h}")) else {
+            continue;
+        };
         println!(
             "factored over CSR, h = {h}: MCE IRL iteration {:.2}x (1 thread) / {:.2}x (2 threads); backward {:.2}x / {:.2}x, forward {:.2}x / {:.2}x",
-            s("1", "maxent_iteration"),
-            s("2", "maxent_iteration"),
-            s("1", "backward"),
-            s("2", "backward"),
-            s("1", "forward"),
-            s("2", "forward")
+            r.one.maxent_iteration.0,
+            r.two.maxent_iteration.0,
+            r.one.backward.0,
+            r.two.backward.0,
+            r.one.forward.0,
+            r.two.forward.0
         );
     }
 }

@@ -48,17 +48,19 @@
 mod core;
 mod factored;
 mod host;
+mod report;
 mod table;
 mod timing;
 
 use anyhow::{Context, Result};
 use mdp_core::SyntheticMdp;
-use serde_json::Value;
+use serde::Serialize;
 
 use self::core::measure;
 use self::factored::{
     factored, factored_phase, parse_stream, print_factored_summary, FACTORED_HORIZONS,
 };
+use self::report::{CoreReport, HostReport, Versions};
 use self::table::print_table;
 use self::timing::{Rounds, HOST_ROUNDS};
 use crate::{project_root, Flags};
@@ -123,14 +125,14 @@ pub fn run(args: &[String]) -> Result<()> {
     let host_start = rounds.host(repeats.max(HOST_ROUNDS));
     let stream = &host_start.stream_gbps;
     let local_report = if with_main {
-        measure(&local, &rounds, &opts, stream, true)?
+        Some(measure(&local, &rounds, &opts, stream, true)?)
     } else {
-        Value::Null
+        None
     };
     let uniform_report = if with_uniform {
-        measure(&uniform, &rounds, &opts, stream, false)?
+        Some(measure(&uniform, &rounds, &opts, stream, false)?)
     } else {
-        Value::Null
+        None
     };
     let factored_report = if with_factored {
         Some(factored(&opts, stream)?)
@@ -138,30 +140,27 @@ pub fn run(args: &[String]) -> Result<()> {
         None
     };
     let host_end = rounds.host(repeats.max(HOST_ROUNDS));
-    let stream_end = &host_end.stream_gbps;
+    let stream_end = host_end.stream_gbps;
     let peak = peak_rss_bytes();
 
+    let (factored_report, factored_csr) = factored_report.unzip();
     let report = CoreReport {
-        main: match &local_report {
-            Value::Object(m) => m.clone(),
-            _ => serde_json::Map::new(),
-        },
-        stream_read_gbps: stream.clone(),
-        stream_read_gbps_end: stream_end.clone(),
+        main: local_report,
+        stream_read_gbps: *stream,
+        stream_read_gbps_end: stream_end,
         host: HostReport {
             start: host_start.report.clone(),
             end: host_end.report.clone(),
         },
-        uniform_successors: with_uniform.then(|| uniform_report.clone()),
-        factored: factored_report.as_ref().map(|(f, _)| f.clone()),
-        factored_csr: factored_report.as_ref().map(|(_, c)| c.clone()),
+        uniform_successors: uniform_report,
+        factored: factored_report,
+        factored_csr,
         peak_rss_bytes: peak,
         versions: Versions {
             rustc: rustc_version(),
-            irlf_rs: env!("CARGO_PKG_VERSION"),
+            irlf_rs: env!("CARGO_PKG_VERSION").into(),
         },
     };
-    let report = serde_json::to_value(&report)?;
 
     let path = match out {
         Some(p) => std::path::PathBuf::from(p),
@@ -169,69 +168,61 @@ pub fn run(args: &[String]) -> Result<()> {
     };
     write_json(&path, &report)?;
 
-    let mut tables = Vec::new();
-    if with_main {
-        tables.push((
-            format!("successors within +-{WINDOW} states (main), f64 Transition"),
-            &local_report,
-            &local_report["model"],
+    if let Some(main) = &report.main {
+        let name = format!("successors within +-{WINDOW} states (main)");
+        print_table(
+            &format!("{name}, f64 Transition"),
+            &main.kernels,
+            &(&main.model).into(),
             HORIZON,
-        ));
-    }
-    if !local_report["compact"].is_null() {
-        tables.push((
-            format!("successors within +-{WINDOW} states (main), f32 CompactTransition"),
-            &local_report["compact"],
-            &local_report["model"],
-            HORIZON,
-        ));
-    }
-    if !uniform_report.is_null() {
-        tables.push((
-            "successors uniform over all states, f64 Transition".to_string(),
-            &uniform_report,
-            &uniform_report["model"],
-            HORIZON,
-        ));
-    }
-    if let Some((f, c)) = &factored_report {
-        for h in FACTORED_HORIZONS {
-            let key = format!("h{h}");
-            tables.push((
-                "navigation-sized, FactoredTransition".to_string(),
-                &f[&key],
-                &f["model"],
-                h,
-            ));
-            tables.push((
-                "navigation-sized, the same model as CSR (to_csr)".to_string(),
-                &c[&key],
-                &c["model"],
-                h,
-            ));
+        );
+        if let Some(c) = &main.compact {
+            print_table(
+                &format!("{name}, f32 CompactTransition"),
+                &c.kernels,
+                &(&main.model).into(),
+                HORIZON,
+            );
         }
     }
-    for (name, r, model, h) in tables {
-        print_table(&name, r, model, h);
+    if let Some(u) = &report.uniform_successors {
+        print_table(
+            "successors uniform over all states, f64 Transition",
+            &u.kernels,
+            &(&u.model).into(),
+            HORIZON,
+        );
     }
-    if let Some((f, c)) = &factored_report {
+    if let (Some(f), Some(c)) = (&report.factored, &report.factored_csr) {
+        for h in FACTORED_HORIZONS {
+            print_table(
+                "navigation-sized, FactoredTransition",
+                f.at(h),
+                &(&f.model).into(),
+                h,
+            );
+            print_table(
+                "navigation-sized, the same model as CSR (to_csr)",
+                c.at(h),
+                &(&c.model).into(),
+                h,
+            );
+        }
         print_factored_summary(f, c);
     }
-    let g = |m: &serde_json::Map<String, Value>, t: &str| m[t].as_f64().unwrap_or(f64::NAN);
     println!(
         "stream read [GB/s]: {:.2} (1 thread), {:.2} (2 threads); at the end {:.2} / {:.2}",
-        g(stream, "1"),
-        g(stream, "2"),
-        g(stream_end, "1"),
-        g(stream_end, "2")
+        stream.get(0),
+        stream.get(1),
+        stream_end.get(0),
+        stream_end.get(1)
     );
-    let h = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     println!(
         "what the host gives a second thread (paired, start / end): compute probe {:.2}x / {:.2}x, stream read {:.2}x / {:.2}x",
-        h(&host_start.report, "compute_speedup_paired"),
-        h(&host_end.report, "compute_speedup_paired"),
-        h(&host_start.report, "stream_speedup_paired"),
-        h(&host_end.report, "stream_speedup_paired")
+        host_start.report.compute_speedup_paired.0,
+        host_end.report.compute_speedup_paired.0,
+        host_start.report.stream_speedup_paired.0,
+        host_end.report.stream_speedup_paired.0
     );
     println!("peak RSS: {:.2} GB", peak as f64 / 1e9);
     println!("wrote {}", path.display());
@@ -283,40 +274,6 @@ impl std::str::FromStr for Models {
     }
 }
 
-/// `core.json`: the main model's measurements at the top level (when it
-/// ran), then the host, the other models and the versions.
-#[derive(serde::Serialize)]
-struct CoreReport {
-    #[serde(flatten)]
-    main: serde_json::Map<String, Value>,
-    stream_read_gbps: serde_json::Map<String, Value>,
-    stream_read_gbps_end: serde_json::Map<String, Value>,
-    host: HostReport,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    uniform_successors: Option<Value>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    factored: Option<Value>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    factored_csr: Option<Value>,
-    peak_rss_bytes: u64,
-    versions: Versions,
-}
-
-/// The host probes at the start and at the end of the run.
-#[derive(serde::Serialize)]
-struct HostReport {
-    start: Value,
-    end: Value,
-}
-
-/// What built the numbers.
-#[derive(serde::Serialize)]
-struct Versions {
-    rustc: String,
-    #[serde(rename = "irlf-rs")]
-    irlf_rs: &'static str,
-}
-
 /// Settings shared by every measurement.
 pub(crate) struct Opts {
     pub(crate) quick: bool,
@@ -325,11 +282,14 @@ pub(crate) struct Opts {
     pub(crate) seed: u64,
 }
 
-pub(crate) fn write_json(path: &std::path::Path, report: &Value) -> Result<()> {
+/// Writes `report` as pretty JSON, its keys in sorted order at every level
+/// (through `serde_json::Value`, whose maps are sorted).
+pub(crate) fn write_json(path: &std::path::Path, report: &impl Serialize) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    mdp_core::write_atomic(path, serde_json::to_string_pretty(report)?.as_bytes())
+    let value = serde_json::to_value(report)?;
+    mdp_core::write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 

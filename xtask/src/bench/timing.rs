@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use anyhow::Result;
 use irl_maxent::IterationView;
-use serde_json::{json, Value};
 
 use super::core::iteration_gaps;
 use super::host::{compute_probe, stream_array, stream_read, PROBE_SWEEPS};
+use super::report::{HostProbe, Num, PerThreads};
 
 /// Rounds of the host measurements ([`Rounds::host`]), at least.
 pub(crate) const HOST_ROUNDS: usize = 5;
@@ -82,8 +82,8 @@ pub(crate) struct Gaps {
 /// What [`Rounds::host`] measured: the fastest stream read per thread count
 /// (GB/s, keyed `"1"`, `"2"`) and the whole measurement for the report.
 pub(crate) struct Host {
-    pub(crate) stream_gbps: serde_json::Map<String, Value>,
-    pub(crate) report: Value,
+    pub(crate) stream_gbps: PerThreads<Num>,
+    pub(crate) report: HostProbe,
 }
 
 /// A 1-thread and a 2-thread pool.
@@ -118,21 +118,15 @@ impl Rounds {
         let compute = self.rounds(repeats, false, || {
             std::hint::black_box(compute_probe(PROBE_SWEEPS));
         });
-        let mut stream_gbps = serde_json::Map::new();
-        let mut compute_s = serde_json::Map::new();
-        for (i, threads) in THREADS.iter().enumerate() {
-            stream_gbps.insert(threads.to_string(), json!(bytes / stream.min(i) / 1e9));
-            compute_s.insert(threads.to_string(), json!(compute.min(i)));
-        }
         let host = Host {
-            stream_gbps,
-            report: json!({
-                "stream_speedup_paired": stream.paired_speedup(),
-                "compute_probe_s": compute_s,
-                "compute_speedup": compute.min(0) / compute.min(1),
-                "compute_speedup_paired": compute.paired_speedup(),
-                "rounds": repeats,
-            }),
+            stream_gbps: PerThreads::from_fn(|i| Num(bytes / stream.min(i) / 1e9)),
+            report: HostProbe {
+                stream_speedup_paired: Num(stream.paired_speedup()),
+                compute_probe_s: PerThreads::from_fn(|i| Num(compute.min(i))),
+                compute_speedup: Num(compute.min(0) / compute.min(1)),
+                compute_speedup_paired: Num(compute.paired_speedup()),
+                rounds: repeats,
+            },
         };
         eprintln!(
             "stream read {:.2} / {:.2} GB/s (1 / 2 threads, paired speed-up {:.2}x); compute probe {:.3} / {:.3} s (paired speed-up {:.2}x)",
