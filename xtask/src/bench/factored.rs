@@ -238,11 +238,11 @@ pub(crate) fn measure_floor(
     {
         let floor = back.min(i) + fwd.min(i);
         t.floor = Some(FloorTimes {
-            floor_backward_s: Num(back.min(i)),
-            floor_forward_s: Num(fwd.min(i)),
-            floor_s: Num(floor),
-            exp_s: Num(exp.min(i)),
-            maxent_iteration_over_floor: Num(t.maxent_iteration_s.0 / (floor + exp.min(i))),
+            floor_backward_s: back.min(i),
+            floor_forward_s: fwd.min(i),
+            floor_s: floor,
+            exp_s: exp.min(i),
+            maxent_iteration_over_floor: t.maxent_iteration_s.0 / (floor + exp.min(i)),
         });
     }
 }

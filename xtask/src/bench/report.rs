@@ -91,16 +91,18 @@ pub(crate) struct ThreadTimes {
     pub(crate) floor: Option<FloorTimes>,
 }
 
-/// The floor probe beside the factored model's timings.
+/// The floor probe beside the factored model's timings. Its fields are
+/// plain numbers, required when read: timings without them (the CSR
+/// phase's) read back with no floor, not with a floor of nulls.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct FloorTimes {
-    pub(crate) floor_backward_s: Num,
-    pub(crate) floor_forward_s: Num,
+    pub(crate) floor_backward_s: f64,
+    pub(crate) floor_forward_s: f64,
     /// `floor_backward_s + floor_forward_s`.
-    pub(crate) floor_s: Num,
-    pub(crate) exp_s: Num,
+    pub(crate) floor_s: f64,
+    pub(crate) exp_s: f64,
     /// `maxent_iteration_s / (floor_s + exp_s)`.
-    pub(crate) maxent_iteration_over_floor: Num,
+    pub(crate) maxent_iteration_over_floor: f64,
 }
 
 /// A statistic of the four kernels a table prints.
@@ -300,5 +302,34 @@ mod tests {
         let back: PerThreads<Num> = serde_json::from_str(&text).unwrap();
         assert_eq!(back.get(0), 1.5);
         assert!(back.get(1).is_nan());
+    }
+
+    #[test]
+    fn timings_without_a_floor_read_back_without_one() {
+        let mut t: ThreadTimes = serde_json::from_value(serde_json::json!({
+            "backward_s": 1.0, "backward_median_s": 1.0, "backward_baseline_isa_s": null,
+            "forward_s": 1.0, "forward_median_s": 1.0, "forward_state_action_s": 1.0,
+            "features_s": 1.0, "maxent_iteration_s": 2.0, "maxent_iteration_median_s": 2.0,
+            "irlf_iteration_s": 3.0, "irlf_iteration_median_s": 3.0,
+            "protocol_iteration_s": null, "protocol_iteration_median_s": null,
+            "protocol_over_maxent_iteration": null, "backward_gbps": 1.0, "forward_gbps": 1.0,
+            "forward_state_action_gbps": 1.0, "features_gbps": 1.0,
+            "backward_fraction_of_stream": 0.5, "forward_fraction_of_stream": 0.5,
+            "features_fraction_of_stream": 0.5
+        }))
+        .unwrap();
+        assert!(t.floor.is_none());
+        assert!(t.protocol_iteration_s.0.is_nan());
+        let v = serde_json::to_value(&t).unwrap();
+        assert!(v.get("floor_s").is_none() && v["protocol_iteration_s"].is_null());
+        t.floor = Some(FloorTimes {
+            floor_backward_s: 0.2,
+            floor_forward_s: 0.1,
+            floor_s: 0.3,
+            exp_s: 0.2,
+            maxent_iteration_over_floor: 4.0,
+        });
+        let back: ThreadTimes = serde_json::from_value(serde_json::to_value(&t).unwrap()).unwrap();
+        assert_eq!(back.floor.map(|f| f.floor_s), Some(0.3));
     }
 }

@@ -73,18 +73,18 @@ pub(crate) fn print_table(name: &str, r: &KernelReport, m: &ModelLine, horizon: 
             "protocol / MCE IRL iteration",
         ),
         (
-            |t| t.floor.as_ref().map_or(f64::NAN, |f| f.floor_s.0),
+            |t| t.floor.as_ref().map_or(f64::NAN, |f| f.floor_s),
             "floor: streaming only [s]",
         ),
         (
-            |t| t.floor.as_ref().map_or(f64::NAN, |f| f.exp_s.0),
+            |t| t.floor.as_ref().map_or(f64::NAN, |f| f.exp_s),
             "floor: exponentials only [s]",
         ),
         (
             |t| {
                 t.floor
                     .as_ref()
-                    .map_or(f64::NAN, |f| f.maxent_iteration_over_floor.0)
+                    .map_or(f64::NAN, |f| f.maxent_iteration_over_floor)
             },
             "MCE IRL iteration / (floor + exp)",
         ),
