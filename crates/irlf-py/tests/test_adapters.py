@@ -435,3 +435,59 @@ def test_irlf_matches_imitation_s_functions():
     assert np.abs(m - Dt).max() < 1e-13
     vis = em.model.visitation(ours, em.start).reshape(12, 3).sum(axis=1)
     assert np.abs(vis + m[-1] - D).max() < 1e-12
+
+
+def test_on_frozen_lake_two_paths_agree_and_sampled_episodes_round_trip():
+    """On gymnasium's FrozenLake: the expected return under the lake's
+    reward (1 on entering G, absorbing after) is the probability of ending
+    at G, computed once by ``evaluate`` from the visitation and once by
+    ``state_marginals``; episodes drawn with ``policy.sample`` and read back
+    by ``from_episodes`` give feature expectations within sampling error of
+    the exact ones."""
+    gym = pytest.importorskip("gymnasium")
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    em = irlf.Model.from_gymnasium(env, features="state-action")
+    goal = "".join(env.unwrapped.desc.astype(str).ravel()).index("G")
+    h = 25
+    pol = em.model.plan(50 * em.weights, horizon=h)
+    reach = em.model.state_marginals(pol, em.start)[-1, goal]
+    assert abs(em.model.evaluate(pol, em.reward, em.start) - reach) < 1e-12
+    assert abs(em.model.evaluate(pol, em.weights, em.start) - reach) < 1e-12
+    n = 4000
+    states, actions = pol.sample(em.model, em.start, n, seed=5)
+    # Every episode ends where the model says it may, and episodes that
+    # reach G stay there.
+    at_goal = states[:, -1] == goal
+    assert abs(at_goal.mean() - reach) < 5 * np.sqrt(reach * (1 - reach) / n)
+    # Cut each episode where gymnasium would end it (on entering H or G)
+    # and let from_episodes pad it back.
+    episodes = []
+    for s, a in zip(states, actions):
+        end = next((t + 1 for t in range(h) if em.absorbing[s[t + 1]]), h)
+        episodes.append((s[:end + 1], a[:end]))
+    assert min(len(a) for _, a in episodes) < h
+    demos = irlf.Demonstrations.from_episodes(em.model, episodes, horizon=h)
+    lake = irlf.Model.from_gymnasium(env)  # per-state features, same dynamics
+    per_state = irlf.Demonstrations.from_episodes(lake.model, episodes, horizon=h)
+    exact = lake.model.feature_expectations(
+        irlf.Policy.from_probs(lake.model, np.array(pol.probs)), em.start)
+    # Visits per state: each within 5 standard errors of the exact count
+    # (the per-episode count is at most h, so its s.d. is at most h / 2).
+    assert np.abs(per_state.feature_expectations - exact).max() < 5 * (h / 2) / np.sqrt(n)
+    # Padding repeats action 0 in absorbing states; elsewhere the per
+    # state-action counts add up to the per-state ones.
+    sa = demos.feature_expectations.reshape(16, 4).sum(axis=1)
+    np.testing.assert_allclose(sa, per_state.feature_expectations, atol=1e-12)
+
+
+def test_sampled_seals_episodes_give_back_their_feature_expectations():
+    env = SealsLike(S=9, A=3, O=4, seed=2)
+    em = irlf.Model.from_seals(env)
+    pol = em.model.plan(em.weights, horizon=env.horizon)
+    states, actions = pol.sample(em.model, em.start, 20_000, seed=1)
+    demos = irlf.Demonstrations.from_episodes(em.model, list(zip(states, actions)))
+    exact = em.model.feature_expectations(pol, em.start)
+    # Each feature is in [0, 1] per step: the per-episode sum has s.d. at
+    # most h / 2.
+    assert np.abs(demos.feature_expectations - exact).max() < 5 * (env.horizon / 2) / np.sqrt(20_000)
+    np.testing.assert_allclose(demos.start, em.start, atol=0.02)

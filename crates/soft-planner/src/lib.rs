@@ -29,7 +29,11 @@
 //! state's and no operation is contracted into a fused multiply-add, so
 //! results are bit-identical for any thread count and any [`Isa`].
 //!
-//! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`], [`Isa`].
+//! A planned (or given) [`Policy`] can also be sampled in a model:
+//! [`Policy::sample`] draws seeded [`Episodes`], one random stream per
+//! episode, so the same seed gives the same episodes on any thread count.
+//!
+//! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`], [`Episodes`], [`Isa`].
 //!
 //! ## Example
 //! ```
