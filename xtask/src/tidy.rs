@@ -5,7 +5,8 @@
 //!   ← `irlf` ← `experiment` ← `domains-*` ← `irlf-cli`), its tests
 //!   included (dev-dependencies are edges too).
 //! - Every Rust source file opens with a `//!` doc comment and holds at
-//!   most 750 lines before its test module.
+//!   most 750 lines before its test module; every module of the Python
+//!   package opens with a docstring and holds at most 750 lines.
 //! - No front end (xtask, irlf-cli, irlf-py) depends on a domain crate or
 //!   names one: they go through the `domains` registry (and what one
 //!   domain has beyond the `Domain` trait, through its module there).
@@ -68,6 +69,7 @@ pub fn run(args: &[String]) -> Result<()> {
         check_docs(&dir.join("src"), &mut problems)?;
     }
     check_docs(&root.join("xtask/src"), &mut problems)?;
+    check_python(&root.join("crates/irlf-py/python"), &mut problems)?;
     check_front_ends(&root, &mut problems)?;
     if !problems.is_empty() {
         bail!(
@@ -200,6 +202,33 @@ fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
             if lines > MAX_SOURCE_LINES {
                 problems.push(format!(
                     "{}: {lines} lines of source (tests excepted), over {MAX_SOURCE_LINES}: split it by what it holds",
+                    p.display()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every `.py` file below `dir` (the Python package's sources): opens with
+/// a docstring and holds at most [`MAX_SOURCE_LINES`] lines.
+fn check_python(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir)? {
+        let p = entry?.path();
+        if p.is_dir() {
+            check_python(&p, problems)?;
+        } else if p.extension().is_some_and(|e| e == "py") {
+            let text = std::fs::read_to_string(&p)?;
+            if !text.trim_start().starts_with("\"\"\"") {
+                problems.push(format!("{}: does not open with a docstring", p.display()));
+            }
+            let lines = text.lines().count();
+            if lines > MAX_SOURCE_LINES {
+                problems.push(format!(
+                    "{}: {lines} lines, over {MAX_SOURCE_LINES}: split it by what it holds",
                     p.display()
                 ));
             }

@@ -20,7 +20,7 @@ counts ``h`` state-action pairs, ``probs[t, s, a] = pi_t(a | s)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Tuple, Union
 
 import os
 import warnings
@@ -47,146 +47,18 @@ __all__ = [
     "socialnav",
 ]
 
-
-def _index_array(x: Any, name: str, ndim: int) -> np.ndarray:
-    """``x`` as C-contiguous int64, converting exactly (any signed or
-    unsigned integer type) and refusing anything else by name."""
-    a = np.asarray(x)
-    if a.dtype.kind not in "iu":
-        if a.size == 0 and a.dtype.kind == "f":
-            a = a.astype(np.int64)
-        else:
-            raise Error(f"{name}: expected an integer array, got dtype {a.dtype}")
-    if a.dtype == np.uint64 and a.size and int(a.max()) > np.iinfo(np.int64).max:
-        raise Error(f"{name}: a value above 2^63 is not a valid index")
-    if a.ndim != ndim:
-        raise Error(f"{name}: expected {ndim} dimension(s), got shape {a.shape}")
-    return np.ascontiguousarray(a, dtype=np.int64)
-
-
-def _trajectory_array(x: Any, name: str) -> np.ndarray:
-    """Trajectories ``(N, T)`` as int64; episodes of different lengths are
-    an :class:`irlf.Error` pointing at ``from_episodes``."""
-    if isinstance(x, (list, tuple)) and x and all(hasattr(r, "__len__") for r in x):
-        lengths = sorted({len(r) for r in x})
-        if len(lengths) > 1:
-            raise Error(
-                f"{name}: trajectories of different lengths ({lengths[0]} to {lengths[-1]} "
-                "steps); Demonstrations.from_episodes pads episodes to one horizon"
-            )
-    return _index_array(x, name, 2)
-
-
-def _float_array(x: Any, name: str, ndim: Optional[int] = None) -> np.ndarray:
-    """``x`` as C-contiguous float64: floats up to 64 bits and integers that
-    convert exactly; anything else (complex, objects, strings) is refused."""
-    a = np.asarray(x)
-    if a.dtype.kind == "f" and a.dtype.itemsize <= 8:
-        pass
-    elif a.dtype.kind in "iub":
-        b = a.astype(np.float64)
-        if a.dtype.kind != "b" and not np.array_equal(b.astype(a.dtype), a):
-            raise Error(f"{name}: integers too large to convert to float64 exactly")
-        a = b
-    else:
-        raise Error(f"{name}: expected a float array, got dtype {a.dtype}")
-    if ndim is not None and a.ndim != ndim:
-        raise Error(f"{name}: expected {ndim} dimension(s), got shape {a.shape}")
-    return np.ascontiguousarray(a, dtype=np.float64)
-
-
-def _count(x: Any, name: str) -> int:
-    """A non-negative integer argument (a horizon, a count), or an
-    :class:`irlf.ConfigError` naming it (never an ``OverflowError``)."""
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
-        raise ConfigError(f"{name} must be a non-negative integer, got {x!r}")
-    if int(x) < 0:
-        raise ConfigError(f"{name} must be a non-negative integer, got {int(x)}")
-    return int(x)
-
-
-def _low_precision(dtype: np.dtype) -> bool:
-    return dtype.kind == "f" and dtype.itemsize < 8
-
-
-def _float32_tolerance(n: Any) -> Any:
-    """How far from one a row of ``n`` float32 probabilities may sum: each
-    entry rounded to float32 is off by at most 2^-24 of itself, so a row
-    whose exact values sum to one sums to within ``n * 2^-24`` of it; twice
-    that, and at least 1e-6, allows for a row normalised in float32
-    arithmetic."""
-    return np.maximum(1e-6, np.asarray(n) * 2.0 ** -23)
-
-
-def _renormalised(data: np.ndarray, row_of: np.ndarray, n_rows: int, name: str,
-                  describe: Callable[[int], str]) -> np.ndarray:
-    """float32 probabilities (as float64) checked row by row against their
-    rounding bound and divided by their row sums in float64; a row off by
-    more is an :class:`irlf.ModelError` naming it."""
-    bad = np.flatnonzero(~np.isfinite(data) | (data < 0))
-    if bad.size:
-        r = int(row_of[bad[0]])
-        raise ModelError(f"{name}: {describe(r)} has the entry {data[bad[0]]}, not a probability")
-    sums = np.bincount(row_of, weights=data, minlength=n_rows)
-    counts = np.bincount(row_of, minlength=n_rows)
-    off = np.flatnonzero(np.abs(sums - 1.0) > _float32_tolerance(np.maximum(counts, 1)))
-    if off.size:
-        r = int(off[0])
-        raise ModelError(
-            f"{name}: {describe(r)} sums to {sums[r]!r}, not 1 within float32 rounding "
-            f"({float(_float32_tolerance(max(int(counts[r]), 1))):.1e} for its {int(counts[r])} "
-            "entries)"
-        )
-    return data / sums[row_of]
-
-
-def _stochastic_rows(x: Any, name: str) -> np.ndarray:
-    """``x`` as float64 whose last axis holds distributions. float64 values
-    are passed on as they are (the Rust checks allow 1e-9); float32 and
-    float16 rows are checked against their rounding and renormalised in
-    float64."""
-    a = np.asarray(x)
-    low = _low_precision(a.dtype)
-    a = _float_array(a, name)
-    if not low or a.size == 0:
-        return a
-    shape = a.shape
-    flat = a.reshape(-1)
-    width = shape[-1] if len(shape) else 1
-    row_of = np.repeat(np.arange(flat.size // width), width)
-
-    def describe(r: int) -> str:
-        return f"row {np.unravel_index(r, shape[:-1]) if len(shape) > 1 else r}"
-
-    return _renormalised(flat, row_of, flat.size // width, name, describe).reshape(shape)
-
-
-def _is_sparse(x: Any) -> bool:
-    return hasattr(x, "tocsr") and hasattr(x, "nnz")
-
-
-def _csr_parts(x: Any, name: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray, Tuple[int, int]]:
-    """indptr, indices, data and shape of a SciPy sparse matrix or array, in
-    canonical CSR form (sorted indices, no duplicates; the input is not
-    modified)."""
-    csr = x.tocsr()
-    if csr is x:
-        csr = csr.copy()
-    csr.sum_duplicates()
-    csr.sort_indices()
-    return (
-        _index_array(csr.indptr, f"{name}.indptr", 1),
-        _index_array(csr.indices, f"{name}.indices", 1),
-        _float_array(csr.data, f"{name}.data", 1),
-        tuple(int(d) for d in csr.shape),
-    )
-
-
-def _dense_to_csr(a: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    rows, cols = np.nonzero(a)
-    indptr = np.zeros(a.shape[0] + 1, dtype=np.int64)
-    np.add.at(indptr, rows + 1, 1)
-    return np.cumsum(indptr), cols.astype(np.int64), np.ascontiguousarray(a[rows, cols])
+from ._convert import (  # noqa: F401  (the native module calls two of them)
+    _count,
+    _csr_parts,
+    _dense_to_csr,
+    _float_array,
+    _index_array,
+    _is_sparse,
+    _low_precision,
+    _renormalised,
+    _stochastic_rows,
+    _trajectory_array,
+)
 
 
 class Model:
@@ -454,187 +326,6 @@ class Model:
         return d[0] if one else d
 
 
-def builtin(name: str, scenario: Optional[str] = None, *, preset: str = "full",
-            seed: int = 2016, cache_dir: Optional[str] = None
-            ) -> Tuple[Model, np.ndarray, np.ndarray]:
-    """A built-in domain with its ground-truth weights: ``("grid",
-    "contrasting" | "overlapping" | "complementary")`` (section 4.1),
-    ``"factory"`` (section 4.2) or ``"socialnav"`` (section 4.3's synthetic
-    stand-in; ``preset``, ``seed`` and ``cache_dir`` apply to it alone, see
-    :func:`socialnav`). Returns ``(model, w_d, w_f)``.
-
-    The social-navigation ground truth is learned by MCE IRL on the
-    generated runs unless ``cache_dir`` holds it already: on two cores
-    19 s for the quick preset and 13 minutes for the full one (810,000
-    states)."""
-    if name == "socialnav":
-        if scenario not in (None, "socialnav"):
-            raise ConfigError(
-                f"the socialnav domain has one scenario, 'socialnav', not {scenario!r}")
-        nav = socialnav(preset, seed=seed)
-        w_d, w_f = nav.ground_truth(cache_dir)
-        return nav.model, w_d, w_f
-    if (preset, seed, cache_dir) != ("full", 2016, None):
-        raise ConfigError(f"preset, seed and cache_dir apply to 'socialnav' only, not {name!r}")
-    native, w_d, w_f = _irlf.builtin(name, scenario)
-    return Model._wrap(native), w_d, w_f
-
-
-class SocialNav:
-    """The social-navigation domain of section 4.3 on its synthetic
-    stand-in (``docs/domains/socialnav.md`` in the repository): a robot
-    crossing a 5 m x 5 m room with a standing or walking person, its
-    factored model counted from generated runs, 1,401 binary state-action
-    features, and the runs themselves. Made by :func:`socialnav`.
-
-    ``model`` is an :class:`irlf.Model` on the factored transition (it plans,
-    computes feature expectations and fits like any other); ``horizon`` is
-    the runs' and the planners' ``h`` (30); :meth:`demonstrations` and
-    :meth:`failures` give D and F; :meth:`ground_truth` the weights
-    ``w^D*``, ``w^F*`` the reproduction evaluates against."""
-
-    def __init__(self, native: Any):
-        self._native = native
-        self.model = Model._wrap(native.model)
-
-    @property
-    def horizon(self) -> int:
-        return self._native.horizon
-
-    @property
-    def grid(self) -> int:
-        """Cells per side (15 full, 9 quick)."""
-        return self._native.grid
-
-    @property
-    def seed(self) -> int:
-        return self._native.seed
-
-    @property
-    def target_region(self) -> list:
-        """The robot cells of the target region R_T (cell centres within
-        0.5 m of the target: the 3 x 3 block on the full grid, the target's
-        cell on the quick one). "At the target" means this everywhere."""
-        return list(self._native.target_region)
-
-    @property
-    def target_states(self) -> np.ndarray:
-        """The states whose robot cell is in the target region (states are
-        numbered ``s = r * n_P + p``: robot cell ``r``, person state ``p``),
-        int64, increasing."""
-        n_p = self._native.n_person_states
-        return np.concatenate([np.arange(r * n_p, (r + 1) * n_p, dtype=np.int64)
-                               for r in self._native.target_region])
-
-    @property
-    def learning_rate(self) -> Optional[float]:
-        """The protocol learners' fixed step, or ``None`` when the
-        reproduction chooses it from the data (``summary.json`` records
-        the choice)."""
-        return self._native.learning_rate
-
-    @property
-    def ground_truth_iterations(self) -> int:
-        """Iterates at most of each ground-truth fit."""
-        return self._native.ground_truth_iterations
-
-    @property
-    def ground_truth_planner_calls(self) -> int:
-        """Planner calls at most of each ground-truth fit."""
-        return self._native.ground_truth_planner_calls
-
-    @property
-    def ground_truth_tolerance(self) -> float:
-        """A ground-truth fit has converged at this max-norm (penalised)
-        gradient."""
-        return self._native.ground_truth_tolerance
-
-    @property
-    def ground_truth_l2(self) -> float:
-        """The ground-truth fits' L2 penalty (without one D's dual is
-        unbounded below: no policy of the counted model reproduces D)."""
-        return self._native.ground_truth_l2
-
-    def runs(self, which: str = "d") -> Tuple[np.ndarray, np.ndarray]:
-        """``(states, actions)`` of the successful runs (``"d"``) or the
-        failed ones (``"f"``), each an int64 array ``(N, horizon)``."""
-        if which == "d":
-            return self._native.runs_d()
-        if which == "f":
-            return self._native.runs_f()
-        raise ConfigError(f"which must be 'd' or 'f', not {which!r}")
-
-    def run_kinds(self, which: str = "d") -> list:
-        """What each run demonstrates, in the order of :meth:`runs`:
-        ``"expert"`` for D; ``"run_into"``, ``"follow"`` or ``"block"`` (the
-        three failures) for F."""
-        return self._native.run_kinds(which)
-
-    def demonstrations(self) -> "Demonstrations":
-        """D as :class:`Demonstrations` (``mu~`` by eq. 5 and the runs'
-        start distribution), checked against the model: every demonstrated
-        step of D and F has non-zero probability in it."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("d"))
-
-    def failures(self) -> "Demonstrations":
-        """F as :class:`Demonstrations`."""
-        return Demonstrations.from_trajectories(self.model, *self.runs("f"))
-
-    def draw_starts(self, n: int, seed: Optional[int] = None) -> np.ndarray:
-        """``n`` start states (int64) from the simulator's start distribution
-        (robot on the left, a stander or a walker), drawn from ``seed``
-        (default: the domain's) as the protocol draws them:
-        ``draw_starts(100)`` are the reproduction's 100 test starts."""
-        return self._native.draw_starts(int(n), self.seed if seed is None else int(seed))
-
-    def behaviour(self, policy: Policy, starts: Any, per_start: int = 20,
-                  seed: int = 0) -> Dict[str, Any]:
-        """What ``policy`` does from each of ``starts``: ``per_start`` seeded
-        rollouts in the model. A dict of per-start arrays (``reach``,
-        ``contact``, ``walker_path``, ``reach_without_contact``: rates over
-        the rollouts; ``min_distance_m``: the mean closest robot-person
-        distance) and ``summary``, their means (``reach_rate``,
-        ``contact_rate``, ... as in the reproduction's ``summary.json``)."""
-        return self._native.behaviour(policy, _index_array(starts, "starts", 1),
-                                      int(per_start), int(seed))
-
-    def ground_truth(self, cache_dir: Optional[str] = None,
-                     with_info: bool = False) -> Any:
-        """``(w_d, w_f)``: MCE IRL with L-BFGS on D and on F from ``w = 0``
-        with the settings' L2 penalty, to their tolerance or budget, exactly
-        as ``cargo xtask reproduce`` learns them, or read from ``cache_dir``
-        (the reproduction's is ``results/socialnav/cache``) when they are
-        there; learned ones are written there. Ctrl-C interrupts between
-        iterates (nothing is cached). With ``with_info``, a third item: a
-        dict of ``mismatch_d``, ``mismatch_f``, ``converged``,
-        ``planner_calls_d``, ``planner_calls_f``, ``stop_d``, ``stop_f``,
-        ``key``, ``cached``."""
-        w_d, w_f, info = self._native.ground_truth(
-            None if cache_dir is None else str(cache_dir))
-        return (w_d, w_f, info) if with_info else (w_d, w_f)
-
-    def __repr__(self) -> str:
-        return (f"irlf.SocialNav({self.grid} x {self.grid} cells, h = {self.horizon}, "
-                f"seed {self.seed}, {self.model!r})")
-
-
-def socialnav(preset: str = "full", seed: int = 2016, grid: Optional[int] = None,
-              ground_truth_iterations: Optional[int] = None,
-              ground_truth_tolerance: Optional[float] = None) -> SocialNav:
-    """Generates the social-navigation runs (47 in D, 59 in F) from
-    ``seed`` and builds the domain: preset ``"full"`` (15 x 15 cells,
-    810,000 states) or ``"quick"`` (9 x 9, 104,976 states), both with the
-    ground truth to a max-norm gradient of 0.05; ``grid``,
-    ``ground_truth_iterations`` (iterates at most per fit) and
-    ``ground_truth_tolerance`` override the preset's. The GIL is released
-    while it builds."""
-    return SocialNav(_irlf.socialnav(
-        str(preset), int(seed),
-        None if grid is None else int(grid),
-        None if ground_truth_iterations is None else int(ground_truth_iterations),
-        None if ground_truth_tolerance is None else float(ground_truth_tolerance)))
-
-
 class Demonstrations:
     """Demonstrations: empirical feature expectations ``mu~`` and a start
     distribution, given directly or computed from trajectories."""
@@ -835,5 +526,6 @@ class IRLF(_Learner):
         return self
 
 
-from . import _adapters  # noqa: E402  (uses the names above)
+from . import _adapters  # noqa: E402  (uses Model and Demonstrations above)
 from ._adapters import EnvModel  # noqa: E402
+from ._domains import SocialNav, builtin, socialnav  # noqa: E402
