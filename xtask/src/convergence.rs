@@ -27,6 +27,7 @@
 //! `target/bench/convergence.json` as
 //! `<model>.<fixed|adam|lbfgs>.{planner_calls, seconds, final_mismatch, converged}`.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::Result;
@@ -36,7 +37,7 @@ use mdp_core::{with_transition, Dynamics, Features, Par, StartDistribution, Synt
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde_json::{json, Value};
+use serde::Serialize;
 use soft_planner::PlanSpec;
 
 /// The horizon of every model.
@@ -46,6 +47,75 @@ const FIXED_STEP: f64 = experiment::Protocol::AUTHORS_LEARNING_RATE;
 /// D's start states on the simulated domains.
 const N_STARTS: usize = 50;
 
+/// `convergence.json`: each compared model under its name, and the
+/// settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    #[serde(flatten)]
+    models: BTreeMap<String, Compared>,
+    settings: Settings,
+}
+
+/// How the comparison ran.
+#[derive(Clone, Debug, Serialize)]
+struct Settings {
+    horizon: usize,
+    fixed_step: f64,
+    adam: String,
+    lbfgs: String,
+    mismatch: &'static str,
+    seed: u64,
+    quick: bool,
+    threads: usize,
+}
+
+/// Every optimizer on one model.
+#[derive(Clone, Debug, Serialize)]
+struct Compared {
+    model: ModelSize,
+    target_mismatch: f64,
+    budget_planner_calls: usize,
+    fixed: Run,
+    adam: Run,
+    lbfgs: Run,
+    /// L-BFGS's planner calls over the fixed step's, when both converged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lbfgs_over_fixed_calls: Option<f64>,
+    /// The same when only L-BFGS converged: the fixed step's calls are its
+    /// budget, so the ratio bounds the true one from above.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lbfgs_over_fixed_calls_at_most: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+struct ModelSize {
+    n_states: usize,
+    n_actions: usize,
+    n_features: usize,
+}
+
+/// One optimizer's fit.
+#[derive(Clone, Debug, Serialize)]
+struct Run {
+    planner_calls: usize,
+    iterates: usize,
+    seconds: f64,
+    final_mismatch: f64,
+    converged: bool,
+    stop: String,
+}
+
+impl Compared {
+    /// The three runs with their optimizers' names.
+    fn runs(&self) -> [(&'static str, &Run); 3] {
+        [
+            ("fixed", &self.fixed),
+            ("adam", &self.adam),
+            ("lbfgs", &self.lbfgs),
+        ]
+    }
+}
+
 /// Every optimizer on each of `list` whose model is fixed (not generated
 /// and learned), from its first scenario's D ground truth: in the registry,
 /// the gridworld's contrasting scenario (D's reward `reach_avoid`) and the
@@ -54,8 +124,8 @@ fn compare_domains(
     list: Vec<Box<dyn domains::Domain>>,
     seed: u64,
     budget: usize,
-) -> Result<serde_json::Map<String, Value>> {
-    let mut report = serde_json::Map::new();
+) -> Result<BTreeMap<String, Compared>> {
+    let mut report = BTreeMap::new();
     for domain in list.into_iter().filter(|d| !d.instance_is_generated()) {
         let name = domain.name();
         let instance = domain
@@ -77,9 +147,9 @@ fn compare_domains(
 }
 
 /// Runs the comparison and returns the report (also printed as a table).
-pub fn run(quick: bool, seed: u64) -> Result<Value> {
+pub fn run(quick: bool, seed: u64) -> Result<Report> {
     let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
-    let mut report = serde_json::Map::new();
+    let mut report = BTreeMap::new();
 
     report.extend(compare_domains(domains::registry(), seed, budget_small)?);
 
@@ -108,20 +178,19 @@ pub fn run(quick: bool, seed: u64) -> Result<Value> {
             budget_large,
         )?,
     );
-    report.insert(
-        "settings".into(),
-        json!({
-            "horizon": HORIZON,
-            "fixed_step": FIXED_STEP,
-            "adam": format!("{}", Optimizer::Adam(Adam::default())),
-            "lbfgs": format!("{}", Optimizer::Lbfgs(Lbfgs::default())),
-            "mismatch": "max-norm",
-            "seed": seed,
-            "quick": quick,
-            "threads": rayon::current_num_threads(),
-        }),
-    );
-    let report = Value::Object(report);
+    let report = Report {
+        models: report,
+        settings: Settings {
+            horizon: HORIZON,
+            fixed_step: FIXED_STEP,
+            adam: format!("{}", Optimizer::Adam(Adam::default())),
+            lbfgs: format!("{}", Optimizer::Lbfgs(Lbfgs::default())),
+            mismatch: "max-norm",
+            seed,
+            quick,
+            threads: rayon::current_num_threads(),
+        },
+    };
     print_table(&report);
     Ok(report)
 }
@@ -146,21 +215,11 @@ fn compare<D: Dynamics + Sync>(
     start: StartDistribution,
     target: f64,
     budget: usize,
-) -> Result<Value> {
+) -> Result<Compared> {
     let spec = PlanSpec::time_indexed(HORIZON);
     let mu = feature_expect::of_weights(dynamics, phi, w_star, spec, &start, Par::Rayon)?;
     let demos = Demonstrations::from_expectations(mu, start, phi)?;
-    let mut out = serde_json::Map::new();
-    out.insert(
-        "model".into(),
-        json!({
-            "n_states": dynamics.n_states(),
-            "n_actions": dynamics.n_actions(),
-            "n_features": phi.n_features(),
-        }),
-    );
-    out.insert("target_mismatch".into(), json!(target));
-    out.insert("budget_planner_calls".into(), json!(budget));
+    let mut runs = Vec::with_capacity(3);
     for optimizer in [
         Optimizer::Fixed,
         Optimizer::Adam(Adam::default()),
@@ -178,7 +237,6 @@ fn compare<D: Dynamics + Sync>(
         let fit = MaxEntIrl::new(config).fit(dynamics, phi, &demos)?;
         let seconds = t0.elapsed().as_secs_f64();
         let last = fit.history.last().expect("at least one iterate");
-        let converged = matches!(fit.stop, StopReason::Converged { .. });
         eprintln!(
             "{name} {}: {} planner calls, {seconds:.1} s, mismatch {:.3e} ({})",
             optimizer.name(),
@@ -186,44 +244,35 @@ fn compare<D: Dynamics + Sync>(
             last.feature_mismatch,
             fit.stop
         );
-        out.insert(
-            optimizer.name().into(),
-            json!({
-                "planner_calls": fit.planner_calls,
-                "iterates": fit.history.len(),
-                "seconds": seconds,
-                "final_mismatch": last.feature_mismatch,
-                "converged": converged,
-                "stop": fit.stop.to_string(),
-            }),
-        );
+        runs.push(Run {
+            planner_calls: fit.planner_calls,
+            iterates: fit.history.len(),
+            seconds,
+            final_mismatch: last.feature_mismatch,
+            converged: matches!(fit.stop, StopReason::Converged { .. }),
+            stop: fit.stop.to_string(),
+        });
     }
-    let calls = |o: &str| out[o]["planner_calls"].as_f64().unwrap_or(f64::NAN);
-    let ratio = calls("lbfgs") / calls("fixed");
-    // With an unconverged fixed step its calls are only the budget, so the
-    // ratio is an upper bound of the true one.
-    let key = if out["fixed"]["converged"] == json!(true) {
-        "lbfgs_over_fixed_calls"
-    } else {
-        "lbfgs_over_fixed_calls_at_most"
-    };
-    if out["lbfgs"]["converged"] == json!(true) {
-        out.insert(key.into(), json!(ratio));
-    }
-    Ok(Value::Object(out))
+    let [fixed, adam, lbfgs]: [Run; 3] = runs.try_into().expect("three optimizers");
+    let ratio = lbfgs.planner_calls as f64 / fixed.planner_calls as f64;
+    let converged = lbfgs.converged.then_some(ratio);
+    Ok(Compared {
+        model: ModelSize {
+            n_states: dynamics.n_states(),
+            n_actions: dynamics.n_actions(),
+            n_features: phi.n_features(),
+        },
+        target_mismatch: target,
+        budget_planner_calls: budget,
+        lbfgs_over_fixed_calls: converged.filter(|_| fixed.converged),
+        lbfgs_over_fixed_calls_at_most: converged.filter(|_| !fixed.converged),
+        fixed,
+        adam,
+        lbfgs,
+    })
 }
 
-/// The report's compared models (each entry with a `model` section), by
-/// name.
-fn compared(report: &Value) -> impl Iterator<Item = (&String, &Value)> {
-    report
-        .as_object()
-        .into_iter()
-        .flatten()
-        .filter(|(_, m)| m.get("model").is_some())
-}
-
-fn print_table(report: &Value) {
+fn print_table(report: &Report) {
     println!(
         "\nTime to a converged reward (max-norm feature mismatch; h = {HORIZON}; fixed step {FIXED_STEP})\n"
     );
@@ -231,29 +280,28 @@ fn print_table(report: &Value) {
         "| model | target | optimizer | planner calls | seconds | final mismatch | converged |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for (model, m) in compared(report) {
-        for o in ["fixed", "adam", "lbfgs"] {
-            let r = &m[o];
+    for (model, m) in &report.models {
+        for (o, r) in m.runs() {
             println!(
                 "| {model} ({} states) | {:e} | {o} | {} | {:.2} | {:.2e} | {} |",
-                m["model"]["n_states"],
-                m["target_mismatch"].as_f64().unwrap_or(f64::NAN),
-                r["planner_calls"],
-                r["seconds"].as_f64().unwrap_or(f64::NAN),
-                r["final_mismatch"].as_f64().unwrap_or(f64::NAN),
-                if r["converged"] == json!(true) {
+                m.model.n_states,
+                m.target_mismatch,
+                r.planner_calls,
+                r.seconds,
+                r.final_mismatch,
+                if r.converged {
                     "yes".to_string()
                 } else {
-                    format!("no (budget {})", m["budget_planner_calls"])
+                    format!("no (budget {})", m.budget_planner_calls)
                 }
             );
         }
     }
     println!();
-    for (model, m) in compared(report) {
-        if let Some(r) = m["lbfgs_over_fixed_calls"].as_f64() {
+    for (model, m) in &report.models {
+        if let Some(r) = m.lbfgs_over_fixed_calls {
             println!("{model}: L-BFGS needs {r:.4} of the fixed step's planner calls");
-        } else if let Some(r) = m["lbfgs_over_fixed_calls_at_most"].as_f64() {
+        } else if let Some(r) = m.lbfgs_over_fixed_calls_at_most {
             println!(
                 "{model}: L-BFGS needs at most {r:.4} of the fixed step's planner calls (the fixed step did not converge within its budget)"
             );
@@ -269,18 +317,18 @@ mod tests {
 
     #[test]
     fn a_domain_the_bench_was_not_written_for_is_compared_from_the_registry() {
-        let report =
+        let models =
             compare_domains(vec![Box::new(domains::example::Example)], 7, 2_000).expect("runs");
-        let m = &report["example"];
-        assert_eq!(m["model"]["n_states"], json!(2));
-        for o in ["fixed", "adam", "lbfgs"] {
-            assert_eq!(m[o]["converged"], json!(true), "{o}: {}", m[o]);
+        assert_eq!(models.keys().collect::<Vec<_>>(), ["example"]);
+        let m = &models["example"];
+        assert_eq!(m.model.n_states, 2);
+        for (o, r) in m.runs() {
+            assert!(r.converged, "{o}: {r:?}");
         }
-        // The print-out finds it as well.
-        let v = Value::Object(report);
-        assert_eq!(
-            compared(&v).map(|(k, _)| k.as_str()).collect::<Vec<_>>(),
-            ["example"]
-        );
+        // Both converged: the ratio is exact, and it is in the file.
+        assert!(m.lbfgs_over_fixed_calls.is_some() && m.lbfgs_over_fixed_calls_at_most.is_none());
+        let v = serde_json::to_value(&models).unwrap();
+        assert_eq!(v["example"]["lbfgs"]["converged"], serde_json::json!(true));
+        assert!(v["example"].get("lbfgs_over_fixed_calls_at_most").is_none());
     }
 }
