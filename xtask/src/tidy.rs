@@ -183,52 +183,55 @@ fn source_lines(text: &str) -> usize {
 /// benches and examples are not walked): opens with a `//!` doc comment
 /// and holds at most [`MAX_SOURCE_LINES`] lines of source.
 fn check_docs(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
-    if !dir.exists() {
-        return Ok(());
-    }
-    for entry in std::fs::read_dir(dir)? {
-        let p = entry?.path();
-        if p.is_dir() {
-            check_docs(&p, problems)?;
-        } else if p.extension().is_some_and(|e| e == "rs") {
-            let text = std::fs::read_to_string(&p)?;
-            if !text.trim_start().starts_with("//!") {
-                problems.push(format!(
-                    "{}: does not open with a //! doc comment",
-                    p.display()
-                ));
-            }
-            let lines = source_lines(&text);
-            if lines > MAX_SOURCE_LINES {
-                problems.push(format!(
-                    "{}: {lines} lines of source (tests excepted), over {MAX_SOURCE_LINES}: split it by what it holds",
-                    p.display()
-                ));
-            }
-        }
-    }
-    Ok(())
+    check_files(
+        dir,
+        "rs",
+        "a //! doc comment",
+        "//!",
+        source_lines,
+        problems,
+    )
 }
 
 /// Every `.py` file below `dir` (the Python package's sources): opens with
 /// a docstring and holds at most [`MAX_SOURCE_LINES`] lines.
 fn check_python(dir: &Path, problems: &mut Vec<String>) -> Result<()> {
+    check_files(
+        dir,
+        "py",
+        "a docstring",
+        "\"\"\"",
+        |t| t.lines().count(),
+        problems,
+    )
+}
+
+/// Every file ending in `.ext` below `dir` opens with `opening` (named
+/// `what`) and has at most [`MAX_SOURCE_LINES`] lines by `count`.
+fn check_files(
+    dir: &Path,
+    ext: &str,
+    what: &str,
+    opening: &str,
+    count: fn(&str) -> usize,
+    problems: &mut Vec<String>,
+) -> Result<()> {
     if !dir.exists() {
         return Ok(());
     }
     for entry in std::fs::read_dir(dir)? {
         let p = entry?.path();
         if p.is_dir() {
-            check_python(&p, problems)?;
-        } else if p.extension().is_some_and(|e| e == "py") {
+            check_files(&p, ext, what, opening, count, problems)?;
+        } else if p.extension().is_some_and(|e| e == ext) {
             let text = std::fs::read_to_string(&p)?;
-            if !text.trim_start().starts_with("\"\"\"") {
-                problems.push(format!("{}: does not open with a docstring", p.display()));
+            if !text.trim_start().starts_with(opening) {
+                problems.push(format!("{}: does not open with {what}", p.display()));
             }
-            let lines = text.lines().count();
+            let lines = count(&text);
             if lines > MAX_SOURCE_LINES {
                 problems.push(format!(
-                    "{}: {lines} lines, over {MAX_SOURCE_LINES}: split it by what it holds",
+                    "{}: {lines} lines of source (tests excepted), over {MAX_SOURCE_LINES}: split it by what it holds",
                     p.display()
                 ));
             }

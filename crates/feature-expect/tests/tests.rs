@@ -5,11 +5,8 @@ use feature_expect::{feature_expectations, ExpectError, ForwardPass};
 use mdp_core::{Features, Par, StartDistribution, Support, SyntheticMdp, TransitionBuilder};
 use soft_planner::{PlanSpec, SoftPlanner};
 
-#[test]
-fn deterministic_chain_matches_hand_rollout() {
-    // One action: 0 -> 1 -> 2 -> 2 (absorbing). From state 0 for h = 4 the
-    // visits are 0, 1, 2, 2: D = (1, 1, 2). With gamma = 1/2 the weights are
-    // 1, 1/2, 1/4, 1/8: D = (1, 0.5, 0.375).
+/// One action: 0 -> 1 -> 2 -> 2 (absorbing).
+fn chain() -> mdp_core::Transition {
     let mut b = TransitionBuilder::new(3, 1);
     b.add(0, 0, 1, 1.0)
         .unwrap()
@@ -17,7 +14,15 @@ fn deterministic_chain_matches_hand_rollout() {
         .unwrap()
         .add(2, 0, 2, 1.0)
         .unwrap();
-    let t = b.build().unwrap();
+    b.build().unwrap()
+}
+
+#[test]
+fn deterministic_chain_matches_hand_rollout() {
+    // One action: 0 -> 1 -> 2 -> 2 (absorbing). From state 0 for h = 4 the
+    // visits are 0, 1, 2, 2: D = (1, 1, 2). With gamma = 1/2 the weights are
+    // 1, 1/2, 1/4, 1/8: D = (1, 0.5, 0.375).
+    let t = chain();
     let r = mdp_core::Reward::per_state(vec![0.0; 3]);
     let pi = SoftPlanner::new(PlanSpec::time_indexed(4), Par::Seq)
         .plan(&t, &r)
@@ -409,14 +414,7 @@ fn of_weights_is_the_soft_policy_s_expectation_by_hand() {
 fn state_marginals_by_hand_and_summing_to_the_occupancy() {
     // The deterministic chain 0 -> 1 -> 2 -> 2 for h = 4 from state 0:
     // s_0..s_4 = 0, 1, 2, 2, 2.
-    let mut b = TransitionBuilder::new(3, 1);
-    b.add(0, 0, 1, 1.0)
-        .unwrap()
-        .add(1, 0, 2, 1.0)
-        .unwrap()
-        .add(2, 0, 2, 1.0)
-        .unwrap();
-    let t = b.build().unwrap();
+    let t = chain();
     let pi = SoftPlanner::new(PlanSpec::time_indexed(4), Par::Seq)
         .plan(&t, &mdp_core::Reward::per_state(vec![0.0; 3]))
         .unwrap();
