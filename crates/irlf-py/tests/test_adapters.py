@@ -410,7 +410,11 @@ def test_the_frozen_lake_example_of_docs_python_md_runs(capsys):
     walk = lake.model.state_marginals(uniform, lake.start)[-1, scope["goal"]]
     assert success["expert"] > 0.5
     assert success["MCE IRL"] > 2 * walk and success["IRLF"] > 2 * walk, (success, walk)
-    assert "learned reward" in capsys.readouterr().out
+    # The numbers the document states are the ones the example prints.
+    printed = capsys.readouterr().out
+    (stated,) = re.findall(r"# prints (\{.*\})", code)
+    assert printed.splitlines()[0] == stated, (printed, stated)
+    assert "learned reward" in printed
 
 
 def test_irlf_matches_imitation_s_functions():
