@@ -24,7 +24,7 @@ def builtin(name: str, scenario: Optional[str] = None, *, preset: str = "full",
 
     The social-navigation ground truth is learned by MCE IRL on the
     generated runs unless ``cache_dir`` holds it already: on two cores
-    19 s for the quick preset and 13 minutes for the full one (810,000
+    about 9 s for the quick preset and 70 s for the full one (810,000
     states)."""
     if name == "socialnav":
         if scenario not in (None, "socialnav"):
