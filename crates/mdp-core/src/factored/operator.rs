@@ -55,6 +55,58 @@ fn add_contiguous(dst: &mut [f64], src: &[f64], w: f64) {
     }
 }
 
+/// [`FactoredTransition::spread_action_major`] for `M` distributions known
+/// at compile time: the same products, added in the same order, so the same
+/// bits, with each state's `M` values a fixed-size array the compiler keeps
+/// in registers instead of a loop of unknown length.
+fn spread_columns<const M: usize>(
+    len: usize,
+    a_n: usize,
+    d: &[f64],
+    pi: &[f64],
+    occ: Option<(f64, &mut [f64])>,
+    mass: &mut [f64],
+) {
+    let d: &[[f64; M]] = as_arrays(d);
+    if let Some((g, occ)) = occ {
+        let occ: &mut [[f64; M]] = as_arrays_mut(occ);
+        for ((dk, pk), ok) in d
+            .iter()
+            .zip(pi.chunks_exact(a_n))
+            .zip(occ.chunks_exact_mut(a_n))
+        {
+            for (&p, o) in pk.iter().zip(ok) {
+                for m in 0..M {
+                    o[m] += g * (dk[m] * p);
+                }
+            }
+        }
+    }
+    let mass: &mut [[f64; M]] = as_arrays_mut(mass);
+    for (a, col) in mass.chunks_exact_mut(len).enumerate() {
+        for ((x, dk), pk) in col.iter_mut().zip(d).zip(pi.chunks_exact(a_n)) {
+            let p = pk[a];
+            for m in 0..M {
+                x[m] = dk[m] * p;
+            }
+        }
+    }
+}
+
+/// `v` as arrays of `M` (its length is a multiple of `M`).
+fn as_arrays<const M: usize>(v: &[f64]) -> &[[f64; M]] {
+    let (arrays, rest) = v.as_chunks::<M>();
+    debug_assert!(rest.is_empty());
+    arrays
+}
+
+/// `v` as mutable arrays of `M` (its length is a multiple of `M`).
+fn as_arrays_mut<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
+    let (arrays, rest) = v.as_chunks_mut::<M>();
+    debug_assert!(rest.is_empty());
+    arrays
+}
+
 impl FactoredTransition {
     /// Writes a block's mass action-major, `mass[(a * len + k) * M + m] =
     /// d[k * M + m] * pi[k * A + a]` for the block's `len` states, and, with
@@ -91,6 +143,12 @@ impl FactoredTransition {
                 }
             }
             return;
+        }
+        match m_n {
+            2 => return spread_columns::<2>(len, a_n, d, pi, occ, mass),
+            3 => return spread_columns::<3>(len, a_n, d, pi, occ, mass),
+            4 => return spread_columns::<4>(len, a_n, d, pi, occ, mass),
+            _ => {}
         }
         if let Some((g, occ)) = occ {
             for ((dk, pk), ok) in d
