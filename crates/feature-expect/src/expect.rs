@@ -41,13 +41,14 @@ pub fn feature_expectations(
         "the feature expectations' partial sums",
     )?;
     let part = |(p, acc): (usize, &mut [f64])| {
-        let mut w = vec![0.0; m_n];
-        for s in p * per..((p + 1) * per).min(s_n) {
-            match features.support() {
-                Support::State if per_state => {
-                    add_row(features, s, &d[s * m_n..(s + 1) * m_n], acc, m_n);
-                }
-                Support::State => {
+        let (s0, s1) = ((p * per).min(s_n), ((p + 1) * per).min(s_n));
+        match features.support() {
+            Support::State if per_state => {
+                features.accumulate_interleaved(s0..s1, &d[s0 * m_n..s1 * m_n], m_n, acc);
+            }
+            Support::State => {
+                let mut w = vec![0.0; m_n];
+                for s in s0..s1 {
                     w.fill(0.0);
                     for a in 0..a_n {
                         let row = &d[(s * a_n + a) * m_n..(s * a_n + a + 1) * m_n];
@@ -55,14 +56,12 @@ pub fn feature_expectations(
                             *x += y;
                         }
                     }
-                    add_row(features, s, &w, acc, m_n);
+                    features.accumulate_interleaved(s..s + 1, &w, m_n, acc);
                 }
-                Support::StateAction => {
-                    for a in 0..a_n {
-                        let r = s * a_n + a;
-                        add_row(features, r, &d[r * m_n..(r + 1) * m_n], acc, m_n);
-                    }
-                }
+            }
+            Support::StateAction => {
+                let (r0, r1) = (s0 * a_n, s1 * a_n);
+                features.accumulate_interleaved(r0..r1, &d[r0 * m_n..r1 * m_n], m_n, acc);
             }
         }
     };
@@ -81,18 +80,6 @@ pub fn feature_expectations(
         }
     }
     Ok(mu)
-}
-
-#[inline]
-fn add_row(features: &Features, row: usize, w: &[f64], acc: &mut [f64], m_n: usize) {
-    if w.iter().all(|&x| x == 0.0) {
-        return;
-    }
-    features.for_each_in_row(row, |k, x| {
-        for m in 0..m_n {
-            acc[k * m_n + m] += w[m] * x;
-        }
-    });
 }
 
 /// The value of a policy under reward weights `w`: `V = w . mu` (eq. 4).

@@ -1,11 +1,16 @@
 //! [`Evaluator`]: plan for a linear reward, then push start distributions
 //! through the policy, reusing every buffer across iterations.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use mdp_core::{Dynamics, Features, MdpError, Par, Reward, StartDistribution, Support};
 use soft_planner::{PlanSpec, Policy, SoftPlanner};
 
 use crate::error::Result;
+
+/// States per parallel block of the reward's assembly.
+const REWARD_BLOCK: usize = 4096;
 
 /// The inner loop of every learner: `R = sum_i phi_i . w_i`, soft value
 /// iteration, then one forward pass for all start distributions.
@@ -17,7 +22,6 @@ pub struct Evaluator<'m, D: Dynamics + ?Sized> {
     policy: Policy,
     occupancy: Occupancy,
     reward: Reward,
-    scratch: Vec<f64>,
 }
 
 impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
@@ -31,7 +35,6 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
             policy: Policy::empty(),
             occupancy: Occupancy::new(),
             reward: Reward::per_state(Vec::new()),
-            scratch: Vec::new(),
         }
     }
 
@@ -59,29 +62,38 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
             Support::StateAction
         };
         let rows = support.rows(s_n, a_n);
-        self.reward.support = support;
-        self.reward.values.clear();
-        self.reward.values.resize(rows, 0.0);
         for (f, w) in terms {
             f.check_model(s_n, a_n)?;
             f.check_weights("reward weights", w)?;
-            self.scratch.clear();
-            self.scratch.resize(f.rows(), 0.0);
-            f.reward_into(w, &mut self.scratch);
-            match (f.support(), support) {
-                (Support::State, Support::StateAction) => {
-                    for (r, x) in self.reward.values.iter_mut().enumerate() {
-                        *x += self.scratch[r / a_n];
-                    }
-                }
-                _ => {
-                    for (x, y) in self.reward.values.iter_mut().zip(&self.scratch) {
-                        *x += y;
-                    }
-                }
-            }
         }
-        if let Some(i) = self.reward.values.iter().position(|x| !x.is_finite()) {
+        self.reward.support = support;
+        // Every entry is overwritten below: only the length matters here.
+        self.reward.values.resize(rows, 0.0);
+        // One parallel pass: each block starts from zero and adds the terms
+        // in order (a per-state term to each of its state's A entries), then
+        // looks for a non-finite entry while the block is in cache.
+        let block = match support {
+            Support::State => REWARD_BLOCK,
+            Support::StateAction => REWARD_BLOCK * a_n,
+        };
+        let first_bad = AtomicUsize::new(usize::MAX);
+        self.par
+            .for_each_block(&mut self.reward.values, block, |b, out| {
+                out.fill(0.0);
+                for (f, w) in terms {
+                    match (f.support(), support) {
+                        (Support::State, Support::StateAction) => {
+                            f.add_reward_into(w, b * REWARD_BLOCK, a_n, out)
+                        }
+                        _ => f.add_reward_into(w, b * block, 1, out),
+                    }
+                }
+                if let Some(i) = out.iter().position(|x| !x.is_finite()) {
+                    first_bad.fetch_min(b * block + i, Ordering::Relaxed);
+                }
+            });
+        let i = first_bad.into_inner();
+        if i != usize::MAX {
             return Err(MdpError::NotFinite {
                 what: "reward",
                 index: i,
@@ -144,5 +156,69 @@ impl<'m, D: Dynamics + ?Sized> Evaluator<'m, D> {
     /// The last occupancy.
     pub fn occupancy(&self) -> &Occupancy {
         &self.occupancy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mdp_core::SyntheticMdp;
+
+    /// 9,000 states (three reward blocks, the last one short) and 3
+    /// actions, with a per-state map and a per-state-action one.
+    fn model() -> (mdp_core::Mdp, Features) {
+        let mdp = SyntheticMdp::small(9_000, 3, 6, 7).build().unwrap();
+        let rows: Vec<Vec<u32>> = (0..9_000 * 3)
+            .map(|r| vec![(r % 5) as u32, 5 + (r % 2) as u32])
+            .collect();
+        let sa = Features::sparse_binary_from_rows(Support::StateAction, 7, &rows).unwrap();
+        (mdp, sa)
+    }
+
+    #[test]
+    fn the_planned_reward_is_the_terms_added_in_order_bit_for_bit() {
+        let (mdp, sa) = model();
+        let state = mdp.features();
+        let w_state: Vec<f64> = (0..state.n_features())
+            .map(|k| 0.1 * k as f64 - 0.23)
+            .collect();
+        let w_sa: Vec<f64> = (0..7).map(|k| (k as f64).sin() * 1e-3).collect();
+        let mut ev = Evaluator::new(mdp.transition(), PlanSpec::time_indexed(2), Par::Rayon, 4);
+        ev.plan(&[(state, &w_state), (&sa, &w_sa)]).unwrap();
+        let (r_state, r_sa) = (state.reward(&w_state).values, sa.reward(&w_sa).values);
+        assert_eq!(ev.reward().support, Support::StateAction);
+        for (i, &x) in ev.reward().values.iter().enumerate() {
+            let want = 0.0 + r_state[i / 3] + r_sa[i];
+            assert_eq!(x.to_bits(), want.to_bits(), "entry {i}");
+        }
+        // One per-state term: a per-state reward, the term's own values
+        // (from +0.0, as the assembly starts every entry).
+        ev.plan(&[(state, &w_state)]).unwrap();
+        assert_eq!(ev.reward().support, Support::State);
+        for (x, &y) in ev.reward().values.iter().zip(&r_state) {
+            assert_eq!(x.to_bits(), (0.0 + y).to_bits());
+        }
+    }
+
+    #[test]
+    fn a_reward_that_overflows_is_an_error_naming_its_first_entry() {
+        let (mdp, _) = model();
+        // Per-state features of 1e300 in states 8_500 and 5_000 (the third
+        // and the second block): with weight 1e10 both overflow to +inf.
+        let mut values = vec![0.0; 9_000 * 2];
+        for s in 0..9_000 {
+            let big = s == 5_000 || s == 8_500;
+            values[s * 2 + usize::from(big)] = if big { 1e300 } else { 1.0 };
+        }
+        let phi = Features::dense(Support::State, 9_000, 2, values).unwrap();
+        let mut ev = Evaluator::new(mdp.transition(), PlanSpec::time_indexed(2), Par::Rayon, 4);
+        let e = ev.plan(&[(&phi, &[0.0, 1e10])]).unwrap_err();
+        match e {
+            crate::IrlError::Model(MdpError::NotFinite { what, index, value }) => {
+                assert_eq!((what, index), ("reward", 5_000));
+                assert_eq!(value, f64::INFINITY);
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -13,6 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{MdpError, Result};
 
+mod rows;
+
 /// Which rows a feature map has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Support {
@@ -443,29 +445,14 @@ impl Features {
     }
 
     /// `phi(row) . w`.
+    ///
+    /// # Panics
+    /// If `row` is out of range or `w.len() != K` (a caller bug).
     #[inline]
+    #[track_caller]
     pub fn dot_row(&self, row: usize, w: &[f64]) -> f64 {
-        match &self.storage {
-            Storage::Dense { values } => {
-                let k_n = self.n_features;
-                values[row * k_n..(row + 1) * k_n]
-                    .iter()
-                    .zip(w)
-                    .map(|(a, b)| a * b)
-                    .sum()
-            }
-            Storage::SparseBinary { indptr, indices } => indices[indptr[row]..indptr[row + 1]]
-                .iter()
-                .map(|&k| w[k as usize])
-                .sum(),
-            Storage::Sparse {
-                indptr,
-                indices,
-                values,
-            } => (indptr[row]..indptr[row + 1])
-                .map(|q| values[q] * w[indices[q] as usize])
-                .sum(),
-        }
+        assert_eq!(w.len(), self.n_features, "weight vector length");
+        self.dot_row_fitted(row, w)
     }
 
     /// The reward of eq. (2): `R(row) = sum_k w_k phi_k(row)`, one entry per
@@ -481,19 +468,6 @@ impl Features {
             support: self.support,
             values,
         }
-    }
-
-    /// As [`Features::reward`], into an existing buffer of length `rows`;
-    /// adds nothing, overwrites.
-    #[track_caller]
-    pub fn reward_into(&self, w: &[f64], out: &mut [f64]) {
-        assert_eq!(w.len(), self.n_features, "weight vector length");
-        assert_eq!(out.len(), self.rows, "reward buffer length");
-        use rayon::prelude::*;
-        out.par_iter_mut()
-            .with_min_len(4096)
-            .enumerate()
-            .for_each(|(r, o)| *o = self.dot_row(r, w));
     }
 
     /// Adds `sum_row weight[row] * phi(row)` to `out` (length `K`), in row
