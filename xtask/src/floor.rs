@@ -131,8 +131,8 @@ pub fn forward_floor(w: &mut FloorArrays) {
     }
 }
 
-/// The planner's exponentials alone: `count` evaluations of
-/// [`soft_planner::exp_nonpositive`] compiled for `isa`, in blocks of one
+/// The planner's exponentials alone: `count` evaluations of the
+/// exponential of `isa`'s kernel ([`Isa::exp_nonpositive_in_place`]), in blocks of one
 /// planner block's values (`BLOCK * A`) that stay in L1, blocks in
 /// parallel. Between two passes over a block each value is shifted by -1
 /// (one subtraction per value, as the planner subtracts the row maximum),
@@ -193,9 +193,15 @@ mod tests {
     }
 
     #[test]
-    fn exp_only_is_the_same_sum_on_every_variant() {
+    fn exp_only_gives_the_same_sum_on_every_variant_to_rounding() {
+        // The baseline's exponential is unfused, the wider variants' fused:
+        // the same values to the last bit or so.
         let base = exp_only(10_000, 9, Isa::Baseline);
         assert!(base.is_finite() && base < 0.0);
-        assert_eq!(exp_only(10_000, 9, Isa::detect()), base);
+        let wide = exp_only(10_000, 9, Isa::detect());
+        assert!(
+            (wide - base).abs() <= 1e-12 * base.abs(),
+            "{wide} against {base}"
+        );
     }
 }

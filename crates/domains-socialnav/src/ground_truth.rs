@@ -131,8 +131,10 @@ impl GroundTruth {
     }
 }
 
-/// Version of the ground-truth computation (part of the cache key).
-const GROUND_TRUTH_VERSION: u32 = 4;
+/// Version of the ground-truth computation (part of the cache key, beside
+/// whether the planner's exponential is fused, which moves the last bits:
+/// see [`soft_planner::Isa`]).
+const GROUND_TRUTH_VERSION: u32 = 5;
 
 fn key_of(basis: serde_json::Value) -> String {
     format!(
@@ -144,6 +146,7 @@ fn key_of(basis: serde_json::Value) -> String {
 fn ground_truth_key(s: &Settings) -> String {
     key_of(serde_json::json!({
         "version": GROUND_TRUTH_VERSION,
+        "fused_exp": soft_planner::Isa::detect().fuses_exp(),
         "grid": s.grid,
         "data": s.data,
         "optimizer": "lbfgs",

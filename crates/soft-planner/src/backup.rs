@@ -12,8 +12,18 @@ pub(crate) const BLOCK: usize = 64;
 /// first. A row whose maximum is `-inf` gets `V = -inf` and a uniform policy;
 /// one whose maximum is `+inf` gets `V = +inf` and its `+inf` entries share
 /// the mass.
+///
+/// The exponential is [`exp_nonpositive`], the baseline kernel's; the
+/// AVX2 and AVX-512 kernels run the same steps with
+/// [`exp_nonpositive_fused`].
 #[inline]
 pub fn softmax_in_place(row: &mut [f64]) -> f64 {
+    softmax_with::<Unfused>(row)
+}
+
+/// [`softmax_in_place`] with the exponential of `E`.
+#[inline(always)]
+fn softmax_with<E: Exp>(row: &mut [f64]) -> f64 {
     let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
         let u = 1.0 / row.len() as f64;
@@ -30,7 +40,7 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
     }
     let mut sum = 0.0;
     for q in row.iter_mut() {
-        *q = exp_nonpositive(*q - m);
+        *q = E::exp(*q - m);
         sum += *q;
     }
     let inv = 1.0 / sum;
@@ -50,6 +60,23 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 // Below ln(2^-1022) the result would be subnormal; it is returned as 0.
 const MIN_ARG: f64 = -708.396_418_532_264_1;
 
+/// `1 / i!` for `i = 2..=13`: the coefficients of `P` in
+/// [`taylor13_estrin`] and [`taylor13_estrin_fused`].
+const TAYLOR13: [f64; 12] = [
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+
 /// `sum_{i <= 13} r^i / i!` as `1 + (r + r^2 P(r))`, `P` the remaining
 /// degree-11 part by Estrin's scheme (pairs `c_i + c_{i+1} r`, then pairs
 /// of pairs with `r^2`, `r^4`, `r^8`): the longest chain of dependent
@@ -59,20 +86,7 @@ const MIN_ARG: f64 = -708.396_418_532_264_1;
 /// times there and reaches 2 ulp).
 #[inline(always)]
 fn taylor13_estrin(r: f64) -> f64 {
-    const C: [f64; 12] = [
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5_040.0,
-        1.0 / 40_320.0,
-        1.0 / 362_880.0,
-        1.0 / 3_628_800.0,
-        1.0 / 39_916_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 6_227_020_800.0,
-    ];
+    const C: [f64; 12] = TAYLOR13;
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
@@ -89,8 +103,8 @@ fn taylor13_estrin(r: f64) -> f64 {
     1.0 + (r + r2 * p)
 }
 
-/// `exp(x)` for `x <= 0`, written without branches or calls so that loops
-/// over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
+/// `exp(x)` for `x <= 0`, the baseline kernel's, written without branches
+/// or calls so that loops over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
 /// degree-13 Taylor polynomial (truncation below 1e-17 relative) evaluated
 /// by Estrin's scheme (`taylor13_estrin`), and `2^k` assembled from
 /// bits. Within 1 ulp of `f64::exp` for `x >= -708.39`
@@ -103,6 +117,60 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let k = y - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let p = taylor13_estrin(r);
+    let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
+    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
+    if x >= MIN_ARG {
+        p * scale
+    } else {
+        0.0
+    }
+}
+
+/// [`taylor13_estrin`] with every `c + a * b` fused into one
+/// multiply-add (`f64::mul_add`, rounded once): the same pairs, the same
+/// scheme, 12 fused operations and 3 products where the unfused form has 24
+/// operations.
+#[inline(always)]
+fn taylor13_estrin_fused(r: f64) -> f64 {
+    let c = &TAYLOR13;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let a0 = c[1].mul_add(r, c[0]);
+    let a1 = c[3].mul_add(r, c[2]);
+    let a2 = c[5].mul_add(r, c[4]);
+    let a3 = c[7].mul_add(r, c[6]);
+    let a4 = c[9].mul_add(r, c[8]);
+    let a5 = c[11].mul_add(r, c[10]);
+    let b0 = a1.mul_add(r2, a0);
+    let b1 = a3.mul_add(r2, a2);
+    let b2 = a5.mul_add(r2, a4);
+    let p = b2.mul_add(r8, b1.mul_add(r4, b0));
+    1.0 + r2.mul_add(p, r)
+}
+
+/// The AVX2 and AVX-512 kernels' `exp(x)` for `x <= 0`: the method of
+/// [`exp_nonpositive`] with its multiply-adds fused, in the reduction
+/// (`y = x log2(e) + 1.5 * 2^52`, `r = x - k ln2_hi - k ln2_lo`) and in the
+/// polynomial (the same Estrin scheme). Within 1 ulp of `f64::exp` for
+/// `x >= -708.39` (tested), `0` below. Fusing shortens the chains of
+/// dependent operations and halves the polynomial's operations: 1.39-1.45
+/// ns per value against 1.90-2.10 unfused in the AVX2 kernel on an AMD EPYC
+/// (Zen 3) core.
+///
+/// `f64::mul_add` is IEEE 754's fusedMultiplyAdd, correctly rounded, so
+/// this function gives the same bits on every machine and with any vector
+/// width: compiled for a CPU with FMA it is one instruction per operation;
+/// compiled without, it calls the C library's `fma` (exact too, but about
+/// 20 times slower here), which is why the baseline kernel uses
+/// [`exp_nonpositive`] instead. The two differ in the last bit for about
+/// one argument in ten.
+#[inline(always)]
+pub fn exp_nonpositive_fused(x: f64) -> f64 {
+    let y = x.mul_add(LOG2E, ROUND);
+    let k = y - ROUND;
+    let r = (-k).mul_add(LN2_LO, (-k).mul_add(LN2_HI, x));
+    let p = taylor13_estrin_fused(r);
     let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
     let scale = f64::from_bits(((ki + 1023) as u64) << 52);
     if x >= MIN_ARG {
@@ -152,14 +220,41 @@ pub fn ln_normal(x: f64) -> f64 {
     s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
 
-/// [`exp_nonpositive`] of every element of `x`, in place, the same bits as
-/// the scalar function: a plain loop, which the compiler vectorises for the
-/// instruction set it is compiled for (the polynomial's short dependency
-/// chains, Estrin's scheme, leave enough independent work in each vector).
-#[inline(always)]
-pub(crate) fn exp_nonpositive_slice(x: &mut [f64]) {
-    for q in x.iter_mut() {
-        *q = exp_nonpositive(*q);
+/// The exponential a block kernel runs: [`Unfused`] for the baseline
+/// kernel, [`Fused`] for the AVX2 and AVX-512 ones.
+trait Exp {
+    /// `exp(x)` for `x <= 0`.
+    fn exp(x: f64) -> f64;
+
+    /// [`Exp::exp`] of every element of `x`, in place: a plain loop, which
+    /// the compiler vectorises for the instruction set it is compiled for
+    /// (the polynomial's short dependency chains, Estrin's scheme, leave
+    /// enough independent work in each vector).
+    #[inline(always)]
+    fn slice(x: &mut [f64]) {
+        for q in x.iter_mut() {
+            *q = Self::exp(*q);
+        }
+    }
+}
+
+/// [`exp_nonpositive`].
+struct Unfused;
+
+impl Exp for Unfused {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp_nonpositive(x)
+    }
+}
+
+/// [`exp_nonpositive_fused`].
+struct Fused;
+
+impl Exp for Fused {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp_nonpositive_fused(x)
     }
 }
 
@@ -172,7 +267,7 @@ pub(crate) fn exp_nonpositive_slice(x: &mut [f64]) {
 /// compiled for (see [`Isa`]). A parallel block of [`BLOCK`] states is
 /// worked through in sub-blocks of [`SUB_BLOCK`] states; within one, `Q` is
 /// computed into the sub-block's slice of `pi_out`, the row maxima into
-/// `v_out`, then one pass of [`exp_nonpositive`] runs over the whole
+/// `v_out`, then one pass of the kernel's exponential runs over the whole
 /// sub-block (it vectorises; the scalar `f64::exp` per entry was the
 /// bottleneck of the pass), a pass normalises rows, and a last one writes
 /// `V = max + ln(sum)` with [`ln_normal`] over the sub-block's sums (it
@@ -210,20 +305,27 @@ pub(crate) struct BlockArgs<'a, D: ?Sized> {
 
 /// The instruction set the block kernel runs with, chosen once per backup
 /// from what the CPU reports. The kernel's source is the same for every
-/// variant and uses only additions, multiplications and divisions that Rust
-/// never contracts into fused multiply-adds, so every variant gives the same
-/// bits; the wider ones only run more lanes of [`exp_nonpositive`] at once
-/// (measured on a Sapphire Rapids core: 49 -> 23 ms per sweep of 7.5 M
-/// values with AVX-512F). [`SoftPlanner::new`](crate::SoftPlanner::new)
+/// variant; what differs is the width of its vectors and its exponential.
+/// The AVX2 and AVX-512 variants fuse the exponential's multiply-adds
+/// ([`exp_nonpositive_fused`]: 1.4 rather than 2.0 ns per value on a Zen 3
+/// core) and give the same bits as each other. The baseline variant uses
+/// [`exp_nonpositive`], whose last bit differs for about one exponential in
+/// ten, so its plans differ from theirs by rounding (relative differences
+/// of order 1e-15; tested). Everything else in the kernel is additions,
+/// multiplications and divisions that Rust never contracts, the same in
+/// every variant; so on one variant the bits depend only on the inputs,
+/// never on the thread count or the machine. The wider variants run more
+/// lanes at once (measured on a Sapphire Rapids core: 49 -> 23 ms per sweep
+/// of 7.5 M values with AVX-512F). [`SoftPlanner::new`](crate::SoftPlanner::new)
 /// uses [`Isa::detect`]; [`SoftPlanner::with_isa`](crate::SoftPlanner::with_isa)
 /// picks another (for comparisons).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// The target's baseline (SSE2 on x86-64).
     Baseline,
-    /// x86-64 with AVX2.
+    /// x86-64 with AVX2 and FMA.
     Avx2,
-    /// x86-64 with AVX-512F.
+    /// x86-64 with AVX-512F (which implies FMA).
     Avx512,
 }
 
@@ -233,14 +335,27 @@ impl Isa {
         Isa::Avx512.or_supported()
     }
 
+    /// Whether the variant's exponential is [`exp_nonpositive_fused`]
+    /// (AVX2, AVX-512) rather than [`exp_nonpositive`] (the baseline): the
+    /// variants with the same answer give the same bits.
+    pub fn fuses_exp(self) -> bool {
+        self != Isa::Baseline
+    }
+
     /// Whether this CPU can run the variant.
     pub fn is_supported(self) -> bool {
         match self {
             Isa::Baseline => true,
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Isa::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            Isa::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -255,11 +370,12 @@ impl Isa {
         }
     }
 
-    /// [`exp_nonpositive`] of every element of `x`, in place, compiled
-    /// for this variant (or the next narrower one the CPU supports) exactly
-    /// as the planner's block kernel runs it: the planner's exponentials
-    /// alone, for measuring what they cost on a machine. The same bits as
-    /// the scalar function on every variant.
+    /// The variant's exponential ([`exp_nonpositive_fused`] for AVX2 and
+    /// AVX-512, [`exp_nonpositive`] for the baseline) of every element of
+    /// `x`, in place, compiled for this variant (or the next narrower one the
+    /// CPU supports) exactly as the planner's block kernel runs it: the
+    /// planner's exponentials alone, for measuring what they cost on a
+    /// machine. The same bits as the scalar function.
     pub fn exp_nonpositive_in_place(self, x: &mut [f64]) {
         match Supported::of(self).0 {
             #[cfg(target_arch = "x86_64")]
@@ -270,7 +386,7 @@ impl Isa {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             Isa::Avx2 => unsafe { exp_slice_avx2(x) },
-            _ => exp_nonpositive_slice(x),
+            _ => Unfused::slice(x),
         }
     }
 }
@@ -306,60 +422,66 @@ impl Supported {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             Isa::Avx2 => unsafe { block_avx2(args, s0, pi, v) },
-            _ => block(args, s0, pi, v),
+            _ => block::<Unfused, D>(args, s0, pi, v),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 fn block_avx512<D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
     pi: &mut [f64],
     v: &mut [f64],
 ) {
-    block(args, s0, pi, v)
+    block::<Fused, D>(args, s0, pi, v)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn block_avx2<D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
     pi: &mut [f64],
     v: &mut [f64],
 ) {
-    block(args, s0, pi, v)
+    block::<Fused, D>(args, s0, pi, v)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 fn exp_slice_avx512(x: &mut [f64]) {
-    exp_nonpositive_slice(x)
+    Fused::slice(x)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn exp_slice_avx2(x: &mut [f64]) {
-    exp_nonpositive_slice(x)
+    Fused::slice(x)
 }
 
-/// The backup of states `s0..s0 + v.len()`, sub-block by sub-block.
+/// The backup of states `s0..s0 + v.len()`, sub-block by sub-block, with
+/// the exponential of `E`.
 #[inline(always)]
-fn block<D: Dynamics + ?Sized>(args: &BlockArgs<'_, D>, s0: usize, pi: &mut [f64], v: &mut [f64]) {
+fn block<E: Exp, D: Dynamics + ?Sized>(
+    args: &BlockArgs<'_, D>,
+    s0: usize,
+    pi: &mut [f64],
+    v: &mut [f64],
+) {
     let a_n = args.dynamics.n_actions();
     for (j, (pi, v)) in pi
         .chunks_mut(SUB_BLOCK * a_n)
         .zip(v.chunks_mut(SUB_BLOCK))
         .enumerate()
     {
-        sub_block(args, s0 + j * SUB_BLOCK, pi, v);
+        sub_block::<E, D>(args, s0 + j * SUB_BLOCK, pi, v);
     }
 }
 
 #[inline(always)]
-fn sub_block<D: Dynamics + ?Sized>(
+fn sub_block<E: Exp, D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
     pi: &mut [f64],
@@ -410,7 +532,7 @@ fn sub_block<D: Dynamics + ?Sized>(
         // A row maximum of +-inf (rewards near f64::MAX, or -inf values):
         // the careful per-row path.
         for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
-            *vs = softmax_in_place(row);
+            *vs = softmax_with::<E>(row);
         }
         return;
     }
@@ -419,7 +541,7 @@ fn sub_block<D: Dynamics + ?Sized>(
             *q -= m;
         }
     }
-    exp_nonpositive_slice(pi);
+    E::slice(pi);
     // Normalise the rows, keeping their sums for one vectorised pass of
     // `ln_normal` over the sub-block (each sum is at least 1: the row's
     // largest term is exp(0)).
@@ -469,9 +591,16 @@ mod tests {
                 })
                 .collect();
             let mut y = x.clone();
-            exp_nonpositive_slice(&mut y);
-            for (a, b) in x.iter().zip(&y) {
+            Unfused::slice(&mut y);
+            let mut z = x.clone();
+            Fused::slice(&mut z);
+            for ((a, b), c) in x.iter().zip(&y).zip(&z) {
                 assert_eq!(exp_nonpositive(*a).to_bits(), b.to_bits(), "x = {a:e}");
+                assert_eq!(
+                    exp_nonpositive_fused(*a).to_bits(),
+                    c.to_bits(),
+                    "x = {a:e}"
+                );
             }
         }
     }
@@ -488,13 +617,61 @@ mod tests {
             assert_eq!(Supported::of(isa).0, isa);
             let mut y = x.clone();
             isa.exp_nonpositive_in_place(&mut y);
+            // This test is compiled without FMA: `exp_nonpositive_fused`
+            // here calls the C library's correctly rounded `fma`, an
+            // independent path to the bits the vector kernels compute with
+            // the instruction.
+            let scalar = match isa {
+                Isa::Baseline => exp_nonpositive,
+                Isa::Avx2 | Isa::Avx512 => exp_nonpositive_fused,
+            };
             for (a, b) in x.iter().zip(&y) {
-                assert_eq!(
-                    exp_nonpositive(*a).to_bits(),
-                    b.to_bits(),
-                    "{isa:?}, x = {a:e}"
-                );
+                assert_eq!(scalar(*a).to_bits(), b.to_bits(), "{isa:?}, x = {a:e}");
             }
+        }
+    }
+
+    #[test]
+    fn the_fused_kernels_are_the_portable_kernel_with_the_fused_exp() {
+        // One block of the planner on a small model, by the AVX2 (and
+        // AVX-512) kernel and by the portable kernel compiled for the
+        // baseline with `Fused` (its multiply-adds through the C library's
+        // `fma`): the same bits, including rows of the careful path.
+        use mdp_core::{Reward, SyntheticMdp};
+        let mdp = SyntheticMdp::small(150, 5, 4, 3).build().unwrap();
+        let t = mdp.transition();
+        let mut values = mdp.features().reward(&[0.3, -1.2, 2.5, 0.7]).values;
+        // Rows whose maximum is +-inf: the careful path, for their sub-block.
+        values[17] = f64::INFINITY;
+        values[18] = f64::NEG_INFINITY;
+        let reward = Reward::per_state(values);
+        let v_next: Vec<f64> = (0..150).map(|s| (s as f64 * 0.37).sin() * 3.0).collect();
+        let mut work = Vec::new();
+        let args = BlockArgs {
+            dynamics: t,
+            reward: &reward,
+            gamma: 0.9,
+            v_next: Some(t.prepare_backup(&v_next, &mut work, mdp_core::Par::Seq)),
+        };
+        let run = |f: &dyn Fn(&mut [f64], &mut [f64])| {
+            let (mut pi, mut v) = (vec![0.0; 64 * 5], vec![0.0; 64]);
+            f(&mut pi, &mut v);
+            (
+                pi.iter().chain(&v).map(|x| x.to_bits()).collect::<Vec<_>>(),
+                v,
+            )
+        };
+        let (portable, v) = run(&|pi, v| block::<Fused, _>(&args, 0, pi, v));
+        assert_eq!((v[17], v[18]), (f64::INFINITY, f64::NEG_INFINITY));
+        assert!(v[16].is_finite() && v[20].is_finite());
+        let (unfused, _) = run(&|pi, v| block::<Unfused, _>(&args, 0, pi, v));
+        assert_ne!(portable, unfused, "the two exponentials differ somewhere");
+        for isa in [Isa::Avx2, Isa::Avx512]
+            .into_iter()
+            .filter(|i| i.is_supported())
+        {
+            let (got, _) = run(&|pi, v| Supported::of(isa).run(&args, 0, pi, v));
+            assert_eq!(got, portable, "{isa:?}");
         }
     }
 
@@ -537,11 +714,17 @@ mod tests {
 
     #[test]
     fn exp_matches_std_within_one_ulp() {
+        for exp in [exp_nonpositive, exp_nonpositive_fused] {
+            exp_within_one_ulp(exp);
+        }
+    }
+
+    fn exp_within_one_ulp(exp: fn(f64) -> f64) {
         // In units of the last place of std's result (itself within an ulp
         // of the exact value), over the whole range, densely near 0 where
         // the backup's arguments mostly lie, and across table boundaries.
         let ulps = |x: f64| {
-            let (a, b) = (exp_nonpositive(x), x.exp());
+            let (a, b) = (exp(x), x.exp());
             if !b.is_normal() {
                 // Below MIN_ARG (zero by design) and near it (subnormal
                 // results, whose last place is not relative).
@@ -562,9 +745,11 @@ mod tests {
             }
         }
         assert!(worst <= 1.0, "worst error {worst} ulp");
-        assert_eq!(exp_nonpositive(0.0), 1.0);
-        assert_eq!(exp_nonpositive(-1000.0), 0.0);
-        assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
-        assert!(exp_nonpositive(-708.3) > 0.0);
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp(-0.0), 1.0);
+        assert_eq!(exp(-1000.0), 0.0);
+        assert_eq!(exp(f64::NEG_INFINITY), 0.0);
+        assert_eq!(exp(f64::NAN), 0.0);
+        assert!(exp(-708.3) > 0.0);
     }
 }

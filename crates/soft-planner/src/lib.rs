@@ -26,8 +26,11 @@
 //! max-subtracted log-sum-exp per state), so the per-step loop allocates
 //! nothing. The block kernel is compiled for several instruction sets and
 //! picked at run time ([`Isa`]). Each state's result depends on no other
-//! state's and no operation is contracted into a fused multiply-add, so
-//! results are bit-identical for any thread count and any [`Isa`].
+//! state's, so results are bit-identical for any thread count. The AVX2 and
+//! AVX-512 variants fuse the exponential's multiply-adds
+//! ([`exp_nonpositive_fused`]) and agree bit for bit; the baseline's
+//! exponential ([`exp_nonpositive`]) is unfused, so its plans match theirs
+//! to rounding.
 //!
 //! A planned (or given) [`Policy`] can also be sampled in a model:
 //! [`Policy::sample`] draws seeded [`Episodes`], one random stream per
@@ -58,7 +61,7 @@ mod policy;
 mod sample;
 mod spec;
 
-pub use backup::{exp_nonpositive, ln_normal, softmax_in_place, Isa};
+pub use backup::{exp_nonpositive, exp_nonpositive_fused, ln_normal, softmax_in_place, Isa};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use sample::{draw, draw_index, Episodes};

@@ -2,7 +2,7 @@
 //! dense planner, invariants and determinism.
 
 use mdp_core::{Dataset, Par, Reward, SyntheticMdp, Trajectory, Transition, TransitionBuilder};
-use soft_planner::{Isa, PlanMode, PlanSpec, PlannerError, SoftPlanner, Sweeps};
+use soft_planner::{Isa, PlanMode, PlanSpec, PlannerError, Policy, SoftPlanner, Sweeps};
 
 fn close(a: f64, b: f64, tol: f64) {
     assert!((a - b).abs() <= tol * (1.0 + b.abs()), "{a} vs {b}");
@@ -267,14 +267,17 @@ fn wider_variants() -> Vec<Isa> {
 }
 
 #[test]
-fn same_bits_for_every_instruction_set() {
-    // The kernel's source is the same for every variant and Rust never
-    // contracts a * b + c into a fused multiply-add, so the wider vectors
-    // must reproduce the baseline bit for bit, including the careful path
-    // taken for rewards near f64::MAX and the stationary mode.
+fn the_variants_agree_the_fused_ones_bit_for_bit() {
+    // The wider variants fuse the exponential's multiply-adds and run the
+    // same source otherwise: they must agree with each other bit for bit
+    // (what is checked here on a CPU with both), and with the baseline to
+    // rounding (its exponential differs in the last bit now and then),
+    // including the careful path taken for rewards near f64::MAX and the
+    // stationary mode.
     let mdp = SyntheticMdp::small(700, 7, 6, 21).build().unwrap();
     let variants = wider_variants();
     let mut checked = 0;
+    let mut differed = false;
     for w in [
         vec![0.4, -1.3, 2.0, 0.1, -0.7, 1.1],
         vec![3e2, -1e3, 7e2, 0.0, 1.0, -5e2],
@@ -285,17 +288,36 @@ fn same_bits_for_every_instruction_set() {
             let base = SoftPlanner::new(spec, Par::Rayon).with_isa(Isa::Baseline);
             assert_eq!(base.isa(), Isa::Baseline);
             let want = base.plan(mdp.transition(), &r).unwrap();
+            let mut first_fused: Option<Policy> = None;
             for &isa in &variants {
                 let planner = SoftPlanner::new(spec, Par::Rayon).with_isa(isa);
                 // The variant itself ran, not a narrower fallback.
                 assert_eq!(planner.isa(), isa);
                 let got = planner.plan(mdp.transition(), &r).unwrap();
-                assert_eq!(got, want, "{isa:?}");
+                // Values within 1e-13 relative (and the same infinities),
+                // probabilities within 1e-13.
+                let close = |a: &[f64], b: &[f64], rel: bool| {
+                    a.iter().zip(b).all(|(&x, &y)| {
+                        x == y || (x - y).abs() <= 1e-13 * if rel { x.abs().max(1.0) } else { 1.0 }
+                    })
+                };
+                assert!(
+                    close(got.start_values(), want.start_values(), true),
+                    "{isa:?}"
+                );
+                assert!(close(got.probs(), want.probs(), false), "{isa:?}");
+                differed |= got != want;
+                match &first_fused {
+                    Some(p) => assert_eq!(&got, p, "{isa:?}"),
+                    None => first_fused = Some(got),
+                }
                 checked += 1;
             }
         }
     }
     assert_eq!(checked, 6 * variants.len());
+    // Not a vacuous comparison: the exponentials did differ somewhere.
+    assert!(variants.is_empty() || differed);
     assert_eq!(
         SoftPlanner::new(PlanSpec::time_indexed(2), Par::Seq).isa(),
         Isa::detect()
