@@ -103,6 +103,20 @@ fn taylor13_estrin(r: f64) -> f64 {
     1.0 + (r + r2 * p)
 }
 
+/// The last step of both exponentials: `p * 2^k` with `k` read from the
+/// low bits of `y = x log2(e) + 1.5 * 2^52` (the exponent assembled from
+/// bits, exact), or `0` for `x` below [`MIN_ARG`] (or NaN).
+#[inline(always)]
+fn scale_by_2k(x: f64, y: f64, p: f64) -> f64 {
+    let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
+    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
+    if x >= MIN_ARG {
+        p * scale
+    } else {
+        0.0
+    }
+}
+
 /// `exp(x)` for `x <= 0`, the baseline kernel's, written without branches
 /// or calls so that loops over slices vectorise: `x = k ln 2 + r`, `|r| <= ln 2 / 2`, `e^r` by its
 /// degree-13 Taylor polynomial (truncation below 1e-17 relative) evaluated
@@ -116,14 +130,7 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     let y = x * LOG2E + ROUND;
     let k = y - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
-    let p = taylor13_estrin(r);
-    let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
-    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
-    if x >= MIN_ARG {
-        p * scale
-    } else {
-        0.0
-    }
+    scale_by_2k(x, y, taylor13_estrin(r))
 }
 
 /// [`taylor13_estrin`] with every `c + a * b` fused into one
@@ -170,14 +177,7 @@ pub fn exp_nonpositive_fused(x: f64) -> f64 {
     let y = x.mul_add(LOG2E, ROUND);
     let k = y - ROUND;
     let r = (-k).mul_add(LN2_LO, (-k).mul_add(LN2_HI, x));
-    let p = taylor13_estrin_fused(r);
-    let ki = y.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
-    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
-    if x >= MIN_ARG {
-        p * scale
-    } else {
-        0.0
-    }
+    scale_by_2k(x, y, taylor13_estrin_fused(r))
 }
 
 /// `ln(x)` for a positive, normal, finite `x` (the row sums of the backup,
