@@ -33,11 +33,14 @@ pub fn feature_expectations(
     let k_n = features.n_features();
     let d = occ.as_slice();
     let per = s_n.div_ceil(PARTS).max(1);
-    // One block of partial sums per part, allocated at once and checked (a
-    // feature count too large for memory is an error, not an abort).
+    // One block of partial sums per non-empty part (a model of fewer than
+    // `PARTS` states has fewer; an empty part's sums would be zeros, which
+    // change no bit of the total), allocated at once and checked (a feature
+    // count too large for memory is an error, not an abort).
+    let parts = s_n.div_ceil(per);
     let block = checked_len("the feature expectations", &[k_n, m_n])?;
     let mut partials = try_zeros(
-        checked_len("the feature expectations' partial sums", &[PARTS, block])?,
+        checked_len("the feature expectations' partial sums", &[parts, block])?,
         "the feature expectations' partial sums",
     )?;
     let part = |(p, acc): (usize, &mut [f64])| {

@@ -177,6 +177,34 @@ impl LearnConfig {
         }
     }
 
+    /// An upper estimate of how many vectors of length `K` (the feature
+    /// count) a fit with this configuration holds at its peak: the history
+    /// keeps each iterate's weights, `w^D` and with failures `w^F` (at most
+    /// `max_iterations` iterates, and at most `max_planner_calls`), the
+    /// loop its gradient, expectations and the optimizer's state (Adam's two
+    /// moments, L-BFGS's curvature pairs), and the summary the returned
+    /// weights and expectations. With `K` large and the model small these
+    /// vectors are the fit's memory, whatever the model's size: a caller can
+    /// refuse a declared feature count that cannot fit before it plans.
+    ///
+    /// The `irlf` command's memory tests check it against the measured peak
+    /// of fits with each optimizer, with and without failures.
+    pub fn feature_vectors_held(&self, with_failures: bool) -> u64 {
+        // Every iterate costs a planner call, so the call budget bounds the
+        // history as well.
+        let iterates = self
+            .max_iterations
+            .min(self.max_planner_calls.unwrap_or(usize::MAX)) as u64
+            + 1;
+        let optimizer = match &self.optimizer {
+            Optimizer::Fixed => 0,
+            Optimizer::Adam(_) => 2,
+            Optimizer::Lbfgs(l) => 3 + 2 * (l.memory as u64).min(iterates),
+        };
+        let (fixed, per_iterate) = if with_failures { (8, 2) } else { (5, 1) };
+        fixed + optimizer + per_iterate * iterates
+    }
+
     /// Checks every parameter.
     ///
     /// # Errors

@@ -15,9 +15,10 @@ use irl_maxent::{
     Optimizer, Returned,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use irlf_cli::budget::MemoryBudget;
 use irlf_cli::bundle::{read_bundle, read_demos, read_start, read_weights};
 use irlf_cli::npz::{Limits, Npz};
-use irlf_cli::output::{check_finite, check_outputs, write_outputs, Output};
+use irlf_cli::output::{check_finite, check_outputs, write_outputs, LearnSummary, Output};
 use irlf_cli::write::Out;
 use irlf_cli::{CliError, Result};
 use mdp_core::{
@@ -44,6 +45,10 @@ struct Cli {
     /// IRLF_MAX_DECODED_BYTES).
     #[arg(long, global = true)]
     max_decoded_bytes: Option<u64>,
+    /// The most bytes a fit may hold in feature-sized vectors (default the
+    /// environment variable IRLF_MAX_MEMORY, else the memory available).
+    #[arg(long, global = true)]
+    max_memory: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -438,19 +443,6 @@ fn run(cli: Cli) -> Result<()> {
                     }
                 })
             };
-            let d = demos(&success)?;
-            let f = match &failure {
-                Some(p) => Some(demos(p)?),
-                None => None,
-            };
-            if matches!(algo, Algo::Irlf) && f.is_none() {
-                return Err(CliError::Usage("--algo irlf needs --failure".into()));
-            }
-            if matches!(algo, Algo::Maxent) && f.is_some() {
-                return Err(CliError::Usage(
-                    "--failure is only used by --algo irlf".into(),
-                ));
-            }
             let optimizer = match optimizer {
                 OptimizerArg::Fixed => Optimizer::Fixed,
                 OptimizerArg::Adam => Optimizer::Adam(Adam {
@@ -479,6 +471,27 @@ fn run(cli: Cli) -> Result<()> {
                 },
                 ..LearnConfig::new(horizon)
             };
+            // Refused before any buffer of the feature count is allocated.
+            if let Some(budget) = MemoryBudget::resolve(cli.max_memory)? {
+                budget.check(
+                    "the fit",
+                    learn.feature_vectors_held(failure.is_some()),
+                    phi.n_features(),
+                )?;
+            }
+            let d = demos(&success)?;
+            let f = match &failure {
+                Some(p) => Some(demos(p)?),
+                None => None,
+            };
+            if matches!(algo, Algo::Irlf) && f.is_none() {
+                return Err(CliError::Usage("--algo irlf needs --failure".into()));
+            }
+            if matches!(algo, Algo::Maxent) && f.is_some() {
+                return Err(CliError::Usage(
+                    "--failure is only used by --algo irlf".into(),
+                ));
+            }
             let learn_optimizer = learn.optimizer;
             let bar = progress(cli.quiet, iterations as u64);
             let mut observer = |_: &IterationView<'_>| bar.inc(1);
@@ -534,28 +547,30 @@ fn run(cli: Cli) -> Result<()> {
                 arrays.push(Out::f64s("weights_failure", &[wf.len()], wf));
             }
             check_finite(&arrays)?;
-            let summary = json!({
-                "algo": match algo { Algo::Maxent => "maxent", Algo::Irlf => "irlf" },
-                "optimizer": learn_optimizer.to_string(),
-                "stop": fit.stop.name(),
-                "stop_detail": fit.stop,
-                "failure": fit.failure,
-                "failure_message": fit.failure.as_ref().map(|f| f.to_string()),
-                "best_iteration": fit.best_iteration,
-                "returned_iteration": fit.returned_iteration,
-                "l2": l2,
-                "iterations": fit.history.len(),
-                "planner_calls": fit.planner_calls,
-                "weights": fit.weights,
-                "weights_failure": fit.weights_failure,
-                "mu_tilde_success": d.mu_tilde(),
-                "mu_policy_success": mu,
-                "history": fit.history,
-            });
-            let summary = serde_json::to_string_pretty(&summary).expect("serialisable");
+            let summary = LearnSummary {
+                algo: match algo {
+                    Algo::Maxent => "maxent",
+                    Algo::Irlf => "irlf",
+                },
+                best_iteration: fit.best_iteration,
+                failure: fit.failure.as_ref(),
+                failure_message: fit.failure.as_ref().map(|f| f.to_string()),
+                history: &fit.history,
+                iterations: fit.history.len(),
+                l2,
+                mu_policy_success: &mu,
+                mu_tilde_success: d.mu_tilde(),
+                optimizer: learn_optimizer.to_string(),
+                planner_calls: fit.planner_calls,
+                returned_iteration: fit.returned_iteration,
+                stop: fit.stop.name(),
+                stop_detail: &fit.stop,
+                weights: &fit.weights,
+                weights_failure: fit.weights_failure.as_deref(),
+            };
             write_outputs(vec![
                 (&out, Output::Npz(&arrays)),
-                (&summary_path, Output::Bytes(summary.as_bytes())),
+                (&summary_path, Output::Json(&summary)),
             ])?;
             let chosen = &fit.history[fit.returned_iteration];
             if let Some(failure) = &fit.failure {

@@ -4,7 +4,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use irl_maxent::{FitFailure, IterationRecord, StopReason};
 use mdp_io::write::{write_npz, Out};
+use serde::Serialize;
 
 use crate::error::{CliError, Result};
 
@@ -94,6 +96,14 @@ pub fn write_outputs(outputs: Vec<(&Path, Output<'_>)>) -> Result<()> {
                 file = write_npz(file, arrays).map_err(io)?;
             }
             Output::Bytes(b) => file.write_all(b).map_err(io)?,
+            Output::Json(value) => {
+                let mut w = std::io::BufWriter::new(&mut file);
+                value
+                    .write_pretty(&mut w)
+                    .map_err(std::io::Error::from)
+                    .and_then(|()| w.flush())
+                    .map_err(io)?;
+            }
         }
         file.sync().map_err(io)?;
         staged.push((path, file));
@@ -120,4 +130,67 @@ pub enum Output<'a> {
     Npz(&'a [Out<'a>]),
     /// These bytes (a JSON summary).
     Bytes(&'a [u8]),
+    /// This value as pretty-printed JSON, serialised straight into the file
+    /// (a summary holding vectors of many features is never built as a
+    /// string or a JSON tree first, which would cost several times its
+    /// size).
+    Json(&'a dyn erased::Json),
+}
+
+/// The `.json` summary `irlf learn` writes beside its
+/// `.npz` result. Its fields are named as in the file; they are declared in
+/// alphabetical order, the order of the file's keys.
+#[derive(Serialize)]
+pub struct LearnSummary<'a> {
+    /// `"maxent"` or `"irlf"`.
+    pub algo: &'static str,
+    /// The iterate of smallest gradient max-norm.
+    pub best_iteration: usize,
+    /// Why the fit cannot succeed, when it was found.
+    pub failure: Option<&'a FitFailure>,
+    /// The failure as a sentence.
+    pub failure_message: Option<String>,
+    /// One record per iteration.
+    pub history: &'a [IterationRecord],
+    /// The number of iterations.
+    pub iterations: usize,
+    /// The L2 penalty.
+    pub l2: f64,
+    /// `mu_pi|D` of the returned policy.
+    pub mu_policy_success: &'a [f64],
+    /// `mu~D`.
+    pub mu_tilde_success: &'a [f64],
+    /// The optimiser with its settings.
+    pub optimizer: String,
+    /// Planner calls made in all.
+    pub planner_calls: usize,
+    /// The iterate returned.
+    pub returned_iteration: usize,
+    /// Why the run stopped, as a name.
+    pub stop: &'static str,
+    /// Why the run stopped, with its figures.
+    pub stop_detail: &'a StopReason,
+    /// `w^D` of the returned iterate.
+    pub weights: &'a [f64],
+    /// `w^F` of the returned iterate (IRLF only).
+    pub weights_failure: Option<&'a [f64]>,
+}
+
+/// An object-safe face of [`serde::Serialize`], so that [`Output`] can hold
+/// any serialisable value.
+pub mod erased {
+    /// A value that can write itself as JSON.
+    pub trait Json {
+        /// Writes `self` pretty-printed to `w`.
+        ///
+        /// # Errors
+        /// The writer's error.
+        fn write_pretty(&self, w: &mut dyn std::io::Write) -> serde_json::Result<()>;
+    }
+
+    impl<T: serde::Serialize> Json for T {
+        fn write_pretty(&self, w: &mut dyn std::io::Write) -> serde_json::Result<()> {
+            serde_json::to_writer_pretty(w, self)
+        }
+    }
 }

@@ -4,7 +4,10 @@
 //! helper process), a header length of
 //! 4 GiB is refused under a 2 GiB address-space limit (exit 2, never an
 //! abort), a header one byte over the limit is refused, and JSON lists
-//! too long for the address space are refused the same way.
+//! too long for the address space are refused the same way. A fit's
+//! feature-sized vectors stay within the estimate its memory budget is
+//! checked against, and a declared feature count beyond that budget is
+//! refused before it is allocated.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -447,4 +450,126 @@ fn json_lists_too_long_for_the_address_space_are_exit_2_not_an_abort() {
         );
     }
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// The 2-state bundle with `k` declared sparse features, of which only
+/// feature 0 is ever nonzero (state 1), and one demonstration `0 -> 1`.
+fn sparse_feature_problem(d: &Path, k: i64) -> (PathBuf, PathBuf) {
+    let mdp = d.join(format!("k{k}.npz"));
+    let arrays = [
+        Out::i64s("n_states", &[], &[2]),
+        Out::i64s("n_actions", &[], &[2]),
+        Out::i64s("transition_indptr", &[5], &[0, 1, 3, 4, 6]),
+        Out::i32s("transition_indices", &[6], &[0, 0, 1, 1, 0, 1]),
+        Out::f64s("transition_data", &[6], &[1.0, 0.2, 0.8, 1.0, 0.5, 0.5]),
+        Out::i64s_owned("n_features", &[], vec![k]),
+        Out::i64s("features_indptr", &[3], &[0, 0, 1]),
+        Out::i32s("features_indices", &[1], &[0]),
+        Out::f64s("features_data", &[1], &[1.0]),
+    ];
+    std::fs::write(&mdp, irlf_cli::write::npz_bytes(&arrays)).unwrap();
+    let demos = d.join("demos.npz");
+    std::fs::write(
+        &demos,
+        irlf_cli::write::npz_bytes(&[
+            Out::i64s("states", &[1, 2], &[0, 1]),
+            Out::i64s("actions", &[1, 2], &[1, 0]),
+        ]),
+    )
+    .unwrap();
+    (mdp, demos)
+}
+
+#[test]
+fn a_fit_holds_no_more_feature_vectors_than_its_estimate() {
+    use irl_maxent::{Adam, Lbfgs, LearnConfig, Optimizer};
+    let d = dir("fit-estimate");
+    // 2^21 features: 16 MiB a vector, far above the binary's fixed part.
+    let k = 1usize << 21;
+    let (mdp, demos) = sparse_feature_problem(&d, k as i64);
+    let (_, _, fixed) = irlf_inspect(&d.join("absent.npz"));
+    let iterations = 6;
+    let cases: [(&str, Optimizer, bool); 4] = [
+        ("fixed", Optimizer::Fixed, false),
+        ("adam", Optimizer::Adam(Adam::default()), false),
+        ("lbfgs", Optimizer::Lbfgs(Lbfgs::default()), false),
+        ("fixed", Optimizer::Fixed, true),
+    ];
+    for (name, optimizer, failures) in cases {
+        let config = LearnConfig {
+            optimizer,
+            max_iterations: iterations,
+            ..LearnConfig::new(2)
+        };
+        let estimate = config.feature_vectors_held(failures) * k as u64 * 8;
+        let out = d.join("out.npz");
+        let it = iterations.to_string();
+        let mut args = vec![
+            env!("CARGO_BIN_EXE_irlf"),
+            "learn",
+            mdp.to_str().unwrap(),
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--iterations",
+            &it,
+            "--optimizer",
+            name,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        if failures {
+            args.extend(["--algo", "irlf", "--failure", demos.to_str().unwrap()]);
+        }
+        let (code, err, peak) = run_measured(&args);
+        assert_eq!(code, 0, "{name} (failures {failures}): {err}");
+        assert!(
+            peak <= estimate + fixed,
+            "{name} (failures {failures}): peak {peak} bytes above the estimate {estimate} + {fixed}"
+        );
+        // Not a loose estimate either, where what is held does not depend
+        // on the data (L-BFGS keeps a curvature pair only where `s . y > 0`,
+        // so its estimate counts every pair it may keep).
+        if name != "lbfgs" {
+            assert!(
+                2 * peak >= estimate,
+                "{name} (failures {failures}): peak {peak} bytes, under half the estimate {estimate}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_declared_feature_count_beyond_the_memory_budget_is_refused_before_it_is_allocated() {
+    let d = dir("feature-budget");
+    // 2^27 features: 100 iterations would hold 106 vectors of 1 GiB.
+    let (mdp, demos) = sparse_feature_problem(&d, 1 << 27);
+    let out = d.join("out.npz");
+    // The machine's available memory (under 100,000 GiB anywhere), then a
+    // budget of 8 GiB.
+    for budget in [None, Some("--max-memory=8589934592")] {
+        let mut args = vec![
+            env!("CARGO_BIN_EXE_irlf"),
+            "learn",
+            mdp.to_str().unwrap(),
+            "--success",
+            demos.to_str().unwrap(),
+            "--horizon",
+            "2",
+            "--iterations",
+            if budget.is_none() { "100000" } else { "100" },
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend(budget);
+        let (code, err, peak) = run_measured(&args);
+        assert_eq!(code, 2, "{budget:?}: {err}");
+        assert!(err.contains("vectors of 134217728 values"), "{err}");
+        assert!(err.contains("--max-memory"), "{err}");
+        assert!(peak < REFUSAL_BUDGET, "{budget:?}: peak {peak} bytes");
+        assert!(!out.exists());
+    }
 }

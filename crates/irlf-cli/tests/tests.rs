@@ -899,18 +899,38 @@ fn sizes_from_flags_and_files_are_checked_before_use() {
         a.push(Out::f64s("features_data", &[1], &[1.0]));
         let big = d.join("big_k.npz");
         std::fs::write(&big, npz_bytes(&a)).unwrap();
-        let (code, _, e) = irlf(&[
-            "learn",
-            big.to_str().unwrap(),
-            "--success",
-            demos.to_str().unwrap(),
-            "--horizon",
-            "2",
-            "--out",
-            o,
-        ]);
+        let learn = |budget: &str| {
+            irlf(&[
+                "learn",
+                big.to_str().unwrap(),
+                "--success",
+                demos.to_str().unwrap(),
+                "--horizon",
+                "2",
+                "--out",
+                o,
+                "--max-memory",
+                budget,
+            ])
+        };
+        // Refused by the memory budget before anything is allocated...
+        let (code, _, e) = learn("1073741824");
         assert_eq!(code, 2, "n_features {k}: {e}");
-        assert!(e.contains("more than this machine can allocate"), "{e}");
+        assert!(e.contains(&format!("106 vectors of {k} values")), "{e}");
+        assert!(
+            e.contains("more than the 1073741824 bytes of --max-memory"),
+            "{e}"
+        );
+        // ...and, past the largest budget, by the allocator (10^12 features)
+        // or by the budget still (2^62 features: 3.9e21 bytes).
+        let (code, _, e) = learn(&u64::MAX.to_string());
+        assert_eq!(code, 2, "n_features {k}: {e}");
+        let why = if k == 1 << 62 {
+            "bytes of --max-memory"
+        } else {
+            "more than this machine can allocate"
+        };
+        assert!(e.contains(why), "{e}");
     }
     // Demonstrations of shape (2^40, 0) and (5, 0).
     for n in [1i64 << 40, 5] {
@@ -1227,6 +1247,11 @@ proptest! {
             "--out",
             d.join("o.npz").to_str().unwrap(),
             "--quiet",
+            // A declared feature count the fit's vectors cannot hold in
+            // 64 MiB is refused (exit 2) rather than run to a summary of
+            // gigabytes.
+            "--max-memory",
+            "67108864",
         ]);
         prop_assert!(code == 0 || code == 2, "field {} size {}: exit {} {}", field, size, code, e);
         prop_assert!(!e.contains("panicked"), "{}", e);
