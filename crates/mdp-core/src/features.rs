@@ -476,11 +476,7 @@ impl Features {
     pub fn accumulate(&self, weight: &[f64], out: &mut [f64]) {
         assert_eq!(weight.len(), self.rows, "row weight length");
         assert_eq!(out.len(), self.n_features, "output length");
-        for (r, &d) in weight.iter().enumerate() {
-            if d != 0.0 {
-                self.for_each_in_row(r, |k, x| out[k] += d * x);
-            }
-        }
+        self.accumulate_interleaved(0..self.rows, weight, 1, out);
     }
 
     /// A `faer` view of a dense map (`rows x K`), or `None` for a sparse one.
