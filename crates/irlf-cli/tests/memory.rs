@@ -480,6 +480,29 @@ fn sparse_feature_problem(d: &Path, k: i64) -> (PathBuf, PathBuf) {
     (mdp, demos)
 }
 
+/// `irlf learn` of `mdp` from `demos` at horizon 2 for `iterations`, quiet.
+fn learn_args<'a>(
+    mdp: &'a Path,
+    demos: &'a Path,
+    out: &'a Path,
+    iterations: &'a str,
+) -> Vec<&'a str> {
+    vec![
+        env!("CARGO_BIN_EXE_irlf"),
+        "learn",
+        mdp.to_str().unwrap(),
+        "--success",
+        demos.to_str().unwrap(),
+        "--horizon",
+        "2",
+        "--iterations",
+        iterations,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]
+}
+
 #[test]
 fn a_fit_holds_no_more_feature_vectors_than_its_estimate() {
     use irl_maxent::{Adam, Lbfgs, LearnConfig, Optimizer};
@@ -504,22 +527,8 @@ fn a_fit_holds_no_more_feature_vectors_than_its_estimate() {
         let estimate = config.feature_vectors_held(failures) * k as u64 * 8;
         let out = d.join("out.npz");
         let it = iterations.to_string();
-        let mut args = vec![
-            env!("CARGO_BIN_EXE_irlf"),
-            "learn",
-            mdp.to_str().unwrap(),
-            "--success",
-            demos.to_str().unwrap(),
-            "--horizon",
-            "2",
-            "--iterations",
-            &it,
-            "--optimizer",
-            name,
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
+        let mut args = learn_args(&mdp, &demos, &out, &it);
+        args.extend(["--optimizer", name]);
         if failures {
             args.extend(["--algo", "irlf", "--failure", demos.to_str().unwrap()]);
         }
@@ -550,20 +559,8 @@ fn a_declared_feature_count_beyond_the_memory_budget_is_refused_before_it_is_all
     // The machine's available memory (under 100,000 GiB anywhere), then a
     // budget of 8 GiB.
     for budget in [None, Some("--max-memory=8589934592")] {
-        let mut args = vec![
-            env!("CARGO_BIN_EXE_irlf"),
-            "learn",
-            mdp.to_str().unwrap(),
-            "--success",
-            demos.to_str().unwrap(),
-            "--horizon",
-            "2",
-            "--iterations",
-            if budget.is_none() { "100000" } else { "100" },
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
+        let iterations = if budget.is_none() { "100000" } else { "100" };
+        let mut args = learn_args(&mdp, &demos, &out, iterations);
         args.extend(budget);
         let (code, err, peak) = run_measured(&args);
         assert_eq!(code, 2, "{budget:?}: {err}");
