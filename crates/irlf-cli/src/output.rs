@@ -98,8 +98,7 @@ pub fn write_outputs(outputs: Vec<(&Path, Output<'_>)>) -> Result<()> {
             Output::Bytes(b) => file.write_all(b).map_err(io)?,
             Output::Json(value) => {
                 let mut w = std::io::BufWriter::new(&mut file);
-                value
-                    .write_pretty(&mut w)
+                serde_json::to_writer_pretty(&mut w, value)
                     .map_err(std::io::Error::from)
                     .and_then(|()| w.flush())
                     .map_err(io)?;
@@ -130,11 +129,11 @@ pub enum Output<'a> {
     Npz(&'a [Out<'a>]),
     /// These bytes (a JSON summary).
     Bytes(&'a [u8]),
-    /// This value as pretty-printed JSON, serialised straight into the file
-    /// (a summary holding vectors of many features is never built as a
-    /// string or a JSON tree first, which would cost several times its
+    /// `learn`'s summary as pretty-printed JSON, serialised straight into
+    /// the file (a summary holding vectors of many features is never built
+    /// as a string or a JSON tree first, which would cost several times its
     /// size).
-    Json(&'a dyn erased::Json),
+    Json(&'a LearnSummary<'a>),
 }
 
 /// The `.json` summary `irlf learn` writes beside its
@@ -174,23 +173,4 @@ pub struct LearnSummary<'a> {
     pub weights: &'a [f64],
     /// `w^F` of the returned iterate (IRLF only).
     pub weights_failure: Option<&'a [f64]>,
-}
-
-/// An object-safe face of [`serde::Serialize`], so that [`Output`] can hold
-/// any serialisable value.
-pub mod erased {
-    /// A value that can write itself as JSON.
-    pub trait Json {
-        /// Writes `self` pretty-printed to `w`.
-        ///
-        /// # Errors
-        /// The writer's error.
-        fn write_pretty(&self, w: &mut dyn std::io::Write) -> serde_json::Result<()>;
-    }
-
-    impl<T: serde::Serialize> Json for T {
-        fn write_pretty(&self, w: &mut dyn std::io::Write) -> serde_json::Result<()> {
-            serde_json::to_writer_pretty(w, self)
-        }
-    }
 }
