@@ -8,9 +8,6 @@
 //!
 //! - [`output`]: results are never non-finite, never replace an input
 //!   (compared by device and inode) and are written all or none;
-//! - [`budget`]: a fit whose feature-sized vectors would not fit in memory
-//!   (a sparse bundle declaring millions of features, say) is refused
-//!   before it allocates them;
 //! - [`CliError`]: every malformed input (an [`mdp_io::InputError`] among
 //!   them) names the file and what is wrong, exit code 2; never a panic.
 //!
@@ -24,7 +21,6 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod budget;
 mod error;
 pub mod output;
 

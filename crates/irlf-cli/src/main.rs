@@ -15,7 +15,6 @@ use irl_maxent::{
     Optimizer, Returned,
 };
 use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use irlf_cli::budget::MemoryBudget;
 use irlf_cli::bundle::{read_bundle, read_demos, read_start, read_weights};
 use irlf_cli::npz::{Limits, Npz};
 use irlf_cli::output::{check_finite, check_outputs, write_outputs, LearnSummary, Output};
@@ -472,7 +471,7 @@ fn run(cli: Cli) -> Result<()> {
                 ..LearnConfig::new(horizon)
             };
             // Refused before any buffer of the feature count is allocated.
-            if let Some(budget) = MemoryBudget::resolve(cli.max_memory)? {
+            if let Some(budget) = mdp_core::MemoryBudget::resolve(cli.max_memory, "--max-memory")? {
                 budget.check(
                     "the fit",
                     learn.feature_vectors_held(failure.is_some()),

@@ -8,6 +8,7 @@ use irlf::{Failures, Irlf, IrlfConfig, Lambda};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use std::sync::Weak;
 
+use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use soft_planner::PlanSpec;
@@ -65,12 +66,14 @@ impl Observer for PyObserver {
 /// `lambda = initial`); `l2` the L2 penalty on `w^D`; `return_last` returns
 /// the last iterate rather than the best; `adam_relative` measures Adam's
 /// step in units of the initial gradient's max-norm (`None`: for IRLF
-/// only). Returns a dict: `weights`,
+/// only); `max_memory` the budget of the fit's feature-sized vectors
+/// (`None`: `IRLF_MAX_MEMORY`, else the memory available), beyond which it
+/// is a `MemoryError` before they are allocated. Returns a dict: `weights`,
 /// `weights_failure`, `history` (a dict of arrays), `stop` (a sentence),
 /// `stop_reason` (a short name), `failure` (a sentence, or `None`),
 /// `best_iteration`, `returned_iteration`, `planner_calls`, `policy`.
 #[pyfunction]
-#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false, adam_relative = None))]
+#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false, adam_relative = None, max_memory = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit<'py>(
     py: Python<'py>,
@@ -91,6 +94,7 @@ pub(crate) fn fit<'py>(
     l2: f64,
     return_last: bool,
     adam_relative: Option<bool>,
+    max_memory: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut optimizer: Optimizer = optimizer
         .parse()
@@ -126,6 +130,18 @@ pub(crate) fn fit<'py>(
         ..LearnConfig::new(horizon)
     };
     let phi = &model.features;
+    // Refused before any buffer of the feature count is allocated.
+    let budget = mdp_core::MemoryBudget::resolve(max_memory, "max_memory")
+        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+    if let Some(budget) = budget {
+        budget
+            .check(
+                "the fit",
+                learn.feature_vectors_held(failures.is_some()),
+                phi.n_features(),
+            )
+            .map_err(|e| PyMemoryError::new_err(e.to_string()))?;
+    }
     let mut observer = PyObserver {
         callback,
         error: None,

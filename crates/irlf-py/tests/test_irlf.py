@@ -659,16 +659,17 @@ def test_empty_demonstrations_and_bad_lambda_are_errors(mdp):
         irlf.MaxEntIRL(horizon=3, learning_rate=-0.1).fit(model, d)
 
 
-def slippery_ring():
+def slippery_ring(features=None):
     """Five states on a ring and a slip state 5 that every action of every
-    ring state reaches with probability 0.1 (one-hot state features)."""
+    ring state reaches with probability 0.1 (one-hot state features unless
+    given)."""
     P = np.zeros((6 * 2, 6))
     for s in range(5):
         P[s * 2 + 0, s] = 0.9
         P[s * 2 + 1, (s + 1) % 5] = 0.9
         P[s * 2 + 0, 5] = P[s * 2 + 1, 5] = 0.1
     P[10, 0] = P[11, 0] = 1.0
-    return irlf.Model(sp.csr_matrix(P), np.eye(6), n_actions=2)
+    return irlf.Model(sp.csr_matrix(P), np.eye(6) if features is None else features, n_actions=2)
 
 
 def test_demonstrations_out_of_reach_warn_unbounded_and_l2_fixes_them():
@@ -727,3 +728,29 @@ def test_the_learners_defaults_are_the_rust_constants():
     learner = inspect.signature(irlf.MaxEntIRL.__init__).parameters
     assert learner["learning_rate"].default == irlf._irlf.DEFAULT_LEARNING_RATE
     assert inspect.signature(irlf.IRLF.__init__).parameters["lam"].default == 1 / 0.9
+
+
+def test_a_fit_beyond_its_memory_budget_is_a_memory_error_before_it_allocates(monkeypatch):
+    # The slippery ring's one-hot state features among 2^16 features.
+    k = 1 << 16
+    model = slippery_ring(sp.csr_matrix((np.ones(6), (np.arange(6), np.arange(6))), shape=(6, k)))
+    d = irlf.Demonstrations.from_trajectories(model, [[0, 1, 2, 3, 4]], [[1] * 5])
+    # 100 iterations hold 106 vectors of 2^16 values: 55,574,528 bytes.
+    with pytest.raises(MemoryError, match=r"106 vectors of 65536 values \(55574528 bytes\), more than "
+                                          r"the 1000000 bytes of max_memory; raise it with max_memory or IRLF_MAX_MEMORY"):
+        irlf.MaxEntIRL(horizon=5, max_iter=100, max_memory=1_000_000).fit(model, d)
+    # IRLF holds two per iterate: 8 + 2 * 101.
+    with pytest.raises(MemoryError, match=r"210 vectors"):
+        irlf.IRLF(horizon=5, max_iter=100, max_memory=1_000_000).fit(model, d, d)
+    # Within the budget the fit runs.
+    fit = irlf.MaxEntIRL(horizon=5, max_iter=3, max_memory=100_000_000).fit(model, d)
+    assert fit.n_iter_ == 3
+    # The environment variable sets the budget when the learner does not.
+    monkeypatch.setenv("IRLF_MAX_MEMORY", "1000")
+    with pytest.raises(MemoryError, match="1000 bytes of IRLF_MAX_MEMORY"):
+        irlf.MaxEntIRL(horizon=5, max_iter=3).fit(model, d)
+    monkeypatch.setenv("IRLF_MAX_MEMORY", "lots")
+    with pytest.raises(irlf.ConfigError, match='IRLF_MAX_MEMORY="lots" is not a positive number of bytes'):
+        irlf.MaxEntIRL(horizon=5, max_iter=3).fit(model, d)
+    with pytest.raises(irlf.ConfigError, match='max_memory="0" is not a positive number of bytes'):
+        irlf.MaxEntIRL(horizon=5, max_iter=3, max_memory=0).fit(model, d)

@@ -363,6 +363,30 @@ pub enum MdpError {
         /// Its size as requested (`h x S x A = 100000000000 x 3125 x 5 values`, or `2^64 bytes or more`).
         size: String,
     },
+    /// A request whose buffers exceed a [`MemoryBudget`](crate::MemoryBudget).
+    #[error("{what} would hold about {vectors} vectors of {len} values ({} bytes), more than the {budget} bytes of {origin}; raise it with {knob} or IRLF_MAX_MEMORY", crate::budget::vector_bytes(*vectors, *len))]
+    OverBudget {
+        /// What the buffers are for.
+        what: &'static str,
+        /// How many vectors.
+        vectors: u64,
+        /// Values in each.
+        len: usize,
+        /// The budget's bytes.
+        budget: u64,
+        /// Where the budget came from.
+        origin: &'static str,
+        /// The setting that raises it.
+        knob: &'static str,
+    },
+    /// A memory budget that is not a positive number of bytes.
+    #[error("{origin}={value:?} is not a positive number of bytes")]
+    BadBudget {
+        /// The setting or variable.
+        origin: &'static str,
+        /// Its value.
+        value: String,
+    },
     /// A model file could not be read or written.
     #[error("i/o error on {path}: {source}")]
     Io {

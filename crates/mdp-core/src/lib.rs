@@ -35,6 +35,10 @@
 //! - [`SyntheticMdp`]: seeded random models, up to the paper's scale.
 //! - [`Par`]: parallelism as an argument; every kernel is bit-identical for
 //!   any thread count.
+//! - [`MemoryBudget`]: the most bytes a computation may plan to hold (a
+//!   setting, `IRLF_MAX_MEMORY`, or the memory the machine has available),
+//!   so that a size a declared count sets, not data of that size, is
+//!   refused before it is allocated ([`MdpError::OverBudget`]).
 //!
 //! Everything is validated on construction and every failure is a typed
 //! [`MdpError`] naming what is wrong and where, such as
@@ -67,6 +71,7 @@
 //! ```
 
 mod any;
+mod budget;
 mod buffers;
 mod compact;
 mod data;
@@ -83,6 +88,7 @@ mod synthetic;
 mod transition;
 
 pub use any::AnyTransition;
+pub use budget::{available_memory, MemoryBudget};
 pub use buffers::{
     checked_len, resize_buffer, try_resize_buffer, try_zeros, write_atomic, AtomicFile,
 };

@@ -417,7 +417,8 @@ class _Learner:
                  dual_tol: float = 0.0, max_planner_calls: Optional[int] = None,
                  adam: Tuple[float, float, float, float] = (0.1, 0.9, 0.999, 1e-8),
                  callback: Optional[Callback] = None, l2: float = 0.0,
-                 return_last: bool = False, adam_relative: Optional[bool] = None):
+                 return_last: bool = False, adam_relative: Optional[bool] = None,
+                 max_memory: Optional[int] = None):
         self.horizon = horizon
         self.learning_rate = learning_rate
         self.max_iter = max_iter
@@ -431,6 +432,7 @@ class _Learner:
         self.l2 = l2
         self.return_last = return_last
         self.adam_relative = adam_relative
+        self.max_memory = max_memory
 
     def _fit(self, model: Model, demos: Demonstrations, failures: Optional[Demonstrations],
              lam: Tuple[float, float, float]) -> Any:
@@ -445,6 +447,7 @@ class _Learner:
             tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
             float(self.l2), bool(self.return_last),
             None if self.adam_relative is None else bool(self.adam_relative),
+            None if self.max_memory is None else int(self.max_memory),
         )
         self._model = model
         self.weights_ = out["weights"]
@@ -495,7 +498,11 @@ class MaxEntIRL(_Learner):
     gradient (``best_iter_``; ``return_last=True`` for the last);
     ``stop_`` says why it stopped (``stop_reason_`` in one word), and a fit
     that cannot succeed (``"unbounded"``, ``"diverged"``) sets ``failure_``
-    and warns with :class:`FitFailureWarning`."""
+    and warns with :class:`FitFailureWarning`. A fit whose feature-sized
+    vectors (the weights of every iterate among them) would exceed
+    ``max_memory`` bytes (default: the ``IRLF_MAX_MEMORY`` variable, else the
+    memory the machine has available) raises ``MemoryError`` before it
+    allocates them."""
 
     def fit(self, model: Model, demos: Demonstrations) -> "MaxEntIRL":
         self._fit(model, demos, None, (float("inf"), 1.0, float("inf")))

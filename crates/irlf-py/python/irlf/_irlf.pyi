@@ -129,6 +129,7 @@ def fit(
     l2: float = 0.0,
     return_last: bool = False,
     adam_relative: Optional[bool] = None,
+    max_memory: Optional[int] = None,
 ) -> Dict[str, Any]: ...
 def read_bundle(path: str, max_decoded_bytes: Optional[int] = None) -> Model: ...
 def builtin(
