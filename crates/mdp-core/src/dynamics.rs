@@ -166,6 +166,38 @@ pub trait Dynamics: Sync {
         self.expected_next(input.v(), states, out)
     }
 
+    /// Whether this model computes [`Dynamics::expected_next_action_major`]
+    /// without a transposition of its own. The planner then runs a
+    /// sub-block's backup action-major: `Q`, the row maxima, the sums and
+    /// the normalisation become operations over one vector of states per
+    /// action rather than over each state's row of `A` values. The default
+    /// is `false`, and the planner calls [`Dynamics::expected_next_prepared`].
+    fn backs_up_action_major(&self) -> bool {
+        false
+    }
+
+    /// [`Dynamics::expected_next_prepared`] laid out action-major: with
+    /// `n = states.len()` and `k = s - states.start`, writes to
+    /// `out[a * n + k]` exactly the value `expected_next_prepared` writes to
+    /// `out[k * A + a]` (the same bits). The default computes that into a
+    /// buffer of its own and transposes it; a model whose
+    /// [`Dynamics::backs_up_action_major`] is `true` overrides it.
+    fn expected_next_action_major(
+        &self,
+        input: &BackupInput<'_>,
+        states: Range<usize>,
+        out: &mut [f64],
+    ) {
+        let (n, a_n) = (states.len(), self.n_actions());
+        let mut rows = vec![0.0; out.len()];
+        self.expected_next_prepared(input, states, &mut rows);
+        for (k, row) in rows.chunks_exact(a_n).enumerate().take(n) {
+            for (a, &x) in row.iter().enumerate() {
+                out[a * n + k] = x;
+            }
+        }
+    }
+
     /// The per-block stage of a two-stage push (see the module docs): like
     /// [`Dynamics::push`], into a buffer laid out like a state vector that
     /// [`Dynamics::finish_push`] turns into successor mass once the blocks'

@@ -804,6 +804,38 @@ fn factored_operators_equal_their_csr() {
         }
         assert!(eights > s_n / 16, "{eights} runs of 8");
 
+        // The action-major backup: the transposed values, the same bits, on
+        // runs of 8 within and across controlled states, ragged ranges, with
+        // and without a prepared `U`; and the trait's default (the CSR's),
+        // which transposes `expected_next_prepared`.
+        assert!(f.backs_up_action_major() && !csr.backs_up_action_major());
+        let plain_input = mdp_core::BackupInput::plain(&v);
+        let transposed = |rows: &[f64], n: usize| -> Vec<f64> {
+            (0..n * a_n).map(|j| rows[(j % n) * a_n + j / n]).collect()
+        };
+        for states in [
+            0..8,
+            n_p - 3..n_p + 5,
+            8..24,
+            3..n_p + 5,
+            s_n - 7..s_n,
+            0..s_n,
+        ] {
+            let n = states.len();
+            for (inp, what) in [(&input, "prepared"), (&plain_input, "plain")] {
+                let mut rows = vec![0.0; n * a_n];
+                f.expected_next_prepared(inp, states.clone(), &mut rows);
+                let mut cols = vec![f64::NAN; n * a_n];
+                f.expected_next_action_major(inp, states.clone(), &mut cols);
+                assert_eq!(cols, transposed(&rows, n), "{what} {states:?}");
+            }
+            let mut rows = vec![0.0; n * a_n];
+            csr.expected_next(&v, states.clone(), &mut rows);
+            let mut cols = vec![f64::NAN; n * a_n];
+            csr.expected_next_action_major(&plain_input, states.clone(), &mut cols);
+            assert_eq!(cols, transposed(&rows, n), "CSR {states:?}");
+        }
+
         // Push of 1-3 distributions: directly, and in two stages over
         // blocks summed in order (as the forward pass does).
         for n in 1..=3 {

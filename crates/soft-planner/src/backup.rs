@@ -23,7 +23,7 @@ pub fn softmax_in_place(row: &mut [f64]) -> f64 {
 
 /// [`softmax_in_place`] with the exponential of `E`.
 #[inline(always)]
-fn softmax_with<E: Exp>(row: &mut [f64]) -> f64 {
+fn softmax_with<E: Variant>(row: &mut [f64]) -> f64 {
     let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
         let u = 1.0 / row.len() as f64;
@@ -220,13 +220,34 @@ pub fn ln_normal(x: f64) -> f64 {
     s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
 
-/// The exponential a block kernel runs: [`Unfused`] for the baseline
-/// kernel, [`Fused`] for the AVX2 and AVX-512 ones.
-trait Exp {
+/// What differs between the block kernel's instruction-set variants: the
+/// exponential ([`Unfused`] for the baseline kernel, [`Fused`] for the AVX2
+/// and AVX-512 ones, as `Avx`) and, in `Avx`, the shuffles that move the
+/// action-major sub-block between rows and columns. Every variant computes
+/// each value by the same operations; the shuffles only move values.
+trait Variant {
     /// `exp(x)` for `x <= 0`.
     fn exp(x: f64) -> f64;
 
-    /// [`Exp::exp`] of every element of `x`, in place: a plain loop, which
+    /// `t[a * SUB_BLOCK + k] = r[k * A + a] + gamma * t[a * SUB_BLOCK + k]`
+    /// for the first actions, in groups of 4 transposed in registers;
+    /// returns how many actions it did (the rest are the caller's).
+    #[inline(always)]
+    fn q_state_action(r: &[f64], gamma: f64, t: &mut [f64]) -> usize {
+        let _ = (r, gamma, t);
+        0
+    }
+
+    /// `pi[k * A + a] = t[a * SUB_BLOCK + k] * inv[k]` for the first
+    /// actions, in groups of 4 transposed in registers; returns how many
+    /// actions it did.
+    #[inline(always)]
+    fn normalised_rows(t: &[f64], inv: &[f64; SUB_BLOCK], pi: &mut [f64]) -> usize {
+        let _ = (t, inv, pi);
+        0
+    }
+
+    /// [`Variant::exp`] of every element of `x`, in place: a plain loop, which
     /// the compiler vectorises for the instruction set it is compiled for
     /// (the polynomial's short dependency chains, Estrin's scheme, leave
     /// enough independent work in each vector).
@@ -241,7 +262,7 @@ trait Exp {
 /// [`exp_nonpositive`].
 struct Unfused;
 
-impl Exp for Unfused {
+impl Variant for Unfused {
     #[inline(always)]
     fn exp(x: f64) -> f64 {
         exp_nonpositive(x)
@@ -251,10 +272,43 @@ impl Exp for Unfused {
 /// [`exp_nonpositive_fused`].
 struct Fused;
 
-impl Exp for Fused {
+impl Variant for Fused {
     #[inline(always)]
     fn exp(x: f64) -> f64 {
         exp_nonpositive_fused(x)
+    }
+}
+
+/// [`Fused`] with the AVX shuffles of the action-major sub-block: the
+/// variant of the AVX2 and AVX-512 kernels, used only in the functions
+/// compiled with those features (`block_avx2`, `block_avx512`), which run
+/// only on a CPU that reports them ([`Supported`]).
+#[cfg(target_arch = "x86_64")]
+struct Avx;
+
+#[cfg(target_arch = "x86_64")]
+impl Variant for Avx {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp_nonpositive_fused(x)
+    }
+
+    #[inline(always)]
+    fn q_state_action(r: &[f64], gamma: f64, t: &mut [f64]) -> usize {
+        // SAFETY: `Avx` runs only where the CPU has AVX (see above).
+        #[allow(unsafe_code)]
+        unsafe {
+            avx::q_state_action(r, gamma, t)
+        }
+    }
+
+    #[inline(always)]
+    fn normalised_rows(t: &[f64], inv: &[f64; SUB_BLOCK], pi: &mut [f64]) -> usize {
+        // SAFETY: as above.
+        #[allow(unsafe_code)]
+        unsafe {
+            avx::normalised_rows(t, inv, pi)
+        }
     }
 }
 
@@ -276,6 +330,14 @@ impl Exp for Fused {
 /// only on its inputs, not on the machine's C library. Sub-blocks are short enough (a few hundred
 /// instructions per phase) that the out-of-order core overlaps one
 /// sub-block's `exp` with the next one's loads from the transition.
+///
+/// For a model that computes its sums action-major
+/// ([`Dynamics::backs_up_action_major`], the factored one) a full sub-block
+/// is worked through in a scratch laid out `a * SUB_BLOCK + k`
+/// ([`sub_block_action_major`]): every phase is then an operation on one
+/// vector of states per action, and the policy's rows are written once, at
+/// the end (by 4 x 4 shuffles in the AVX kernels). The operations on each
+/// value are the same, so are the bits.
 pub(crate) fn soft_backup<D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     v_out: &mut [f64],
@@ -435,7 +497,7 @@ fn block_avx512<D: Dynamics + ?Sized>(
     pi: &mut [f64],
     v: &mut [f64],
 ) {
-    block::<Fused, D>(args, s0, pi, v)
+    block::<Avx, D>(args, s0, pi, v)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -446,7 +508,7 @@ fn block_avx2<D: Dynamics + ?Sized>(
     pi: &mut [f64],
     v: &mut [f64],
 ) {
-    block::<Fused, D>(args, s0, pi, v)
+    block::<Avx, D>(args, s0, pi, v)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -464,24 +526,135 @@ fn exp_slice_avx2(x: &mut [f64]) {
 /// The backup of states `s0..s0 + v.len()`, sub-block by sub-block, with
 /// the exponential of `E`.
 #[inline(always)]
-fn block<E: Exp, D: Dynamics + ?Sized>(
+fn block<E: Variant, D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
     pi: &mut [f64],
     v: &mut [f64],
 ) {
     let a_n = args.dynamics.n_actions();
+    let action_major = a_n <= MAX_ACTION_MAJOR && args.dynamics.backs_up_action_major();
+    let mut t = [0.0; SUB_BLOCK * MAX_ACTION_MAJOR];
     for (j, (pi, v)) in pi
         .chunks_mut(SUB_BLOCK * a_n)
         .zip(v.chunks_mut(SUB_BLOCK))
         .enumerate()
     {
-        sub_block::<E, D>(args, s0 + j * SUB_BLOCK, pi, v);
+        let s = s0 + j * SUB_BLOCK;
+        if action_major && v.len() == SUB_BLOCK {
+            sub_block_action_major::<E, D>(args, s, &mut t[..SUB_BLOCK * a_n], pi, v);
+        } else {
+            sub_block::<E, D>(args, s, pi, v);
+        }
+    }
+}
+
+/// The most actions for which a model's action-major backup
+/// ([`Dynamics::backs_up_action_major`]) is used: the sub-block's
+/// action-major scratch is `SUB_BLOCK * MAX_ACTION_MAJOR` values on the
+/// stack.
+const MAX_ACTION_MAJOR: usize = 32;
+
+/// [`sub_block`] for a full sub-block of a model that backs up
+/// action-major: `Q` is computed into `t`, laid out `a * SUB_BLOCK + k`,
+/// so the row maxima, the subtraction, the sums and the reciprocals run
+/// over one vector of the sub-block's states per action, and the
+/// normalised policy is written into its rows `pi[k * A + a]` by the last
+/// pass, which is not read again in the backup. Each state's values are
+/// the same operations in the same order as [`sub_block`]'s (the maximum
+/// by `q > m` in action order, the sum from action 0 up), so the bits are
+/// the same.
+#[inline(always)]
+fn sub_block_action_major<E: Variant, D: Dynamics + ?Sized>(
+    args: &BlockArgs<'_, D>,
+    s0: usize,
+    t: &mut [f64],
+    pi: &mut [f64],
+    v: &mut [f64],
+) {
+    const N: usize = SUB_BLOCK;
+    let BlockArgs {
+        dynamics,
+        reward,
+        gamma,
+        v_next,
+    } = *args;
+    let a_n = dynamics.n_actions();
+    debug_assert_eq!((t.len(), pi.len(), v.len()), (N * a_n, N * a_n, N));
+    match v_next {
+        Some(vn) => dynamics.expected_next_action_major(&vn, s0..s0 + N, t),
+        None => t.fill(0.0),
+    }
+    match reward.support {
+        Support::State => {
+            let r: &[f64; N] = reward.values[s0..s0 + N].try_into().expect("N rewards");
+            for col in t.chunks_exact_mut(N) {
+                for (q, &r) in col.iter_mut().zip(r) {
+                    *q = r + gamma * *q;
+                }
+            }
+        }
+        Support::StateAction => {
+            let r = &reward.values[s0 * a_n..(s0 + N) * a_n];
+            let done = E::q_state_action(r, gamma, t);
+            for (a, col) in t.chunks_exact_mut(N).enumerate().skip(done) {
+                for (k, q) in col.iter_mut().enumerate() {
+                    *q = r[k * a_n + a] + gamma * *q;
+                }
+            }
+        }
+    }
+    let mut m = [f64::NEG_INFINITY; N];
+    for col in t.chunks_exact(N) {
+        for (m, &q) in m.iter_mut().zip(col) {
+            // As in `sub_block`: `q > m` skips NaN as `f64::max` does.
+            if q > *m {
+                *m = q;
+            }
+        }
+    }
+    if !m.iter().all(|m| m.is_finite()) {
+        // The careful per-row path, on the rows.
+        for (a, col) in t.chunks_exact(N).enumerate() {
+            for (k, &q) in col.iter().enumerate() {
+                pi[k * a_n + a] = q;
+            }
+        }
+        for (row, vs) in pi.chunks_exact_mut(a_n).zip(v.iter_mut()) {
+            *vs = softmax_with::<E>(row);
+        }
+        return;
+    }
+    for col in t.chunks_exact_mut(N) {
+        for (q, &m) in col.iter_mut().zip(&m) {
+            *q -= m;
+        }
+    }
+    E::slice(t);
+    let (first, rest) = t.split_at(N);
+    let mut sums: [f64; N] = first.try_into().expect("N values");
+    for col in rest.chunks_exact(N) {
+        for (sum, &p) in sums.iter_mut().zip(col) {
+            *sum += p;
+        }
+    }
+    let mut inv = [0.0; N];
+    for (inv, &sum) in inv.iter_mut().zip(&sums) {
+        *inv = 1.0 / sum;
+    }
+    let done = E::normalised_rows(t, &inv, pi);
+    for (a, col) in t.chunks_exact(N).enumerate().skip(done) {
+        for (k, (&p, &inv)) in col.iter().zip(&inv).enumerate() {
+            pi[k * a_n + a] = p * inv;
+        }
+    }
+    for ((vs, &m), &sum) in v.iter_mut().zip(&m).zip(&sums) {
+        *vs = m + ln_normal(sum);
     }
 }
 
 #[inline(always)]
-fn sub_block<E: Exp, D: Dynamics + ?Sized>(
+fn sub_block<E: Variant, D: Dynamics + ?Sized>(
     args: &BlockArgs<'_, D>,
     s0: usize,
     pi: &mut [f64],
@@ -555,6 +728,95 @@ fn sub_block<E: Exp, D: Dynamics + ?Sized>(
     }
     for (vs, &sum) in v.iter_mut().zip(&sums) {
         *vs += ln_normal(sum);
+    }
+}
+
+/// The AVX transpositions of the action-major sub-block: 4 states by 4
+/// actions at a time, moved between rows and columns with shuffles, so a
+/// state's 4 values are one load or store rather than 4.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx {
+    use std::arch::x86_64::*;
+
+    use super::SUB_BLOCK as N;
+
+    /// The 4x4 transpose: `[x0, x1, x2, x3]` with `x_i[j]` becomes
+    /// `[y0, y1, y2, y3]` with `y_j[i] = x_i[j]`.
+    ///
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline(always)]
+    unsafe fn transpose(x: [__m256d; 4]) -> [__m256d; 4] {
+        // SAFETY: register shuffles only; AVX is the caller's contract.
+        unsafe {
+            let t0 = _mm256_unpacklo_pd(x[0], x[1]);
+            let t1 = _mm256_unpackhi_pd(x[0], x[1]);
+            let t2 = _mm256_unpacklo_pd(x[2], x[3]);
+            let t3 = _mm256_unpackhi_pd(x[2], x[3]);
+            [
+                _mm256_permute2f128_pd(t0, t2, 0x20),
+                _mm256_permute2f128_pd(t1, t3, 0x20),
+                _mm256_permute2f128_pd(t0, t2, 0x31),
+                _mm256_permute2f128_pd(t1, t3, 0x31),
+            ]
+        }
+    }
+
+    /// [`super::Variant::q_state_action`] with AVX.
+    ///
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline(always)]
+    pub(super) unsafe fn q_state_action(r: &[f64], gamma: f64, t: &mut [f64]) -> usize {
+        let a_n = t.len() / N;
+        assert!(r.len() == N * a_n);
+        let groups = a_n / 4;
+        // SAFETY: every load reads `r[k * A + a0..k * A + a0 + 4]` and every
+        // store writes `t[a * N + k0..a * N + k0 + 4]` with `a0 + 4 <= A`,
+        // `k < N`, `a < A`, `k0 + 4 <= N`: within both slices (asserted).
+        unsafe {
+            let g = _mm256_set1_pd(gamma);
+            let (rp, tp) = (r.as_ptr(), t.as_mut_ptr());
+            for a0 in (0..groups * 4).step_by(4) {
+                for k0 in (0..N).step_by(4) {
+                    let rows = [0, 1, 2, 3].map(|i| _mm256_loadu_pd(rp.add((k0 + i) * a_n + a0)));
+                    let cols = transpose(rows);
+                    for (j, c) in cols.into_iter().enumerate() {
+                        let q = tp.add((a0 + j) * N + k0);
+                        _mm256_storeu_pd(q, _mm256_add_pd(c, _mm256_mul_pd(g, _mm256_loadu_pd(q))));
+                    }
+                }
+            }
+        }
+        groups * 4
+    }
+
+    /// [`super::Variant::normalised_rows`] with AVX.
+    ///
+    /// # Safety
+    /// The CPU supports AVX.
+    #[inline(always)]
+    pub(super) unsafe fn normalised_rows(t: &[f64], inv: &[f64; N], pi: &mut [f64]) -> usize {
+        let a_n = t.len() / N;
+        assert!(pi.len() == N * a_n);
+        let groups = a_n / 4;
+        // SAFETY: as in `q_state_action`, with the roles of the slices
+        // swapped.
+        unsafe {
+            let (tp, pp) = (t.as_ptr(), pi.as_mut_ptr());
+            for k0 in (0..N).step_by(4) {
+                let w = _mm256_loadu_pd(inv.as_ptr().add(k0));
+                for a0 in (0..groups * 4).step_by(4) {
+                    let cols = [0, 1, 2, 3]
+                        .map(|j| _mm256_mul_pd(_mm256_loadu_pd(tp.add((a0 + j) * N + k0)), w));
+                    for (i, row) in transpose(cols).into_iter().enumerate() {
+                        _mm256_storeu_pd(pp.add((k0 + i) * a_n + a0), row);
+                    }
+                }
+            }
+        }
+        groups * 4
     }
 }
 
@@ -673,6 +935,58 @@ mod tests {
             let (got, _) = run(&|pi, v| Supported::of(isa).run(&args, 0, pi, v));
             assert_eq!(got, portable, "{isa:?}");
         }
+    }
+
+    #[test]
+    fn the_avx_shuffles_move_the_action_major_sub_block_bit_for_bit() {
+        // A factored model backs up action-major: the AVX2 (and AVX-512)
+        // kernels move its sub-blocks between rows and columns with shuffles,
+        // the portable kernel with `Fused` by element. The same bits, in
+        // blocks with and without rows of the careful path, with
+        // per-state-action rewards (the shuffled loads) and per-state ones.
+        use mdp_core::{Reward, SyntheticFactored};
+        let (f, phi) = SyntheticFactored::small(5).build().unwrap();
+        let (s_n, a_n) = (f.n_states(), f.n_actions());
+        assert!(f.backs_up_action_major() && s_n >= 128);
+        let w: Vec<f64> = (0..phi.n_features())
+            .map(|k| (k as f64 * 0.7).sin())
+            .collect();
+        let mut values = phi.reward(&w).values;
+        values[70 * a_n + 3] = f64::INFINITY;
+        let rewards = [
+            Reward::per_state_action(values),
+            Reward::per_state((0..s_n).map(|s| (s as f64 * 0.3).cos()).collect()),
+        ];
+        let v_next: Vec<f64> = (0..s_n).map(|s| (s as f64 * 0.37).sin() * 3.0).collect();
+        let mut work = Vec::new();
+        let prepared = f.prepare_backup(&v_next, &mut work, mdp_core::Par::Seq);
+        let mut checked = 0;
+        for reward in &rewards {
+            let args = BlockArgs {
+                dynamics: &f,
+                reward,
+                gamma: 0.9,
+                v_next: Some(prepared),
+            };
+            for s0 in [0, 64] {
+                let run = |f: &dyn Fn(&mut [f64], &mut [f64])| {
+                    let (mut pi, mut v) = (vec![0.0; 64 * a_n], vec![0.0; 64]);
+                    f(&mut pi, &mut v);
+                    pi.iter().chain(&v).map(|x| x.to_bits()).collect::<Vec<_>>()
+                };
+                let portable = run(&|pi, v| block::<Fused, _>(&args, s0, pi, v));
+                for isa in [Isa::Avx2, Isa::Avx512]
+                    .into_iter()
+                    .filter(|i| i.is_supported())
+                {
+                    let got = run(&|pi, v| Supported::of(isa).run(&args, s0, pi, v));
+                    assert_eq!(got, portable, "{isa:?}, block at {s0}");
+                    checked += 1;
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        assert!(checked > 0 || !std::arch::is_x86_feature_detected!("avx2"));
     }
 
     #[test]

@@ -514,3 +514,121 @@ fn a_horizon_too_large_for_memory_is_an_error_not_an_abort() {
         "{e:?}"
     );
 }
+
+/// A model that runs another's operators but not its action-major backup
+/// ([`mdp_core::Dynamics::backs_up_action_major`] is the default `false`),
+/// so the planner takes its row-major sub-block path.
+struct RowMajor<'a>(&'a mdp_core::FactoredTransition);
+
+impl mdp_core::Dynamics for RowMajor<'_> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+
+    fn n_actions(&self) -> usize {
+        self.0.n_actions()
+    }
+
+    fn expected_next(&self, v: &[f64], states: std::ops::Range<usize>, out: &mut [f64]) {
+        self.0.expected_next(v, states, out)
+    }
+
+    fn push(
+        &self,
+        states: std::ops::Range<usize>,
+        mass: &[f64],
+        n_dists: usize,
+        out: &mut [f64],
+    ) -> std::ops::Range<usize> {
+        self.0.push(states, mass, n_dists, out)
+    }
+
+    fn sample_next(&self, s: usize, a: usize, rng: &mut dyn rand::RngCore) -> usize {
+        self.0.sample_next(s, a, rng)
+    }
+
+    fn prepare_backup<'a>(
+        &self,
+        v: &'a [f64],
+        work: &'a mut Vec<f64>,
+        par: Par,
+    ) -> mdp_core::BackupInput<'a> {
+        self.0.prepare_backup(v, work, par)
+    }
+
+    fn expected_next_prepared(
+        &self,
+        input: &mdp_core::BackupInput<'_>,
+        states: std::ops::Range<usize>,
+        out: &mut [f64],
+    ) {
+        self.0.expected_next_prepared(input, states, out)
+    }
+}
+
+#[test]
+fn the_action_major_backup_gives_the_row_major_bits() {
+    use mdp_core::{Dynamics, FactoredTransition};
+    // Action counts below, at and around the AVX kernels' groups of 4
+    // actions, and past the action-major scratch (32 actions: the planner
+    // falls back to rows); passive factors whose runs of one controlled
+    // state are and are not multiples of the 8-state sub-block.
+    let mut variants = vec![Isa::Baseline];
+    variants.extend(wider_variants());
+    let mut checked = 0;
+    for (a_n, n_c, n_p) in [
+        (1, 5, 16),
+        (3, 7, 13),
+        (4, 6, 8),
+        (5, 4, 21),
+        (9, 5, 16),
+        (9, 3, 11),
+        (12, 4, 24),
+        (33, 3, 16),
+    ] {
+        let controlled = SyntheticMdp::small(n_c, a_n, 2, 40 + a_n as u64)
+            .build()
+            .unwrap();
+        let passive = SyntheticMdp::small(n_p, 1, 2, 50 + n_p as u64)
+            .build()
+            .unwrap();
+        let f = FactoredTransition::new(
+            controlled.transition().clone(),
+            passive.transition().clone(),
+        )
+        .unwrap();
+        assert!(f.backs_up_action_major());
+        let rows = RowMajor(&f);
+        let s_n = f.n_states();
+        let noise = |i: usize, scale: f64| ((i * 7919 % 1013) as f64 / 1013.0 - 0.5) * scale;
+        let mut huge: Vec<f64> = (0..s_n * a_n).map(|i| noise(i, 4.0)).collect();
+        // Rewards near f64::MAX in some rows: the careful per-row path.
+        for i in (0..huge.len()).step_by(17) {
+            huge[i] = if i % 2 == 0 { 1e307 } else { -1e307 };
+        }
+        let rewards = [
+            Reward::per_state((0..s_n).map(|i| noise(i, 6.0)).collect()),
+            Reward::per_state_action((0..s_n * a_n).map(|i| noise(i, 6.0)).collect()),
+            Reward::per_state_action(huge),
+        ];
+        for (j, r) in rewards.iter().enumerate() {
+            for spec in [PlanSpec::time_indexed(7), PlanSpec::stationary(7, 0.9, 7)] {
+                for &isa in &variants {
+                    let planner = SoftPlanner::new(spec, Par::Rayon).with_isa(isa);
+                    let want = planner.plan(&rows, r).unwrap();
+                    let got = planner.plan(&f, r).unwrap();
+                    assert!(
+                        got == want,
+                        "{a_n} actions, {n_c} x {n_p} states, {isa:?}, {spec:?}"
+                    );
+                    // A policy that is not all zeros and ones (rewards near
+                    // f64::MAX make every row deterministic).
+                    let soft = got.probs().iter().any(|&p| p > 0.0 && p < 1.0);
+                    assert!(soft || a_n == 1 || j == 2, "reward {j}, {a_n} actions");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 8 * 3 * 2 * variants.len());
+}

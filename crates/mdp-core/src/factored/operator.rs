@@ -371,6 +371,65 @@ impl Dynamics for FactoredTransition {
         }
     }
 
+    fn backs_up_action_major(&self) -> bool {
+        true
+    }
+
+    /// Run by run of one controlled state, action by action, each action's
+    /// sums over the run's consecutive states written to consecutive places
+    /// of `out`: a run of [`LANES`] states is one accumulator per action,
+    /// held in registers and stored whole. Every entry is `0 + sum_q P_C[q]
+    /// U[..]` in row order, as [`Dynamics::expected_next_prepared`]
+    /// computes it. Always inlined, as that one is.
+    #[inline(always)]
+    fn expected_next_action_major(
+        &self,
+        input: &BackupInput<'_>,
+        states: Range<usize>,
+        out: &mut [f64],
+    ) {
+        let u = input.prepared();
+        let (a_n, n_p, n) = (self.n_actions, self.n_passive, states.len());
+        debug_assert_eq!(out.len(), n * a_n);
+        let (cp, ci, cv) = self.controlled.csr();
+        let s_start = states.start;
+        let prepared = u.len() == self.n_states;
+        for (c, p0, s0, s1) in self.runs(states) {
+            let (k0, len) = (s0 - s_start, s1 - s0);
+            for a in 0..a_n {
+                let r = c * a_n + a;
+                let o = &mut out[a * n + k0..a * n + k0 + len];
+                if !prepared {
+                    let v = input.v();
+                    for (i, x) in o.iter_mut().enumerate() {
+                        let mut acc = 0.0;
+                        for q in cp[r]..cp[r + 1] {
+                            acc += cv[q] * self.passive_dot(v, ci[q] as usize, p0 + i);
+                        }
+                        *x = acc;
+                    }
+                } else if len == LANES {
+                    // SAFETY: as in `expected_next_prepared`: `r` is a row of
+                    // the validated controlled factor, the run lies within
+                    // one controlled state (`p0 + LANES <= n_P`) and `u` has
+                    // n_C * n_P values (checked above).
+                    #[allow(unsafe_code)]
+                    let acc = unsafe { lanes_dot(cp[r], cp[r + 1], ci, cv, u, n_p, p0) };
+                    o.copy_from_slice(&acc);
+                } else {
+                    o.fill(0.0);
+                    for q in cp[r]..cp[r + 1] {
+                        let w = cv[q];
+                        let base = ci[q] as usize * n_p + p0;
+                        for (x, &y) in o.iter_mut().zip(&u[base..base + len]) {
+                            *x += w * y;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     fn push(
         &self,
         states: Range<usize>,
