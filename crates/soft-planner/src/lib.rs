@@ -56,12 +56,14 @@
 //! ```
 
 mod backup;
+mod elementary;
 mod error;
 mod policy;
 mod sample;
 mod spec;
 
-pub use backup::{exp_nonpositive, exp_nonpositive_fused, ln_normal, softmax_in_place, Isa};
+pub use backup::{softmax_in_place, Isa};
+pub use elementary::{exp_nonpositive, exp_nonpositive_fused, ln_normal};
 pub use error::{PlannerError, Result};
 pub use policy::Policy;
 pub use sample::{draw, draw_index, Episodes};
