@@ -17,6 +17,7 @@ use crate::transition::Transition;
 #[cfg(doc)]
 use crate::dynamics::Dynamics;
 
+mod loops;
 mod operator;
 
 /// The CSR arrays of one factor, validated by [`FactoredTransition::from_csr`]

@@ -10,102 +10,12 @@ use crate::dynamics::{BackupInput, Dynamics};
 use crate::kernels::Span;
 use crate::par::Par;
 
+#[cfg(target_arch = "x86_64")]
+use super::loops::Avx2;
+use super::loops::{
+    add_column, add_columns, lanes_dot, spread_columns, spread_passive, Base, Width, LANES, TMP,
+};
 use super::FactoredTransition;
-
-/// `dst[k] += m[k * stride + a] * w` for every `k` of `dst`: one action's
-/// column of a run's mass, pushed along one controlled successor. Out of
-/// line so that its loop keeps the stride and pointers in registers whatever
-/// the register pressure of the caller it would be inlined into (inlined in
-/// the forward pass's block loop, the stride was reloaded from the stack at
-/// every element, a loop-carried chain through memory: measured 0.35 ->
-/// 0.40 s per navigation-scale forward pass at h = 30).
-#[inline(never)]
-fn add_column(dst: &mut [f64], m: &[f64], stride: usize, a: usize, w: f64) {
-    for (o, mm) in dst.iter_mut().zip(m.chunks_exact(stride)) {
-        *o += mm[a] * w;
-    }
-}
-
-/// [`add_column`] for `M` distributions at once: `dst[k * M + j] +=
-/// m[k * row + a * M + j] * w`, with `M` known at compile time so that each
-/// state's `M` values are one short vector operation rather than a loop of
-/// `M` trips (the loop of `M = 2` cost three times the single
-/// distribution's push: 4.2 against 1.2 s per navigation-scale forward pass
-/// at h = 30). Each output is the same sum in the same order as the
-/// loop's, so the bits do not change.
-#[inline(never)]
-fn add_columns<const M: usize>(dst: &mut [f64], m: &[f64], row: usize, a: usize, w: f64) {
-    for (o, mm) in dst.chunks_exact_mut(M).zip(m.chunks_exact(row)) {
-        let o: &mut [f64; M] = o.try_into().expect("chunks of M");
-        let y: &[f64; M] = mm[a * M..(a + 1) * M].try_into().expect("M values");
-        for j in 0..M {
-            o[j] += y[j] * w;
-        }
-    }
-}
-
-/// `dst[k] += src[k] * w`: one action's mass over a run, laid out
-/// action-major and so contiguous, pushed along one controlled successor.
-/// Each output is the same product added in the same order as
-/// [`add_column`]'s, so the bits do not change.
-#[inline(never)]
-fn add_contiguous(dst: &mut [f64], src: &[f64], w: f64) {
-    for (o, &x) in dst.iter_mut().zip(src) {
-        *o += x * w;
-    }
-}
-
-/// [`FactoredTransition::spread_action_major`] for `M` distributions known
-/// at compile time: the same products, added in the same order, so the same
-/// bits, with each state's `M` values a fixed-size array the compiler keeps
-/// in registers instead of a loop of unknown length.
-fn spread_columns<const M: usize>(
-    len: usize,
-    a_n: usize,
-    d: &[f64],
-    pi: &[f64],
-    occ: Option<(f64, &mut [f64])>,
-    mass: &mut [f64],
-) {
-    let d: &[[f64; M]] = as_arrays(d);
-    if let Some((g, occ)) = occ {
-        let occ: &mut [[f64; M]] = as_arrays_mut(occ);
-        for ((dk, pk), ok) in d
-            .iter()
-            .zip(pi.chunks_exact(a_n))
-            .zip(occ.chunks_exact_mut(a_n))
-        {
-            for (&p, o) in pk.iter().zip(ok) {
-                for m in 0..M {
-                    o[m] += g * (dk[m] * p);
-                }
-            }
-        }
-    }
-    let mass: &mut [[f64; M]] = as_arrays_mut(mass);
-    for (a, col) in mass.chunks_exact_mut(len).enumerate() {
-        for ((x, dk), pk) in col.iter_mut().zip(d).zip(pi.chunks_exact(a_n)) {
-            let p = pk[a];
-            for m in 0..M {
-                x[m] = dk[m] * p;
-            }
-        }
-    }
-}
-
-/// `v` as arrays of `M` (its length is a multiple of `M`).
-fn as_arrays<const M: usize>(v: &[f64]) -> &[[f64; M]] {
-    let (arrays, rest) = v.as_chunks::<M>();
-    debug_assert!(rest.is_empty());
-    arrays
-}
-
-/// `v` as mutable arrays of `M` (its length is a multiple of `M`).
-fn as_arrays_mut<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
-    let (arrays, rest) = v.as_chunks_mut::<M>();
-    debug_assert!(rest.is_empty());
-    arrays
-}
 
 impl FactoredTransition {
     /// Writes a block's mass action-major, `mass[(a * len + k) * M + m] =
@@ -114,6 +24,7 @@ impl FactoredTransition {
     /// (row-major, so that pass streams the policy and the occupancy once;
     /// the transposing pass then reads the block's policy from cache). The
     /// product is computed once in each pass, the same bits in both.
+    #[inline(always)]
     fn spread_action_major(
         &self,
         len: usize,
@@ -181,7 +92,8 @@ impl FactoredTransition {
     /// [`Self::spread_action_major`]: the same sums in the same order, with
     /// each action's mass over a run contiguous (one vectorised pass per
     /// controlled successor rather than a strided one).
-    fn push_action_major(
+    #[inline(always)]
+    fn push_action_major<W: Width>(
         &self,
         states: Range<usize>,
         mass: &[f64],
@@ -214,11 +126,67 @@ impl FactoredTransition {
                 let src = column(a);
                 for q in lo..hi {
                     let base = (ci[q] as usize * n_p + p0) * m_n;
-                    add_contiguous(&mut out[base..base + src.len()], src, cv[q]);
+                    W::add_contiguous(&mut out[base..base + src.len()], src, cv[q]);
                 }
             }
         }
         span.range()
+    }
+
+    /// The policy push of a block: the mass spread action-major (with the
+    /// occupancy updated, given `occ`), then pushed, compiled for `W`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn push_policy<W: Width>(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        occ: Option<(f64, &mut [f64])>,
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        self.spread_action_major(states.len(), d, pi, n_dists, occ, mass);
+        self.push_action_major::<W>(states, mass, n_dists, out)
+    }
+
+    /// [`Self::push_policy`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn push_policy_avx2(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        occ: Option<(f64, &mut [f64])>,
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        self.push_policy::<Avx2>(states, d, pi, n_dists, occ, mass, out)
+    }
+
+    /// [`Self::push_policy`] for the widest instruction set the CPU has.
+    #[allow(clippy::too_many_arguments)]
+    fn push_policy_widest(
+        &self,
+        states: Range<usize>,
+        d: &[f64],
+        pi: &[f64],
+        n_dists: usize,
+        occ: Option<(f64, &mut [f64])>,
+        mass: &mut [f64],
+        out: &mut [f64],
+    ) -> Range<usize> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU reports AVX2.
+            #[allow(unsafe_code)]
+            return unsafe { self.push_policy_avx2(states, d, pi, n_dists, occ, mass, out) };
+        }
+        self.push_policy::<Base>(states, d, pi, n_dists, occ, mass, out)
     }
 }
 
@@ -377,10 +345,11 @@ impl Dynamics for FactoredTransition {
 
     /// Run by run of one controlled state, action by action, each action's
     /// sums over the run's consecutive states written to consecutive places
-    /// of `out`: a run of [`LANES`] states is one accumulator per action,
-    /// held in registers and stored whole. Every entry is `0 + sum_q P_C[q]
-    /// U[..]` in row order, as [`Dynamics::expected_next_prepared`]
-    /// computes it. Always inlined, as that one is.
+    /// of `out`: a run of 8 states (the planner's sub-block) is one
+    /// accumulator per action, held in registers and stored whole. Every
+    /// entry is `0 + sum_q P_C[q] U[..]` in row order, as
+    /// [`Dynamics::expected_next_prepared`] computes it. Always inlined, as
+    /// that one is.
     #[inline(always)]
     fn expected_next_action_major(
         &self,
@@ -549,8 +518,7 @@ impl Dynamics for FactoredTransition {
         mass: &mut [f64],
         out: &mut [f64],
     ) -> Range<usize> {
-        self.spread_action_major(states.len(), d, pi, n_dists, None, mass);
-        self.push_action_major(states, mass, n_dists, out)
+        self.push_policy_widest(states, d, pi, n_dists, None, mass, out)
     }
 
     /// As [`Self::push_policy_partial`], with the occupancy updated while
@@ -566,8 +534,7 @@ impl Dynamics for FactoredTransition {
         mass: &mut [f64],
         out: &mut [f64],
     ) -> Range<usize> {
-        self.spread_action_major(states.len(), d, pi, n_dists, Some((g, occ)), mass);
-        self.push_action_major(states, mass, n_dists, out)
+        self.push_policy_widest(states, d, pi, n_dists, Some((g, occ)), mass, out)
     }
 
     /// `out[c', p'] = sum_p P_P(p' | p) W[c', p]`, one controlled line at a
@@ -627,69 +594,60 @@ impl Dynamics for FactoredTransition {
     }
 }
 
-/// `sum_q cv[q] U[ci[q] * n_p + p_lo + i]` for `i < LANES`, over the
-/// entries `lo..hi` of one controlled row, in entry order, without bounds
-/// checks: they were four compares and branches per entry around two
-/// vector multiply-adds.
-///
-/// # Safety
-/// `lo <= hi <= ci.len(), cv.len()`; for every entry `q` of `lo..hi`,
-/// `(ci[q] + 1) * n_p <= u.len()`; and `p_lo + LANES <= n_p`.
-#[inline(always)]
-#[allow(unsafe_code)]
-unsafe fn lanes_dot(
-    lo: usize,
-    hi: usize,
-    ci: &[u32],
-    cv: &[f64],
-    u: &[f64],
-    n_p: usize,
-    p_lo: usize,
-) -> [f64; LANES] {
-    debug_assert!(hi <= ci.len() && hi <= cv.len() && p_lo + LANES <= n_p);
-    let mut acc = [0.0f64; LANES];
-    for q in lo..hi {
-        // SAFETY: `q < hi`, within both arrays (the caller's contract).
-        let (c2, w) = unsafe { (*ci.get_unchecked(q) as usize, *cv.get_unchecked(q)) };
-        let base = c2 * n_p + p_lo;
-        debug_assert!(base + LANES <= u.len());
-        // SAFETY: `base + LANES <= (c2 + 1) * n_p <= u.len()`.
-        let line = unsafe { &*(u.as_ptr().add(base) as *const [f64; LANES]) };
-        for i in 0..LANES {
-            acc[i] += w * line[i];
-        }
-    }
-    acc
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// `out[p' * M + j] += P_P(p' | p) w[p * M + j]` over one controlled line,
-/// passive rows in order, `M` known at compile time (as in [`add_columns`];
-/// the same sums in the same order as the loop over `n_dists`).
-#[inline(never)]
-fn spread_passive<const M: usize>(
-    pp: &[usize],
-    pi: &[u32],
-    pv: &[f64],
-    w: &[f64],
-    out: &mut [f64],
-) {
-    for (p, wp) in w.chunks_exact(M).enumerate() {
-        let wp: &[f64; M] = wp.try_into().expect("chunks of M");
-        for q in pp[p]..pp[p + 1] {
-            let j = pi[q] as usize * M;
-            let prob = pv[q];
-            let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M values");
-            for k in 0..M {
-                o[k] += prob * wp[k];
+    #[test]
+    fn the_avx2_policy_push_is_the_baseline_push_bit_for_bit() {
+        // The two instantiations of the forward pass's policy push, on
+        // blocks of a small factored model, with and without the occupancy,
+        // for 1 to 5 distributions: the same outputs, occupancy, mass and
+        // spans, bit for bit.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (f, _) = crate::SyntheticFactored::small(9).build().unwrap();
+            let (s_n, a_n) = (f.n_states(), f.n_actions());
+            let noise = |i: usize| ((i * 7919 % 1013) as f64 / 1013.0).max(0.0);
+            for n in 1..=5 {
+                let d: Vec<f64> = (0..s_n * n)
+                    .map(|i| if i % 7 == 0 { 0.0 } else { noise(i) })
+                    .collect();
+                let pi: Vec<f64> = (0..s_n * a_n).map(|i| noise(i + 5)).collect();
+                for with_occ in [false, true] {
+                    let mut runs = Vec::new();
+                    for avx2 in [false, true] {
+                        let (mut out, mut occ) = (vec![0.0; s_n * n], vec![0.5; s_n * a_n * n]);
+                        let mut masses = Vec::new();
+                        let mut spans = Vec::new();
+                        for lo in (0..s_n).step_by(53) {
+                            let hi = (lo + 53).min(s_n);
+                            let (dk, pk) = (&d[lo * n..hi * n], &pi[lo * a_n..hi * a_n]);
+                            let o = &mut occ[lo * a_n * n..hi * a_n * n];
+                            let occ = with_occ.then_some((0.7, o));
+                            let mut mass = vec![f64::NAN; (hi - lo) * a_n * n];
+                            let span = if avx2 {
+                                // SAFETY: the CPU reports AVX2 (checked above).
+                                #[allow(unsafe_code)]
+                                unsafe {
+                                    f.push_policy_avx2(lo..hi, dk, pk, n, occ, &mut mass, &mut out)
+                                }
+                            } else {
+                                f.push_policy::<Base>(lo..hi, dk, pk, n, occ, &mut mass, &mut out)
+                            };
+                            masses.extend(mass.iter().map(|x| x.to_bits()));
+                            spans.push(span);
+                        }
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert!(out.iter().any(|&x| x > 0.0));
+                        runs.push((bits(&out), bits(&occ), masses, spans));
+                    }
+                    assert!(
+                        runs[0] == runs[1],
+                        "{n} distributions, occupancy {with_occ}"
+                    );
+                }
             }
         }
     }
 }
-
-/// States of a run computed in registers by the prepared backup (the
-/// planner's sub-block).
-const LANES: usize = 8;
-
-/// Values of the stack scratch of [`FactoredTransition`]'s prepared
-/// backup: a run of up to `TMP / A` states at a time.
-const TMP: usize = 512;
