@@ -191,30 +191,6 @@ pub(super) unsafe fn lanes_dot(
     acc
 }
 
-/// `out[p' * M + j] += P_P(p' | p) w[p * M + j]` over one controlled line,
-/// passive rows in order, `M` known at compile time (as in [`add_columns`];
-/// the same sums in the same order as the loop over `n_dists`).
-#[inline(never)]
-pub(super) fn spread_passive<const M: usize>(
-    pp: &[usize],
-    pi: &[u32],
-    pv: &[f64],
-    w: &[f64],
-    out: &mut [f64],
-) {
-    for (p, wp) in w.chunks_exact(M).enumerate() {
-        let wp: &[f64; M] = wp.try_into().expect("chunks of M");
-        for q in pp[p]..pp[p + 1] {
-            let j = pi[q] as usize * M;
-            let prob = pv[q];
-            let o: &mut [f64; M] = (&mut out[j..j + M]).try_into().expect("M values");
-            for k in 0..M {
-                o[k] += prob * wp[k];
-            }
-        }
-    }
-}
-
 /// States of a run computed in registers by the prepared backup (the
 /// planner's sub-block).
 pub(super) const LANES: usize = 8;
@@ -222,3 +198,149 @@ pub(super) const LANES: usize = 8;
 /// Values of the stack scratch of `FactoredTransition`'s prepared
 /// backup: a run of up to `TMP / A` states at a time.
 pub(super) const TMP: usize = 512;
+
+/// The passive factor by column: for each successor `p'`, the states `p`
+/// that reach it and `P_P(p' | p)`, sorted by `p` (the order a row-by-row
+/// scatter adds them in), so the forward pass's passive stage can pull
+/// each output as one sum instead of scattering into it. Built once with
+/// the model; as large as the passive factor.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Incoming {
+    ptr: Vec<usize>,
+    from: Vec<u32>,
+    prob: Vec<f64>,
+}
+
+impl Incoming {
+    /// The columns of the CSR rows `(pp, pi, pv)` over `n` states (a
+    /// validated factor: `pp` non-decreasing from 0, every `pi[q] < n`).
+    pub(super) fn new(n: usize, pp: &[usize], pi: &[u32], pv: &[f64]) -> Self {
+        let nnz = pp[pp.len() - 1];
+        let mut ptr = vec![0usize; n + 1];
+        for &j in &pi[..nnz] {
+            ptr[j as usize + 1] += 1;
+        }
+        for j in 0..n {
+            ptr[j + 1] += ptr[j];
+        }
+        let mut next = ptr[..n].to_vec();
+        let (mut from, mut prob) = (vec![0u32; nnz], vec![0.0; nnz]);
+        for p in 0..pp.len() - 1 {
+            for q in pp[p]..pp[p + 1] {
+                let slot = &mut next[pi[q] as usize];
+                from[*slot] = p as u32;
+                prob[*slot] = pv[q];
+                *slot += 1;
+            }
+        }
+        Incoming { ptr, from, prob }
+    }
+
+    /// Bytes held.
+    pub(super) fn memory_bytes(&self) -> usize {
+        8 * self.ptr.len() + 4 * self.from.len() + 8 * self.prob.len()
+    }
+
+    /// `out[p'] = sum_p P_P(p' | p) w[p]` for every `p'`, each sum from
+    /// `0.0` over `p` in increasing order: the bits of scattering `w` row by
+    /// row into a zeroed `out`.
+    pub(super) fn pull(&self, w: &[f64], out: &mut [f64]) {
+        let n = self.ptr.len() - 1;
+        assert!(w.len() == n && out.len() == n);
+        // SAFETY: `ptr` is non-decreasing up to `from.len() == prob.len()`
+        // and every `from[q]` is a row of the factor, below `w.len()`
+        // (checked above): so `new` builds them.
+        #[allow(unsafe_code)]
+        unsafe {
+            crate::kernels::gather(&self.ptr, &self.from, &self.prob, w, out)
+        };
+    }
+
+    /// [`Self::pull`] for `M` distributions interleaved, `w[p * M + j]`
+    /// into `out[p' * M + j]`.
+    pub(super) fn pull_many<const M: usize>(&self, w: &[f64], out: &mut [f64]) {
+        let n = self.ptr.len() - 1;
+        let w: &[[f64; M]] = as_arrays(w);
+        let out: &mut [[f64; M]] = as_arrays_mut(out);
+        assert!(w.len() == n && out.len() == n);
+        for (o, span) in out.iter_mut().zip(self.ptr.windows(2)) {
+            let mut acc = [0.0f64; M];
+            for q in span[0]..span[1] {
+                // SAFETY: `q < ptr[n] == from.len() == prob.len()`, and
+                // `from[q] < n <= w.len()`, by construction in `new`.
+                #[allow(unsafe_code)]
+                let (x, prob) = unsafe {
+                    (
+                        w.get_unchecked(*self.from.get_unchecked(q) as usize),
+                        *self.prob.get_unchecked(q),
+                    )
+                };
+                for k in 0..M {
+                    acc[k] += prob * x[k];
+                }
+            }
+            *o = acc;
+        }
+    }
+
+    /// [`Self::pull_many`] for a count known only at run time.
+    pub(super) fn pull_dyn(&self, m_n: usize, w: &[f64], out: &mut [f64]) {
+        for (o, span) in out.chunks_exact_mut(m_n).zip(self.ptr.windows(2)) {
+            o.fill(0.0);
+            for q in span[0]..span[1] {
+                let (p, prob) = (self.from[q] as usize, self.prob[q]);
+                for (o, &x) in o.iter_mut().zip(&w[p * m_n..(p + 1) * m_n]) {
+                    *o += prob * x;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_passive_pull_is_the_row_by_row_scatter_bit_for_bit() {
+        // The passive factor of a small model, values spread over many
+        // orders of magnitude so that a sum in another order rounds
+        // differently: pulling each successor's column gives the bits of
+        // scattering the rows in order into zeroed outputs, for 1 to 5
+        // interleaved distributions.
+        let (f, _) = crate::SyntheticFactored::small(9).build().unwrap();
+        let passive = f.passive();
+        let n = passive.n_states();
+        let (pp, pi, pv) = passive.csr();
+        let incoming = Incoming::new(n, pp, pi, pv);
+        assert_eq!(incoming.from.len(), passive.nnz());
+        for m_n in 1..=5 {
+            let w: Vec<f64> = (0..n * m_n)
+                .map(|i| ((i * 7919 % 1013) as f64 / 101.0).exp2() * 1e-9)
+                .collect();
+            let mut scattered = vec![0.0; n * m_n];
+            for p in 0..n {
+                for q in pp[p]..pp[p + 1] {
+                    for k in 0..m_n {
+                        scattered[pi[q] as usize * m_n + k] += pv[q] * w[p * m_n + k];
+                    }
+                }
+            }
+            let mut pulled = vec![f64::NAN; n * m_n];
+            match m_n {
+                1 => incoming.pull(&w, &mut pulled),
+                2 => incoming.pull_many::<2>(&w, &mut pulled),
+                3 => incoming.pull_many::<3>(&w, &mut pulled),
+                4 => incoming.pull_many::<4>(&w, &mut pulled),
+                _ => incoming.pull_dyn(m_n, &w, &mut pulled),
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&pulled), bits(&scattered), "{m_n} distributions");
+            if m_n == 3 {
+                let mut dynamic = vec![f64::NAN; n * m_n];
+                incoming.pull_dyn(m_n, &w, &mut dynamic);
+                assert_eq!(bits(&dynamic), bits(&scattered));
+            }
+        }
+    }
+}

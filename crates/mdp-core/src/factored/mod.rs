@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::error::{Factor, MdpError, Result};
 use crate::kernels::{self};
 use crate::transition::Transition;
+use loops::Incoming;
 // Named by the docs of the operators.
 #[cfg(doc)]
 use crate::dynamics::Dynamics;
@@ -108,6 +109,8 @@ pub struct FactoredTransition {
     n_passive: usize,
     controlled: Transition,
     passive: Transition,
+    /// The passive factor by column, for the forward pass's passive stage.
+    incoming: Incoming,
 }
 
 fn in_factor(factor: Factor) -> impl Fn(MdpError) -> MdpError {
@@ -143,12 +146,15 @@ impl FactoredTransition {
         n_states
             .checked_mul(controlled.n_actions())
             .ok_or(MdpError::TooManyStates { n_states, limit })?;
+        let (pp, pi, pv) = passive.csr();
+        let incoming = Incoming::new(passive.n_states(), pp, pi, pv);
         Ok(FactoredTransition {
             n_states,
             n_actions: controlled.n_actions(),
             n_passive: passive.n_states(),
             controlled,
             passive,
+            incoming,
         })
     }
 
@@ -229,9 +235,10 @@ impl FactoredTransition {
         self.controlled.nnz() * self.passive.nnz()
     }
 
-    /// Bytes held by both factors.
+    /// Bytes held by both factors (the passive one twice: by row, and by
+    /// column for the forward pass).
     pub fn memory_bytes(&self) -> usize {
-        self.controlled.memory_bytes() + self.passive.memory_bytes()
+        self.controlled.memory_bytes() + self.passive.memory_bytes() + self.incoming.memory_bytes()
     }
 
     /// Bytes the product would take as a [`Transition`]:

@@ -12,9 +12,7 @@ use crate::par::Par;
 
 #[cfg(target_arch = "x86_64")]
 use super::loops::Avx2;
-use super::loops::{
-    add_column, add_columns, lanes_dot, spread_columns, spread_passive, Base, Width, LANES, TMP,
-};
+use super::loops::{add_column, add_columns, lanes_dot, spread_columns, Base, Width, LANES, TMP};
 use super::FactoredTransition;
 
 impl FactoredTransition {
@@ -538,7 +536,10 @@ impl Dynamics for FactoredTransition {
     }
 
     /// `out[c', p'] = sum_p P_P(p' | p) W[c', p]`, one controlled line at a
-    /// time (lines in parallel; within a line the passive rows in order).
+    /// time (lines in parallel), each output pulled from the passive
+    /// factor's column of `p'` in increasing `p`: the sums a row-by-row
+    /// scatter into a zeroed line would add, in its order, without its
+    /// zeroing and its read-modify-write of every successor.
     fn finish_push(&self, staged: &mut [f64], n_dists: usize, work: &mut Vec<f64>, par: Par) {
         let (n_p, m_n) = (self.n_passive, n_dists);
         debug_assert_eq!(staged.len(), self.n_states * m_n);
@@ -546,34 +547,16 @@ impl Dynamics for FactoredTransition {
             work.clear();
             work.resize(staged.len(), 0.0);
         }
-        let (pp, pi, pv) = self.passive.csr();
         let line = n_p * m_n;
+        let incoming = &self.incoming;
         par.for_each_block2(staged, line, work, line, |_, out, w| {
             w.copy_from_slice(out);
-            out.fill(0.0);
-            if m_n == 1 {
-                for (p, &x) in w.iter().enumerate() {
-                    for q in pp[p]..pp[p + 1] {
-                        out[pi[q] as usize] += pv[q] * x;
-                    }
-                }
-                return;
-            }
             match m_n {
-                2 => spread_passive::<2>(pp, pi, pv, w, out),
-                3 => spread_passive::<3>(pp, pi, pv, w, out),
-                4 => spread_passive::<4>(pp, pi, pv, w, out),
-                _ => {
-                    for (p, wp) in w.chunks_exact(m_n).enumerate() {
-                        for q in pp[p]..pp[p + 1] {
-                            let j = pi[q] as usize * m_n;
-                            let prob = pv[q];
-                            for (o, &x) in out[j..j + m_n].iter_mut().zip(wp) {
-                                *o += prob * x;
-                            }
-                        }
-                    }
-                }
+                1 => incoming.pull(w, out),
+                2 => incoming.pull_many::<2>(w, out),
+                3 => incoming.pull_many::<3>(w, out),
+                4 => incoming.pull_many::<4>(w, out),
+                _ => incoming.pull_dyn(m_n, w, out),
             }
         });
     }
