@@ -31,7 +31,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::Result;
-use experiment::domain::{InstanceRequest, Silent};
+use irlf_experiment::domain::{InstanceRequest, Silent};
 use irl_maxent::{Adam, Demonstrations, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
 use mdp_core::{with_transition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use rand::seq::index::sample;
@@ -43,7 +43,7 @@ use soft_planner::PlanSpec;
 /// The horizon of every model.
 const HORIZON: usize = 15;
 /// The paper's step for the simulated domains, used for the fixed step.
-const FIXED_STEP: f64 = experiment::Protocol::AUTHORS_LEARNING_RATE;
+const FIXED_STEP: f64 = irlf_experiment::Protocol::AUTHORS_LEARNING_RATE;
 /// D's start states on the simulated domains.
 const N_STARTS: usize = 50;
 
@@ -121,7 +121,7 @@ impl Compared {
 /// the gridworld's contrasting scenario (D's reward `reach_avoid`) and the
 /// Factory (canonical, `W_D`).
 fn compare_domains(
-    list: Vec<Box<dyn domains::Domain>>,
+    list: Vec<Box<dyn irlf_domains::Domain>>,
     seed: u64,
     budget: usize,
 ) -> Result<BTreeMap<String, Compared>> {
@@ -151,7 +151,7 @@ pub fn run(quick: bool, seed: u64) -> Result<Report> {
     let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
     let mut report = BTreeMap::new();
 
-    report.extend(compare_domains(domains::registry(), seed, budget_small)?);
+    report.extend(compare_domains(irlf_domains::registry(), seed, budget_small)?);
 
     let n_states = if quick { 50_000 } else { 837_808 };
     eprintln!("building the paper-scale model ({n_states} states)");
@@ -318,7 +318,7 @@ mod tests {
     #[test]
     fn a_domain_the_bench_was_not_written_for_is_compared_from_the_registry() {
         let models =
-            compare_domains(vec![Box::new(domains::example::Example)], 7, 2_000).expect("runs");
+            compare_domains(vec![Box::new(irlf_domains::example::Example)], 7, 2_000).expect("runs");
         assert_eq!(models.keys().collect::<Vec<_>>(), ["example"]);
         let m = &models["example"];
         assert_eq!(m.model.n_states, 2);

@@ -453,9 +453,9 @@ fn emptiest_corner(
     .unwrap_or(SeriesLabelPosition::UpperRight)
 }
 
-/// Draws a domain's figure (data from `experiment::domain::Figure`).
-pub fn render(path: &Path, figure: &experiment::domain::Figure) -> Result<()> {
-    use experiment::domain::Figure;
+/// Draws a domain's figure (data from `irlf_experiment::domain::Figure`).
+pub fn render(path: &Path, figure: &irlf_experiment::domain::Figure) -> Result<()> {
+    use irlf_experiment::domain::Figure;
     match figure {
         Figure::Curves { panels, rows, cols } => {
             let borrowed: Vec<Panel<'_>> = panels
@@ -517,7 +517,7 @@ pub fn render(path: &Path, figure: &experiment::domain::Figure) -> Result<()> {
 /// each path a line in its series' colour, or dots that darken with time.
 pub fn paths_png(
     path: &Path,
-    panels: &[experiment::domain::PathPanel],
+    panels: &[irlf_experiment::domain::PathPanel],
     cols: usize,
     legend: &[String],
 ) -> Result<()> {

@@ -48,7 +48,7 @@ fn main() -> Result<()> {
 
 /// The help text, its list of domains and their options from the registry.
 fn help() -> String {
-    format!("{HELP_HEAD}{}{HELP_TAIL}", domains::help())
+    format!("{HELP_HEAD}{}{HELP_TAIL}", irlf_domains::help())
 }
 
 const HELP_HEAD: &str = "\

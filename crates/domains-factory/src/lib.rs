@@ -16,7 +16,7 @@
 //! the result is divided by its total.
 //!
 //! [`Factory`] is the section's reproduction as an
-//! [`experiment::domain::Domain`]: the protocol, the claims judged on paired
+//! [`irlf_experiment::domain::Domain`]: the protocol, the claims judged on paired
 //! runs and Figure 5 as data.
 //!
 //! Sits above `experiment` (domains are at the top of the stack).

@@ -2,7 +2,7 @@
 //! and options.
 
 use domains_factory::Factory;
-use experiment::domain::{Domain, Figure, Preset, Request, Silent};
+use irlf_experiment::domain::{Domain, Figure, Preset, Request, Silent};
 
 fn request(options: &[(&str, &str)]) -> Request {
     Request {

@@ -18,7 +18,7 @@
 //! - Ground truth: [`weights`] for `reach_avoid`, `collide`, `reach` and
 //!   `collide_reach`; the three [`SCENARIOS`] pair them as (D, F).
 //! - [`GridDomain`]: the section's reproduction as an
-//!   [`experiment::domain::Domain`] (both [`Preset`]s, Figure 3's sweep over
+//!   [`irlf_experiment::domain::Domain`] (both [`Preset`]s, Figure 3's sweep over
 //!   D's initial states, Figure 4's reward maps, the claims judged on paired
 //!   runs, Figures 2-4 as data).
 //!

@@ -6,15 +6,15 @@
 
 use std::collections::BTreeMap;
 
-use experiment::claims::{
+use irlf_experiment::claims::{
     evaluate, judge, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent,
     Statistic,
 };
-use experiment::domain::{
+use irlf_experiment::domain::{
     BadOption, Domain, DomainError, Figure, Instance, InstanceRequest, Preset as RunPreset,
     Progress, Reproduction, Request, UnknownOption,
 };
-use experiment::{
+use irlf_experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
     Scenario, ScenarioResult, Stat, Summary, LEARNERS,
 };

@@ -21,7 +21,7 @@ use crate::features::person_at;
 use crate::generate::Run;
 use crate::grid::Grid;
 use crate::sim::{dist, draw_start, CONTACT};
-use experiment::Behaviour;
+use irlf_experiment::Behaviour;
 
 /// What happened in one episode, from its cells.
 #[derive(Clone, Copy, Debug, PartialEq)]

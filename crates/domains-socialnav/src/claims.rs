@@ -1,10 +1,10 @@
 //! The claims of section 4.3, one row per sentence, each judged by a
 //! sign-flip test over the paired runs (or test starts).
 
-use experiment::claims::{
+use irlf_experiment::claims::{
     evaluate, judge, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
-use experiment::ScenarioResult;
+use irlf_experiment::ScenarioResult;
 
 use crate::Error;
 

@@ -6,11 +6,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
-use experiment::claims::judge;
-use experiment::domain::{
+use irlf_experiment::claims::judge;
+use irlf_experiment::domain::{
     Domain, DomainError, Figure, Instance, InstanceRequest, Progress, Reproduction, Request,
 };
-use experiment::{
+use irlf_experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, Behaviour,
     Hooks, Model, Protocol, Scenario, StartRole, Summary, LEARNERS,
 };
@@ -312,7 +312,7 @@ impl SocialNav {
         // where the platform does not report it).
         extra.insert(
             "peak_rss_bytes".to_string(),
-            serde_json::json!(experiment::peak_rss_bytes()),
+            serde_json::json!(irlf_experiment::peak_rss_bytes()),
         );
         extra.insert(
             "phases_s".to_string(),

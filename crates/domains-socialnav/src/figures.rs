@@ -1,8 +1,8 @@
 //! Figures 6-8 as data: generated runs, rollouts of the ground-truth
 //! policies, and the learners' value curves.
 
-use experiment::domain::{Figure, PathData, PathPanel};
-use experiment::{value_panels, ScenarioResult, LEARNERS};
+use irlf_experiment::domain::{Figure, PathData, PathPanel};
+use irlf_experiment::{value_panels, ScenarioResult, LEARNERS};
 use mdp_core::Dynamics;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -29,7 +29,7 @@ pub(crate) fn sample_paths<D: Dynamics + ?Sized>(
     seed: u64,
 ) -> Result<Vec<Paths>, Error> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let data = experiment::sample_dataset(dynamics, policy, starts, 1, &mut rng)?;
+    let data = irlf_experiment::sample_dataset(dynamics, policy, starts, 1, &mut rng)?;
     let n_p = grid.n_person();
     Ok(data
         .trajectories()
@@ -159,7 +159,7 @@ pub(crate) fn fig7_panel(name: &str, paths: Vec<Paths>) -> PathPanel {
 /// error over runs with each run as a thin line, the y-axis spanning the
 /// learners' bands and the success policy's level (the failure policy's,
 /// far off on both, is written as an annotation when outside).
-pub(crate) fn fig8_panels(result: &ScenarioResult) -> Vec<experiment::domain::CurvePanel> {
+pub(crate) fn fig8_panels(result: &ScenarioResult) -> Vec<irlf_experiment::domain::CurvePanel> {
     let mut panels = value_panels("Social navigation", result);
     for (i, panel) in panels.iter_mut().enumerate() {
         let mut lo = f64::INFINITY;

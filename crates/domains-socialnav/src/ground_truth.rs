@@ -23,7 +23,7 @@
 
 use std::path::{Path, PathBuf};
 
-use experiment::domain::Progress;
+use irlf_experiment::domain::Progress;
 use irl_maxent::{
     Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, OnFailure,
     Optimizer, Returned, StopReason,

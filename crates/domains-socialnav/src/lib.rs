@@ -32,7 +32,7 @@
 //!   region, contact, a walker's path, closest distance) for data and
 //!   rollouts alike, and the ground truth's [`Validation`] against its data.
 //! - [`SocialNav`]: the protocol of section 4.3 as this crate's
-//!   [`experiment::domain::Domain`]: build, ground truth, validation, 100
+//!   [`irlf_experiment::domain::Domain`]: build, ground truth, validation, 100
 //!   test starts, runs of IRL, IRLF and annealed IRLF, the claims of the
 //!   section judged on paired runs, and Figures 6-8 as data.
 //!
@@ -127,7 +127,7 @@ pub enum Error {
     Interrupted,
     /// An option this domain does not know.
     #[error("{0}")]
-    UnknownOption(#[from] experiment::domain::UnknownOption),
+    UnknownOption(#[from] irlf_experiment::domain::UnknownOption),
     /// A model error.
     #[error(transparent)]
     Mdp(#[from] mdp_core::MdpError),
@@ -139,7 +139,7 @@ pub enum Error {
     Plan(#[from] soft_planner::PlannerError),
     /// A claim could not be evaluated.
     #[error(transparent)]
-    Claim(#[from] experiment::claims::ClaimError),
+    Claim(#[from] irlf_experiment::claims::ClaimError),
     /// Reading or writing the ground-truth cache.
     #[error("ground-truth cache {path}: {source}")]
     Cache {

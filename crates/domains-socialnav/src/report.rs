@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use experiment::ScenarioResult;
+use irlf_experiment::ScenarioResult;
 
 use crate::behaviour::CellStats;
 use crate::generate::Run;
@@ -43,7 +43,7 @@ pub(crate) fn data_stats(runs: &[Run], cells: &CellStats) -> serde_json::Value {
 
 /// Markdown table of the behavioural metrics.
 pub(crate) fn behaviour_table(result: &ScenarioResult) -> String {
-    experiment::behaviour_table(
+    irlf_experiment::behaviour_table(
         "Behaviour from the test starts (seeded rollouts in the MDP, distances between cell centres; learners: mean ± s.e.m. over runs of the final policy):",
         &[
             ("reach_rate", "reach target"),

@@ -1,7 +1,7 @@
 //! Every setting of the experiment with its two presets, and the built
 //! domain: the generated runs, the counted model and the features.
 
-use experiment::domain::Preset;
+use irlf_experiment::domain::Preset;
 use mdp_core::{Dataset, FactoredTransition, Features, Trajectory};
 use serde::Serialize;
 use soft_planner::PlanSpec;

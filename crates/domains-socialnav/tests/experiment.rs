@@ -7,7 +7,7 @@ use domains_socialnav::generate::{generate, DataSpec, RunKind};
 use domains_socialnav::grid::Grid;
 use domains_socialnav::sim::STOP;
 use domains_socialnav::{build, ground_truth, CellStats, Settings, SocialNav};
-use experiment::domain::Silent;
+use irlf_experiment::domain::Silent;
 use irl_maxent::{
     Demonstrations, FitFailure, LearnConfig, MaxEntIrl, OnFailure, Optimizer, StopReason,
 };

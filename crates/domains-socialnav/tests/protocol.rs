@@ -5,7 +5,7 @@ use domains_socialnav::{
     build, draw_start_states, ground_truth, ground_truth_of, Error, GroundTruthInput, Settings,
     SocialNav,
 };
-use experiment::domain::{Domain, Figure, Preset, Request, Silent};
+use irlf_experiment::domain::{Domain, Figure, Preset, Request, Silent};
 use mdp_core::Dynamics;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -76,7 +76,7 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
         r.config.test_states,
         draw_start_states(&settings.grid, settings.n_test, &mut rng)
     );
-    for l in experiment::LEARNERS {
+    for l in irlf_experiment::LEARNERS {
         assert_eq!(r.learners[l].curves.len(), 2);
         assert_eq!(r.learners[l].curves[0].len(), 3);
         assert_eq!(r.learners[l].behaviour.len(), 2);
@@ -131,7 +131,7 @@ fn a_tiny_protocol_runs_end_to_end_and_its_two_behaviour_paths_agree() {
     // The run's peak resident set, as the process reports it. Linux syncs
     // the per-thread RSS counters behind VmHWM lazily, so a later reading
     // can come out a little below an earlier one: compare loosely.
-    if let Some(peak) = experiment::peak_rss_bytes() {
+    if let Some(peak) = irlf_experiment::peak_rss_bytes() {
         let recorded = s.extra["peak_rss_bytes"].as_u64().unwrap();
         assert!(
             recorded > 0 && recorded as f64 <= 1.5 * peak as f64,

@@ -16,9 +16,8 @@ const BLOCK: usize = 256;
 pub const DEFAULT_CHUNKS: usize = 4;
 
 /// What a forward pass accumulates.
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Granularity {
     /// `D_m(s, a)`, needed for per-state-action features.
     #[default]
@@ -48,7 +47,8 @@ impl Granularity {
 /// `D_m(s, a) = sum_{t=1..h} gamma^(t-1) P(s_t = s, a_t = a | s_1 ~ p_m)`,
 /// laid out `(s * A + a) * n_dists + m`, or with [`Granularity::State`]
 /// `D_m(s) = sum_a D_m(s, a)` laid out `s * n_dists + m`.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Occupancy {
     granularity: Granularity,
     n_states: usize,

@@ -3,14 +3,14 @@
 use mdp_core::{Features, Par};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use soft_planner::PlanSpec;
 
 use crate::error::{IrlError, Result};
 use crate::optim::Optimizer;
 
 /// Where the reward weights start.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum InitialWeights {
     /// All zero (a uniform policy at the first iteration).
     Zeros,
@@ -73,7 +73,8 @@ impl InitialWeights {
 }
 
 /// Which iterate a fit returns ([`LearnConfig::returned`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Returned {
     /// The iterate of smallest gradient (max-norm of `mu_pi|D - mu~D + l2
     /// w^D`, the feature mismatch when `l2 = 0`), the earliest on a tie;
@@ -87,7 +88,8 @@ pub enum Returned {
 
 /// What the loop does once it has shown that the fit cannot succeed
 /// ([`crate::StopReason::Unbounded`], [`crate::StopReason::Diverged`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum OnFailure {
     /// Stop there (the default).
     #[default]
@@ -107,14 +109,15 @@ pub enum OnFailure {
 /// the iteration diverges (unless `on_failure` is [`OnFailure::Continue`]),
 /// the planner-call budget spent, `max_iterations` iterates; the reason is
 /// [`crate::Fit::stop`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LearnConfig {
     /// Step size `alpha` of the fixed step `w <- w - alpha (mu_pi - mu~)`
     /// (Adam has its own step; L-BFGS finds its step by line search).
     pub learning_rate: f64,
     /// How the weights move: the paper's fixed step (the default), Adam or
     /// L-BFGS.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub optimizer: Optimizer,
     /// Number of iterates at most (each a planned policy in the history;
     /// with L-BFGS an iterate may cost several planner calls).
@@ -125,10 +128,10 @@ pub struct LearnConfig {
     /// Stop when the dual's change between iterates, relative to its
     /// magnitude, `|g_{i-1} - g_i| / |g_{i-1}|`, is at most this (0 never
     /// stops early).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub dual_tolerance: f64,
     /// Stop before a planner call beyond this many (`None`: no budget).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub max_planner_calls: Option<usize>,
     /// Starting weights.
     pub initial_weights: InitialWeights,
@@ -144,13 +147,13 @@ pub struct LearnConfig {
     /// where `mu_pi|D - mu~D = -l2 w^D`; use it when the demonstrations'
     /// feature expectations may be out of the model's reach (sampled
     /// trajectories under stochastic dynamics).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub l2: f64,
     /// Which iterate the fit returns (the best by default).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub returned: Returned,
     /// Whether a fit that cannot succeed stops (the default) or goes on.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub on_failure: OnFailure,
 }
 

@@ -1,7 +1,6 @@
 //! [`Demonstrations`]: what a learner matches.
 
 use mdp_core::{Dataset, Dynamics, Features, MdpError, StartDistribution};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{IrlError, Result};
 
@@ -9,7 +8,8 @@ use crate::error::{IrlError, Result};
 /// expectation `mu~` (eq. 5), the start distribution `P(s_1)` (eq. 6), and,
 /// when built from trajectories, the trajectories themselves (for the
 /// log-likelihood in the history).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Demonstrations {
     mu_tilde: Vec<f64>,
     start: StartDistribution,

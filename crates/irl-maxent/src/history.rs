@@ -1,7 +1,6 @@
 //! What a fit records and reports: each iteration's record, the view an
 //! observer gets, why a fit stopped and the fit itself.
 
-use serde::{Deserialize, Serialize};
 use soft_planner::Policy;
 
 // Named by the docs of `Fit`.
@@ -11,7 +10,8 @@ use crate::watch::FitFailure;
 
 /// What one iteration saw: the weights it planned with and the statistics of
 /// the resulting policy.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct IterationRecord {
     /// Iteration index, from 0.
     pub iteration: usize,
@@ -30,7 +30,7 @@ pub struct IterationRecord {
     /// `max_k |mu_pi|D,k - mu~D,k + l2 w^D_k|`, the max-norm of the gradient
     /// (the feature mismatch when `l2 = 0`): what the tolerance and the
     /// choice of the best iterate look at.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub gradient_max: f64,
     /// The dual objective: MCE IRL `g(w) = sum_s P_D(s) V_1(s) - w . mu~D`;
     /// IRLF adds `- w^F . mu~F - (lambda/2) ||w^F||^2` (eq. 35 in its
@@ -44,7 +44,7 @@ pub struct IterationRecord {
     /// `iteration + 1` except with L-BFGS, whose line search plans at every
     /// trial point, and after probes of an unbounded dual, see
     /// [`crate::FitFailure`]).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub planner_calls: usize,
 }
 
@@ -92,7 +92,8 @@ impl Observer for NoObserver {
 }
 
 /// Why a run stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum StopReason {
     /// The gradient (max-norm; the feature mismatch when `l2 = 0`) fell
     /// below the tolerance.

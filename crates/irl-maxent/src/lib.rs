@@ -95,6 +95,10 @@ mod learner;
 mod optim;
 pub mod watch;
 
+/// The crates below, re-exported so that a user of this crate needs no
+/// other dependency to build a model, plan and count features.
+pub use {feature_expect, mdp_core, soft_planner};
+
 pub use config::{InitialWeights, LearnConfig, OnFailure, Returned};
 pub use demos::Demonstrations;
 pub use error::{IrlError, Result};

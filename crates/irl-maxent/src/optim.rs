@@ -8,12 +8,12 @@
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
 
 use crate::error::{IrlError, Result};
 
 /// How `w^D` moves along the dual's gradient.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Optimizer {
     /// `w <- w - alpha g` with `alpha = LearnConfig::learning_rate`
     /// (eq. 19; the paper's rule, used by every reproduction).
@@ -130,7 +130,8 @@ impl std::fmt::Display for Optimizer {
 }
 
 /// What Adam's step is measured in ([`Adam::scale`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum AdamScale {
     /// Relative with failed demonstrations (IRLF at a finite `lambda`),
     /// absolute without (MCE IRL): the choice measured best for each.
@@ -167,7 +168,8 @@ pub enum AdamScale {
 /// there in 300), though slower on the gridworld (2,855 against 826). So by
 /// default ([`AdamScale::Auto`]) the step is relative for IRLF and absolute
 /// for MCE IRL.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Adam {
     /// Step size (times `||g_0||_inf` when relative).
     pub step: f64,
@@ -178,7 +180,7 @@ pub struct Adam {
     /// Added to the square root of the second moment.
     pub epsilon: f64,
     /// What `step` is measured in.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub scale: AdamScale,
 }
 
@@ -228,7 +230,8 @@ impl Adam {
 }
 
 /// L-BFGS's parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Lbfgs {
     /// Number of curvature pairs kept.
     pub memory: usize,

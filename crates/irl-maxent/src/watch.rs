@@ -82,7 +82,6 @@
 //! grows with their scale and the horizon) the iteration oscillates with
 //! growing amplitude whatever the step; the remedy is a larger `lambda`.
 
-use serde::{Deserialize, Serialize};
 
 use crate::history::IterationRecord;
 
@@ -99,7 +98,8 @@ pub const NO_PROGRESS_WINDOW: usize = 50;
 pub const CERTIFICATE_TOLERANCE: f64 = 1e-9;
 
 /// Why a fit cannot succeed, with what shows it ([`crate::Fit::failure`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum FitFailure {
     /// The dual is unbounded below.
     Unbounded(Unbounded),
@@ -108,7 +108,8 @@ pub enum FitFailure {
 }
 
 /// The proof that no policy of the model matches `mu~D`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Unbounded {
     /// The iterate at which it was shown.
     pub iteration: usize,
@@ -124,7 +125,8 @@ pub struct Unbounded {
 }
 
 /// A feature along which the dual falls without end.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct UnboundedFeature {
     /// Its index.
     pub feature: usize,
@@ -139,7 +141,8 @@ pub struct UnboundedFeature {
 }
 
 /// Which test found a divergence.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum DivergenceTest {
     /// The gradient's norm grew at [`DIVERGENCE_RUN`] consecutive iterates
     /// to above its initial norm.
@@ -154,7 +157,8 @@ pub enum DivergenceTest {
 }
 
 /// A divergence and where it was found.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Divergence {
     /// The iterate at which it was found.
     pub iteration: usize,
@@ -171,7 +175,7 @@ pub struct Divergence {
     pub dual: f64,
     /// Whether the run had failed demonstrations (IRLF), whose closed-form
     /// `w^F` (eq. 38) is the usual cause.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub with_failures: bool,
 }
 

@@ -11,7 +11,7 @@ use irlf_cli::{CliError, Result};
 use mdp_core::Mdp;
 use serde_json::json;
 
-use experiment::domain::{InstanceRequest, Preset, Silent};
+use irlf_experiment::domain::{InstanceRequest, Preset, Silent};
 
 use crate::emit;
 
@@ -27,11 +27,11 @@ pub(crate) fn export(
     cache: Option<&Path>,
     seed: u64,
 ) -> Result<()> {
-    let d = domains::find(domain).map_err(|e| CliError::Usage(e.to_string()))?;
+    let d = irlf_domains::find(domain).map_err(|e| CliError::Usage(e.to_string()))?;
     if !d.instance_is_generated() && (quick || cache.is_some()) {
         return Err(CliError::Usage(format!(
             "--quick and --cache apply to the {} export only",
-            domains::generated().join(", ")
+            irlf_domains::generated().join(", ")
         )));
     }
     let request = InstanceRequest {
@@ -42,7 +42,7 @@ pub(crate) fn export(
         options: Default::default(),
     };
     let instance = d.instance(&request, &Silent).map_err(|e| {
-        if domains::is_usage_error(&e) {
+        if irlf_domains::is_usage_error(&e) {
             CliError::Usage(e.to_string())
         } else {
             CliError::domain(e)

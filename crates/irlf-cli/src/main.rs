@@ -179,7 +179,7 @@ enum Command {
     /// Write a built-in domain as a bundle, with its ground-truth weights.
     Export {
         /// A domain of the registry.
-        #[arg(value_parser = clap::builder::PossibleValuesParser::new(domains::names()))]
+        #[arg(value_parser = clap::builder::PossibleValuesParser::new(irlf_domains::names()))]
         domain: String,
         #[arg(long)]
         scenario: Option<String>,

@@ -1,7 +1,7 @@
 //! The built-in domains from Python: `read_bundle`, `builtin` and the
 //! social-navigation domain (`_irlf.SocialNav`).
 
-use experiment::domain::{InstanceRequest, Silent};
+use irlf_experiment::domain::{InstanceRequest, Silent};
 use mdp_core::{AnyTransition, Dataset, Mdp};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
 use rand_chacha::rand_core::SeedableRng;
@@ -49,7 +49,7 @@ pub(crate) fn read_bundle(
     Ok(PyModel::from_mdp(mdp))
 }
 
-/// A domain of the registry (`domains::names`) as `(model, w_d, w_f)`, its
+/// A domain of the registry (`irlf_domains::names`) as `(model, w_d, w_f)`, its
 /// `scenario` or its first: `"grid"` (`contrasting`, `overlapping`,
 /// `complementary`) or `"factory"` (the Python layer takes
 /// `"socialnav"` through `socialnav`, whose ground truth Ctrl-C
@@ -61,7 +61,7 @@ pub(crate) fn builtin<'py>(
     name: &str,
     scenario: Option<&str>,
 ) -> PyResult<Domain<'py>> {
-    let domain = domains::find(name).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let domain = irlf_domains::find(name).map_err(|e| ConfigError::new_err(e.to_string()))?;
     let request = InstanceRequest {
         scenario: scenario.map(str::to_string),
         ..InstanceRequest::new()
@@ -69,7 +69,7 @@ pub(crate) fn builtin<'py>(
     let instance = py
         .detach(|| domain.instance(&request, &Silent))
         .map_err(|e| {
-            if domains::is_usage_error(&e) {
+            if irlf_domains::is_usage_error(&e) {
                 ConfigError::new_err(e.to_string())
             } else {
                 ModelError::new_err(e.to_string())
@@ -99,7 +99,7 @@ pub(crate) fn builtin<'py>(
 /// (MCE IRL on D and on F, as `cargo xtask reproduce` learns it).
 #[pyclass(frozen, module = "irlf._irlf", name = "SocialNav")]
 pub struct PySocialNav {
-    pub(crate) settings: domains::socialnav::Settings,
+    pub(crate) settings: irlf_domains::socialnav::Settings,
     pub(crate) d: Dataset,
     pub(crate) f: Dataset,
     /// What each run of D and of F demonstrates (`RunKind::key`).
@@ -107,10 +107,10 @@ pub struct PySocialNav {
     pub(crate) model: Py<PyModel>,
 }
 
-pub(crate) fn socialnav_error(e: domains::socialnav::Error) -> PyErr {
+pub(crate) fn socialnav_error(e: irlf_domains::socialnav::Error) -> PyErr {
     match e {
-        domains::socialnav::Error::Setting { .. } => ConfigError::new_err(e.to_string()),
-        domains::socialnav::Error::Learn(e) => irl_error(e),
+        irlf_domains::socialnav::Error::Setting { .. } => ConfigError::new_err(e.to_string()),
+        irlf_domains::socialnav::Error::Learn(e) => irl_error(e),
         e => ModelError::new_err(e.to_string()),
     }
 }
@@ -252,7 +252,7 @@ impl PySocialNav {
         seed: u64,
     ) -> Bound<'py, PyArray1<i64>> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        domains::socialnav::draw_start_states(&self.settings.grid, n, &mut rng)
+        irlf_domains::socialnav::draw_start_states(&self.settings.grid, n, &mut rng)
             .into_iter()
             .map(i64::from)
             .collect::<Vec<_>>()
@@ -298,7 +298,7 @@ impl PySocialNav {
         };
         let grid = &self.settings.grid;
         let stats = py.detach(|| {
-            domains::socialnav::behaviour(grid, transition, pi, &starts, per_start, seed)
+            irlf_domains::socialnav::behaviour(grid, transition, pi, &starts, per_start, seed)
         });
         let out = PyDict::new(py);
         let summary = PyDict::new(py);
@@ -337,7 +337,7 @@ impl PySocialNav {
                 "the social-navigation model is not factored",
             ));
         };
-        let input = domains::socialnav::GroundTruthInput {
+        let input = irlf_domains::socialnav::GroundTruthInput {
             settings: &self.settings,
             transition,
             features: &model.features,
@@ -355,10 +355,10 @@ impl PySocialNav {
                     }
                 })
             };
-            domains::socialnav::ground_truth_of(
+            irlf_domains::socialnav::ground_truth_of(
                 &input,
                 cache_dir.as_deref(),
-                &experiment::domain::Silent,
+                &irlf_experiment::domain::Silent,
                 &mut interrupt,
             )
         });
@@ -395,8 +395,8 @@ pub(crate) fn socialnav(
     ground_truth_tolerance: Option<f64>,
 ) -> PyResult<PySocialNav> {
     let mut settings = match preset {
-        "full" => domains::socialnav::Settings::full(seed),
-        "quick" => domains::socialnav::Settings::quick(seed),
+        "full" => irlf_domains::socialnav::Settings::full(seed),
+        "quick" => irlf_domains::socialnav::Settings::quick(seed),
         other => {
             return Err(ConfigError::new_err(format!(
                 "preset must be 'full' or 'quick', not {other:?}"
@@ -414,14 +414,14 @@ pub(crate) fn socialnav(
     }
     let (built, d, f) = py
         .detach(|| {
-            let built = domains::socialnav::build(&settings)?;
+            let built = irlf_domains::socialnav::build(&settings)?;
             let d = built.dataset(&built.d)?;
             let f = built.dataset(&built.f)?;
-            Ok::<_, domains::socialnav::Error>((built, d, f))
+            Ok::<_, irlf_domains::socialnav::Error>((built, d, f))
         })
         .map_err(socialnav_error)?;
     let kinds = [&built.d, &built.f].map(|runs| runs.iter().map(|r| r.kind.key()).collect());
-    let domains::socialnav::Built {
+    let irlf_domains::socialnav::Built {
         settings,
         transition,
         features,

@@ -62,9 +62,9 @@ fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // simulated-domain step and fixed lambda.
     m.add(
         "DEFAULT_LEARNING_RATE",
-        experiment::Protocol::AUTHORS_LEARNING_RATE,
+        irlf_experiment::Protocol::AUTHORS_LEARNING_RATE,
     )?;
-    m.add("DEFAULT_LAMBDA", experiment::Protocol::AUTHORS_LAMBDA_FIXED)?;
+    m.add("DEFAULT_LAMBDA", irlf_experiment::Protocol::AUTHORS_LAMBDA_FIXED)?;
     let py = m.py();
     m.add("Error", py.get_type::<Error>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;

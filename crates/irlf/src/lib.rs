@@ -81,10 +81,10 @@ use irl_maxent::{
     Result,
 };
 use mdp_core::{Dynamics, Features, StartDistribution};
-use serde::{Deserialize, Serialize};
 
 /// The schedule of `lambda`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Lambda {
     /// A constant `lambda > 0` (`f64::INFINITY` ignores the failures).
     Fixed(f64),
@@ -218,7 +218,8 @@ impl Lambda {
 }
 
 /// Configuration of IRLF: the shared loop's settings and the `lambda` schedule.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct IrlfConfig {
     /// Step size, iterations, tolerance, initial `w^D`, planner, threads.
     pub learn: LearnConfig,

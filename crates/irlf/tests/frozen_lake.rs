@@ -246,10 +246,10 @@ fn a_slow_w_d_lets_eq_38_reward_the_holes_under_adam_and_the_fixed_step_alike() 
 /// at each step, 100 iterations read at the last (as the paper's protocol
 /// does), at the defaults (the best iterate, stopping on a failure), and at
 /// the defaults with an L2 penalty of 0.01.
-/// Writes `target/bench/frozen_lake_steps.md`; `cargo test -p irlf --test
+/// Writes `target/tmp/frozen_lake_steps.md`; `cargo test -p irlf --test
 /// frozen_lake -- --ignored`.
 #[test]
-#[ignore = "a measurement: writes target/bench/frozen_lake_steps.md"]
+#[ignore = "a measurement: writes target/tmp/frozen_lake_steps.md"]
 fn step_sweep() {
     use std::fmt::Write;
     let (t, phi) = lake();
@@ -297,7 +297,7 @@ fn step_sweep() {
             }
         }
     }
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    std::fs::create_dir_all(dir).unwrap();
     std::fs::write(dir.join("frozen_lake_steps.md"), table).unwrap();
 }

@@ -1,7 +1,6 @@
 //! Demonstrations and start distributions: [`Trajectory`], [`Dataset`] and
 //! [`StartDistribution`] (eq. 6: `P_D(s_1 = s) = N_1(s) / N`).
 
-use serde::{Deserialize, Serialize};
 
 use crate::error::{MdpError, Result};
 use crate::features::{Features, Support};
@@ -11,7 +10,8 @@ pub const START_SUM_TOLERANCE: f64 = 1e-9;
 
 /// One demonstration: the states `s_1..s_h` and the actions `a_1..a_h` taken
 /// in them.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Trajectory {
     /// `s_1..s_h`.
     pub states: Vec<u32>,
@@ -37,7 +37,8 @@ impl Trajectory {
 }
 
 /// A set of demonstrations, all checked against one model.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Dataset {
     trajectories: Vec<Trajectory>,
 }
@@ -216,19 +217,22 @@ impl Dataset {
 }
 
 /// A distribution over initial states, stored densely (length `S`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct StartDistribution {
     probs: Vec<f64>,
 }
 
-#[derive(Deserialize)]
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
 struct RawStart {
     probs: Vec<f64>,
 }
 
-impl<'de> Deserialize<'de> for StartDistribution {
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for StartDistribution {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        let raw = RawStart::deserialize(d)?;
+        let raw = <RawStart as serde::Deserialize>::deserialize(d)?;
         let n = raw.probs.len();
         StartDistribution::new(raw.probs, n).map_err(serde::de::Error::custom)
     }

@@ -9,14 +9,14 @@
 //! - sparse valued: the same with a real value per stored entry (a CSR
 //!   matrix, for example `scipy.sparse.csr_matrix` features).
 
-use serde::{Deserialize, Serialize};
 
 use crate::error::{MdpError, Result};
 
 mod rows;
 
 /// Which rows a feature map has.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Support {
     /// One row per state: `phi(s, a) = phi(s)` for every action.
     State,
@@ -43,7 +43,8 @@ impl Support {
 }
 
 /// Feature storage.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 enum Storage {
     Dense {
         values: Vec<f64>,
@@ -60,7 +61,8 @@ enum Storage {
 }
 
 /// A validated feature map.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Features {
     support: Support,
     rows: usize,
@@ -69,7 +71,8 @@ pub struct Features {
 }
 
 /// The serialised layout of [`Features`], before validation.
-#[derive(Deserialize)]
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
 pub(crate) struct RawFeatureParts {
     support: Support,
     rows: usize,
@@ -77,6 +80,7 @@ pub(crate) struct RawFeatureParts {
     storage: Storage,
 }
 
+#[cfg(feature = "serde")]
 impl RawFeatureParts {
     pub(crate) fn validate(self) -> Result<Features> {
         let f = match self.storage {
@@ -103,9 +107,10 @@ impl RawFeatureParts {
     }
 }
 
-impl<'de> Deserialize<'de> for Features {
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Features {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        RawFeatureParts::deserialize(d)?
+        <RawFeatureParts as serde::Deserialize>::deserialize(d)?
             .validate()
             .map_err(serde::de::Error::custom)
     }
@@ -479,16 +484,21 @@ impl Features {
         self.accumulate_interleaved(0..self.rows, weight, 1, out);
     }
 
-    /// A `faer` view of a dense map (`rows x K`), or `None` for a sparse one.
-    pub fn as_faer(&self) -> Option<faer::MatRef<'_, f64>> {
+    /// The values of a dense map, row-major (`values[row * K + k]`), or
+    /// `None` for a sparse one.
+    pub fn dense_values(&self) -> Option<&[f64]> {
         match &self.storage {
-            Storage::Dense { values } => Some(faer::MatRef::from_row_major_slice(
-                values,
-                self.rows,
-                self.n_features,
-            )),
+            Storage::Dense { values } => Some(values),
             Storage::SparseBinary { .. } | Storage::Sparse { .. } => None,
         }
+    }
+
+    /// A `faer` view of a dense map (`rows x K`), or `None` for a sparse one
+    /// (the `faer` feature).
+    #[cfg(feature = "faer")]
+    pub fn as_faer(&self) -> Option<faer::MatRef<'_, f64>> {
+        self.dense_values()
+            .map(|values| faer::MatRef::from_row_major_slice(values, self.rows, self.n_features))
     }
 
     /// The sparse structure `(indptr, indices)` (binary or valued), or
@@ -518,7 +528,8 @@ impl Features {
 }
 
 /// A reward vector `R = w . phi`, one entry per state or per state-action.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Reward {
     /// Whether `values` is indexed by state or by `s * A + a`.
     pub support: Support,
@@ -605,9 +616,14 @@ mod tests {
         sparse.accumulate(&d, &mut b);
         assert_eq!(a, b);
         assert_eq!(a, vec![0.7, 0.8, 0.2, 0.5]);
-        let m = dense.as_faer().unwrap();
-        assert_eq!(m[(2, 3)], 1.0);
-        assert!(sparse.as_faer().is_none());
+        assert_eq!(dense.dense_values().unwrap()[2 * 4 + 3], 1.0);
+        assert!(sparse.dense_values().is_none());
+        #[cfg(feature = "faer")]
+        {
+            let m = dense.as_faer().unwrap();
+            assert_eq!(m[(2, 3)], 1.0);
+            assert!(sparse.as_faer().is_none());
+        }
         // The same map with values: all ones is stored as binary; other
         // values scale the reward.
         let (ip, ix) = sparse.sparse_parts().unwrap();

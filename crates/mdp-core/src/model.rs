@@ -6,37 +6,43 @@
 //! `postcard` (a compact serde format; `bincode` is deliberately not used, it
 //! is unmaintained, RUSTSEC-2025-0141). A truncated or corrupted file is an
 //! error, and a decoded model is validated exactly like a constructed one.
+//! Reading and writing files needs the `serde` feature.
 
+#[cfg(feature = "serde")]
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
-
-use crate::error::{MdpError, Result};
+use crate::error::Result;
 use crate::features::Features;
-use crate::hash::fnv1a_words;
 use crate::transition::Transition;
+#[cfg(feature = "serde")]
+use crate::{error::MdpError, hash::fnv1a_words};
 
+#[cfg(feature = "serde")]
 const MAGIC: &[u8; 8] = b"IRLFMDP\0";
 /// Version of the model file format this build reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
+#[cfg(feature = "serde")]
 const HEADER: usize = 8 + 4 + 8 + 8;
 
 /// An MDP/R with linear reward features: `<S, A, T, phi>`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Mdp {
     transition: Transition,
     features: Features,
 }
 
-#[derive(Deserialize)]
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
 struct RawMdp {
     transition: Transition,
     features: Features,
 }
 
-impl<'de> Deserialize<'de> for Mdp {
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Mdp {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        let raw = RawMdp::deserialize(d)?;
+        let raw = <RawMdp as serde::Deserialize>::deserialize(d)?;
         Mdp::new(raw.transition, raw.features).map_err(serde::de::Error::custom)
     }
 }
@@ -78,7 +84,11 @@ impl Mdp {
     pub fn into_parts(self) -> (Transition, Features) {
         (self.transition, self.features)
     }
+}
 
+/// The model file (needs the `serde` feature).
+#[cfg(feature = "serde")]
+impl Mdp {
     /// Encodes the model (header and postcard payload) to bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload = postcard::to_allocvec(self).expect("serialising to memory cannot fail");
@@ -168,12 +178,14 @@ impl Mdp {
 
 /// The same layout as [`Mdp`] without validation inside serde, so that
 /// validation returns typed errors.
-#[derive(Deserialize)]
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
 struct RawMdpUnchecked {
     transition: crate::transition::RawTransition,
     features: crate::features::RawFeatureParts,
 }
 
+#[cfg(feature = "serde")]
 impl RawMdpUnchecked {
     fn validate(self) -> Result<Mdp> {
         let transition = self.transition.validate()?;

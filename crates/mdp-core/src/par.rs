@@ -6,10 +6,10 @@
 //! therefore bit-identical for [`Par::Seq`] and for [`Par::Rayon`] with any
 //! number of threads (`RAYON_NUM_THREADS`, or a pool installed by the caller).
 
-use serde::{Deserialize, Serialize};
 
 /// How a kernel may use threads.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Par {
     /// On the calling thread.
     Seq,

@@ -18,7 +18,6 @@
 //! strictly increasing. There is no implicit terminal state: an absorbing
 //! state is a row with a single self-loop of probability one.
 
-use serde::{Deserialize, Serialize};
 
 use crate::error::{MdpError, Result};
 use crate::kernels;
@@ -38,7 +37,8 @@ pub const ROW_SUM_TOLERANCE: f64 = 1e-9;
 /// 3  (1,1)    [0.5, 0.5]      4        [0, 1]    [0.5, 0.5]
 ///                             6
 /// ```
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Transition {
     n_states: usize,
     n_actions: usize,
@@ -49,7 +49,8 @@ pub struct Transition {
 
 /// The raw, unvalidated parts of a [`Transition`]; deserialisation goes
 /// through this so that a loaded model is validated like a constructed one.
-#[derive(Deserialize)]
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
 pub(crate) struct RawTransition {
     n_states: usize,
     n_actions: usize,
@@ -58,6 +59,7 @@ pub(crate) struct RawTransition {
     values: Vec<f64>,
 }
 
+#[cfg(feature = "serde")]
 impl RawTransition {
     pub(crate) fn validate(self) -> Result<Transition> {
         Transition::from_csr(
@@ -70,9 +72,10 @@ impl RawTransition {
     }
 }
 
-impl<'de> Deserialize<'de> for Transition {
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Transition {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        RawTransition::deserialize(d)?
+        <RawTransition as serde::Deserialize>::deserialize(d)?
             .validate()
             .map_err(serde::de::Error::custom)
     }
@@ -269,7 +272,8 @@ impl Transition {
         (&self.indptr, &self.indices, &self.values)
     }
 
-    /// A zero-copy `sprs` view of shape `(S * A, S)`.
+    /// A zero-copy `sprs` view of shape `(S * A, S)` (the `sprs` feature).
+    #[cfg(feature = "sprs")]
     pub fn as_sprs(&self) -> sprs::CsMatViewI<'_, f64, u32, usize> {
         // The arrays were validated on construction (sorted, in range), so
         // the checked constructor cannot fail; it is used anyway rather than
@@ -410,9 +414,12 @@ mod tests {
         assert_eq!(t.nnz(), 6);
         assert_eq!(t.prob(0, 1, 1), 0.8);
         assert_eq!(t.prob(1, 0, 0), 0.0);
-        let m = t.as_sprs();
-        assert_eq!(m.shape(), (4, 2));
-        assert_eq!(m.get(3, 0), Some(&0.5));
+        #[cfg(feature = "sprs")]
+        {
+            let m = t.as_sprs();
+            assert_eq!(m.shape(), (4, 2));
+            assert_eq!(m.get(3, 0), Some(&0.5));
+        }
     }
 
     #[test]

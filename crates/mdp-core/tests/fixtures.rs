@@ -1,5 +1,7 @@
-//! The committed model file in `fixtures/` still decodes to the model built
-//! here: a regression test of the file format.
+//! The committed model file (`tests/data/two-state.irlf`, a link to the
+//! workspace's `fixtures/`, packaged as a file) still decodes to the model
+//! built here: a regression test of the file format.
+#![cfg(feature = "serde")]
 
 use std::path::PathBuf;
 
@@ -20,9 +22,11 @@ fn two_state() -> Mdp {
 
 #[test]
 fn committed_fixture_decodes_to_the_same_model() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/two-state.irlf");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/two-state.irlf");
     if std::env::var_os("IRLF_WRITE_FIXTURES").is_some() {
-        two_state().save(&path).unwrap();
+        // The link's target, so that the atomic write (a rename) replaces
+        // the file in `fixtures/`, not the link.
+        two_state().save(std::fs::canonicalize(&path).unwrap()).unwrap();
     }
     let loaded = Mdp::load(&path).unwrap();
     assert_eq!(loaded, two_state());

@@ -438,6 +438,7 @@ fn empirical_expectations_and_start_distribution_by_hand() {
     assert!(matches!(e, MdpError::FeatureRows { .. }));
 }
 
+#[cfg(feature = "serde")]
 #[test]
 fn model_file_round_trips_and_refuses_corruption() {
     let dir = std::env::temp_dir().join(format!("mdp-core-test-{}", std::process::id()));
@@ -483,6 +484,7 @@ fn model_file_round_trips_and_refuses_corruption() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[cfg(feature = "serde")]
 #[test]
 fn serde_json_refuses_an_invalid_transition() {
     // Deserialisation validates: a row that does not sum to one is refused.

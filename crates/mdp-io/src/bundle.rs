@@ -228,13 +228,7 @@ pub fn bundle_arrays(mdp: &Mdp) -> Vec<Out<'_>> {
             out.push(Out::f64s_owned("features_data", &[vals.len()], vals));
         }
         None => {
-            let m = phi.as_faer().expect("a dense map");
-            let mut dense = Vec::with_capacity(phi.rows() * phi.n_features());
-            for r in 0..phi.rows() {
-                for k in 0..phi.n_features() {
-                    dense.push(m[(r, k)]);
-                }
-            }
+            let dense = phi.dense_values().expect("a dense map").to_vec();
             out.push(Out::f64s_owned(
                 "features",
                 &[phi.rows(), phi.n_features()],

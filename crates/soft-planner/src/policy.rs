@@ -16,7 +16,8 @@ use crate::error::{PlannerError, Result};
 /// 0.20 GB. `pi_t` is stored rather than recomputed from `V_{t+1}` in the
 /// forward pass, which would repeat the backup and its exponentials at every
 /// step of every forward pass.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Policy {
     pub(crate) n_states: usize,
     pub(crate) n_actions: usize,
@@ -24,10 +25,10 @@ pub struct Policy {
     pub(crate) stationary: bool,
     pub(crate) probs: Vec<f64>,
     pub(crate) values: Vec<f64>,
-    #[serde(skip)]
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub(crate) scratch: Vec<f64>,
     /// What the model prepares once per sweep ([`mdp_core::Dynamics::prepare_backup`]).
-    #[serde(skip)]
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub(crate) sweep_work: Vec<f64>,
     pub(crate) sweeps: usize,
     pub(crate) residual: f64,

@@ -1,11 +1,11 @@
 //! What to plan: horizon, discount and policy mode.
 
-use serde::{Deserialize, Serialize};
 
 use crate::error::{PlannerError, Result};
 
 /// When discounted soft value iteration for a stationary policy stops.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Sweeps {
     /// Exactly this many sweeps from `V = 0` (the authors' code uses `h`
     /// sweeps with discount 0.9-0.95).
@@ -20,7 +20,8 @@ pub enum Sweeps {
 }
 
 /// The kind of policy to compute.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum PlanMode {
     /// The exact maximum causal entropy solution for horizon `h`: one policy
     /// `pi_t` per step `t = 1..h`, from the backward recursion with
@@ -33,7 +34,8 @@ pub enum PlanMode {
 
 /// A planning request: horizon `h` (the number of decisions the policy is
 /// applied for), discount `gamma` and mode.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlanSpec {
     /// Number of decisions `h`.
     pub horizon: usize,

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use experiment::Protocol;
+use irlf_experiment::Protocol;
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig};

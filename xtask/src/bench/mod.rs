@@ -294,7 +294,7 @@ pub(crate) fn write_json(path: &std::path::Path, report: &impl Serialize) -> Res
 }
 
 pub(crate) fn peak_rss_bytes() -> u64 {
-    experiment::peak_rss_bytes().unwrap_or(0)
+    irlf_experiment::peak_rss_bytes().unwrap_or(0)
 }
 
 pub(crate) fn rustc_version() -> String {

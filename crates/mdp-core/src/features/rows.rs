@@ -337,8 +337,8 @@ mod tests {
             // row's zeros too).
             for (r, &d) in dots.iter().enumerate() {
                 let mut want = -0.0;
-                match phi.as_faer() {
-                    Some(m) => (0..7).for_each(|k| want += m[(r, k)] * w[k]),
+                match phi.dense_values() {
+                    Some(m) => (0..7).for_each(|k| want += m[r * 7 + k] * w[k]),
                     None => phi.for_each_in_row(r, |k, x| want += x * w[k]),
                 }
                 assert_eq!(d.to_bits(), want.to_bits(), "row {r}");

@@ -8,10 +8,10 @@
 
 use std::collections::BTreeMap;
 
-use experiment::domain::{
+use irlf_experiment::domain::{
     Domain, DomainError, Instance, InstanceRequest, Progress, Reproduction, Request,
 };
-use experiment::Summary;
+use irlf_experiment::Summary;
 use mdp_core::{Features, Support, TransitionBuilder};
 
 /// Set to `1`, the registry lists [`Example`] after the paper's domains.
@@ -99,7 +99,7 @@ impl Domain for Example {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use experiment::domain::Silent;
+    use irlf_experiment::domain::Silent;
 
     #[test]
     fn the_example_is_a_valid_domain() {

@@ -2,7 +2,7 @@
 //! crates sit above this one): the output keys other tools read, finite
 //! values, one entry per iteration, determinism.
 
-use experiment::{run_scenario, write_outputs, Model, Protocol, Scenario, Stat, Summary, LEARNERS};
+use irlf_experiment::{run_scenario, write_outputs, Model, Protocol, Scenario, Stat, Summary, LEARNERS};
 use irl_maxent::InitialWeights;
 use soft_planner::PlanSpec;
 
@@ -295,14 +295,14 @@ fn every_run_names_its_stop_and_the_report_lists_the_failed_ones() {
         assert!(r.learners[l].failed_stops().is_empty());
     }
     let results = [("factory".to_string(), r.clone())].into_iter().collect();
-    assert!(!experiment::finals_table(&results).contains("cannot succeed"));
+    assert!(!irlf_experiment::finals_table(&results).contains("cannot succeed"));
     r.learners.get_mut("irl").unwrap().stops[1] = "unbounded".into();
     assert_eq!(
         r.learners["irl"].failed_stops(),
         vec![("unbounded".to_string(), 1)]
     );
     let results = [("factory".to_string(), r)].into_iter().collect();
-    let table = experiment::finals_table(&results);
+    let table = irlf_experiment::finals_table(&results);
     assert!(table.contains("factory irl: 1 of 2 unbounded"), "{table}");
 }
 
@@ -310,7 +310,7 @@ fn every_run_names_its_stop_and_the_report_lists_the_failed_ones() {
 fn the_behaviour_table_has_a_row_per_policy_with_behaviour_and_a_column_per_metric() {
     let mdp = model();
     let mut r = run_scenario(Model::of(&mdp), &scenario(), &protocol(2, 2), &|| {}).unwrap();
-    let b = |pairs: &[(&str, f64)]| -> experiment::Behaviour {
+    let b = |pairs: &[(&str, f64)]| -> irlf_experiment::Behaviour {
         pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
     };
     r.reference_behaviour.insert(
@@ -319,7 +319,7 @@ fn the_behaviour_table_has_a_row_per_policy_with_behaviour_and_a_column_per_metr
     );
     r.learners.get_mut("irlf").unwrap().behaviour =
         vec![b(&[("reach", 0.2), ("contact", 0.0)]), b(&[("reach", 0.4)])];
-    let t = experiment::behaviour_table(
+    let t = irlf_experiment::behaviour_table(
         "Behaviour:",
         &[("reach", "reach target"), ("contact", "contact")],
         &r,

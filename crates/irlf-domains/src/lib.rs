@@ -4,7 +4,7 @@
 //! the front ends (`cargo xtask reproduce` and `bench`, `irlf export`,
 //! Python's `irlf.builtin`). A front end names no domain: it lists them
 //! with [`registry`] or [`names`], finds one with [`find`], and asks it,
-//! through [`experiment::domain::Domain`], for its reproduction
+//! through [`irlf_experiment::domain::Domain`], for its reproduction
 //! ([`Domain::reproduce`]) or its model with its ground truth
 //! ([`Domain::instance`]). Adding a domain is one crate and one line of
 //! [`registry`]; its options, scenarios and help text come from its own
@@ -14,21 +14,21 @@
 //!
 //! ## Example
 //! ```
-//! use experiment::domain::{InstanceRequest, Silent};
+//! use irlf_experiment::domain::{InstanceRequest, Silent};
 //!
-//! assert_eq!(domains::names(), ["grid", "factory", "socialnav"]);
-//! let factory = domains::find("factory")?;
+//! assert_eq!(irlf_domains::names(), ["grid", "factory", "socialnav"]);
+//! let factory = irlf_domains::find("factory")?;
 //! let instance = factory.instance(&InstanceRequest::new(), &Silent)?;
 //! assert_eq!(instance.transition.n_states(), 512);
 //! assert_eq!(instance.w_d.len(), instance.features.n_features());
-//! assert!(domains::find("kitchen").is_err());
+//! assert!(irlf_domains::find("kitchen").is_err());
 //! # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
 //! ```
 
 pub mod example;
 pub mod socialnav;
 
-pub use experiment::domain::{Domain, Instance, InstanceRequest};
+pub use irlf_experiment::domain::{Domain, Instance, InstanceRequest};
 
 /// Every domain, in the order the reproduction runs them: the paper's
 /// three, and [`example::Example`] after them when the environment
@@ -103,8 +103,8 @@ pub fn generated() -> Vec<&'static str> {
 /// option, a bad option value) rather than the domain's: the error itself
 /// or any error in its chain of sources (a domain's own error type wraps
 /// them).
-pub fn is_usage_error(e: &experiment::domain::DomainError) -> bool {
-    use experiment::domain::{BadOption, UnknownOption, UnknownScenario};
+pub fn is_usage_error(e: &irlf_experiment::domain::DomainError) -> bool {
+    use irlf_experiment::domain::{BadOption, UnknownOption, UnknownScenario};
     let first: &(dyn std::error::Error + 'static) = e.as_ref();
     std::iter::successors(Some(first), |e| e.source())
         .any(|e| e.is::<UnknownScenario>() || e.is::<UnknownOption>() || e.is::<BadOption>())
@@ -141,7 +141,7 @@ pub fn help() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use experiment::domain::{Silent, UnknownOption, UnknownScenario};
+    use irlf_experiment::domain::{Silent, UnknownOption, UnknownScenario};
 
     #[test]
     fn every_domain_builds_its_default_instance_but_the_slow_one() {
@@ -191,8 +191,8 @@ mod tests {
 
     #[test]
     fn a_reproduction_refuses_bad_options_as_the_request_s_fault() {
-        let request = |name: &str, value: &str| experiment::domain::Request {
-            preset: experiment::domain::Preset::Quick,
+        let request = |name: &str, value: &str| irlf_experiment::domain::Request {
+            preset: irlf_experiment::domain::Preset::Quick,
             runs: None,
             iterations: None,
             seed: 0,
@@ -220,7 +220,7 @@ mod tests {
             assert!(is_usage_error(&e), "{domain} --{name} {value}: {e}");
         }
         // A domain's own failure is not the request's fault.
-        let own: experiment::domain::DomainError = "the model is broken".into();
+        let own: irlf_experiment::domain::DomainError = "the model is broken".into();
         assert!(!is_usage_error(&own));
     }
 }
