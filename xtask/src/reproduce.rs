@@ -1,6 +1,6 @@
 //! `cargo xtask reproduce [DOMAIN] [--quick|--full] ...`: the reproduction
 //! suite. Each domain supplies its model, ground truth, protocol defaults and
-//! claims; the protocol, outputs and figures are shared (`experiment`,
+//! claims; the protocol, outputs and figures are shared (`irlf-experiment`,
 //! `figures`). With no domain, the quick version of every domain runs.
 
 use std::path::{Path, PathBuf};

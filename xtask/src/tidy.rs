@@ -2,13 +2,13 @@
 //!
 //! - The crate stack is strict: each internal crate depends only on crates
 //!   below it (`mdp-core` ← `mdp-io`, `soft-planner` ← `feature-expect` ← `irl-maxent`
-//!   ← `irlf` ← `experiment` ← `domains-*` ← `irlf-cli`), its tests
+//!   ← `irlf` ← `irlf-experiment` ← `domains-*` ← `irlf-cli`), its tests
 //!   included (dev-dependencies are edges too).
 //! - Every Rust source file opens with a `//!` doc comment and holds at
 //!   most 750 lines before its test module; every module of the Python
 //!   package opens with a docstring and holds at most 750 lines.
 //! - No front end (xtask, irlf-cli, irlf-py) depends on a domain crate or
-//!   names one: they go through the `domains` registry (and what one
+//!   names one: they go through the `irlf-domains` registry (and what one
 //!   domain has beyond the `Domain` trait, through its module there).
 
 use std::path::Path;
@@ -25,11 +25,11 @@ const LEVELS: &[(&str, usize)] = &[
     ("feature-expect", 2),
     ("irl-maxent", 3),
     ("irlf", 4),
-    ("experiment", 5),
+    ("irlf-experiment", 5),
     ("domains-grid", 6),
     ("domains-factory", 6),
     ("domains-socialnav", 6),
-    ("domains", 7),
+    ("irlf-domains", 7),
     ("irlf-cli", 8),
     ("irlf-py", 8),
 ];
@@ -109,7 +109,7 @@ fn dependencies(manifest: &str) -> Vec<String> {
     out
 }
 
-/// The front ends: they reach the domains through the `domains` registry
+/// The front ends: they reach the domains through the `irlf-domains` registry
 /// only, never a domain crate.
 const FRONT_ENDS: &[&str] = &["xtask", "crates/irlf-cli", "crates/irlf-py"];
 
@@ -129,7 +129,7 @@ fn check_front_ends(root: &Path, problems: &mut Vec<String>) -> Result<()> {
         for dep in dependencies(&manifest) {
             if let Some((krate, _)) = DOMAIN_CRATES.iter().find(|(k, _)| *k == dep) {
                 problems.push(format!(
-                    "{fe} depends on {krate}: a front end reaches domains through the `domains` registry"
+                    "{fe} depends on {krate}: a front end reaches domains through the `irlf-domains` registry"
                 ));
             }
         }
@@ -142,7 +142,7 @@ fn check_front_ends(root: &Path, problems: &mut Vec<String>) -> Result<()> {
             for (_, path) in DOMAIN_CRATES {
                 if text.contains(&format!("{path}::")) {
                     problems.push(format!(
-                        "{}: names `{path}`: a front end reaches domains through the `domains` registry",
+                        "{}: names `{path}`: a front end reaches domains through the `irlf-domains` registry",
                         file.display()
                     ));
                 }

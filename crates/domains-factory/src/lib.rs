@@ -19,7 +19,7 @@
 //! [`irlf_experiment::domain::Domain`]: the protocol, the claims judged on paired
 //! runs and Figure 5 as data.
 //!
-//! Sits above `experiment` (domains are at the top of the stack).
+//! Sits above `irlf-experiment` (domains are at the top of the stack).
 //!
 //! ## Example
 //! ```

@@ -18,7 +18,7 @@
 //! Modules: `errors` (the exceptions and which Rust error becomes which),
 //! `convert` (NumPy arrays in: contiguous views, checked indices, copies
 //! reserved fallibly), `model`, `policy`, `demos`, `fit` (the observer and
-//! the learners) and `domains` (bundles and the built-in domains); this
+//! the learners) and `irlf-domains` (bundles and the built-in domains); this
 //! file holds only the `#[pymodule]`.
 //!
 //! ## Example (Python)
