@@ -98,8 +98,9 @@ pub enum StopReason {
     /// The gradient (max-norm; the feature mismatch when `l2 = 0`) fell
     /// below the tolerance.
     Converged {
-        /// The gradient's max-norm reached.
-        mismatch: f64,
+        /// The gradient's max-norm reached ([`IterationRecord::gradient_max`]).
+        #[cfg_attr(feature = "serde", serde(alias = "mismatch"))]
+        gradient_max: f64,
     },
     /// The dual's relative change between iterates fell to the dual
     /// tolerance.
@@ -160,8 +161,8 @@ impl StopReason {
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            StopReason::Converged { mismatch } => {
-                write!(f, "converged (gradient max-norm {mismatch:.3e})")
+            StopReason::Converged { gradient_max } => {
+                write!(f, "converged (gradient max-norm {gradient_max:.3e})")
             }
             StopReason::DualStalled { relative_change } => {
                 write!(f, "dual stalled (relative change {relative_change:.3e})")

@@ -220,7 +220,7 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         }
         if point.gradient_max < config.tolerance {
             return Ok(Some(StopReason::Converged {
-                mismatch: point.gradient_max,
+                gradient_max: point.gradient_max,
             }));
         }
         if control.failure.is_none() {

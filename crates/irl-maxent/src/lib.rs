@@ -43,6 +43,26 @@
 //! [`Demonstrations::from_dataset`] checks every step of the trajectories
 //! against the model.
 //!
+//! ## Three sizes of the gradient, one name each
+//!
+//! The history ([`IterationRecord`]), the stop reasons
+//! ([`StopReason::Converged`]), the `irlf` command's summaries and the
+//! Python package's `history_` use the same names for the same numbers:
+//!
+//! | name | what | read by |
+//! |---|---|---|
+//! | `gradient_max` | `max_k \|mu_pi,k - mu~_k + l2 w_k\|`, the gradient's max-norm | the tolerance, the best iterate, `Converged` |
+//! | `gradient_norm` | `\|\|mu_pi - mu~ + l2 w\|\|_2`, its Euclidean norm | the divergence tests |
+//! | `feature_mismatch` | `max_k \|mu_pi,k - mu~_k\|`, the features matched worst | reports (equal to `gradient_max` when `l2 = 0`) |
+//!
+//! ## Features and re-exports
+//!
+//! The crates below are re-exported as [`mdp_core`], [`soft_planner`] and
+//! [`feature_expect`], so a user needs no other dependency. The one feature,
+//! `serde` (off by default), adds serde derives on the configuration, the
+//! history, the stop reasons, the failure reports and the demonstrations,
+//! and on the types of the crates below.
+//!
 //! Fourth in the stack (`mdp-core` ← `soft-planner` ← `feature-expect` ←
 //! **`irl-maxent`** ← `irlf`). The loop ([`run`]) is shared with IRLF, which
 //! plugs its closed-form multiplier in through [`Auxiliary`]; the per-

@@ -54,7 +54,7 @@ fn max_pi_difference(a: &Policy, b: &Policy) -> f64 {
 
 fn converged(f: &Fit, tol: f64) {
     assert!(
-        matches!(f.stop, StopReason::Converged { mismatch } if mismatch < tol),
+        matches!(f.stop, StopReason::Converged { gradient_max } if gradient_max < tol),
         "{:?} after {} iterates",
         f.stop,
         f.history.len()

@@ -44,6 +44,7 @@ impl Observer for PyObserver {
                 }
                 info.set_item("feature_mismatch", r.feature_mismatch)?;
                 info.set_item("gradient_norm", r.gradient_norm)?;
+                info.set_item("gradient_max", r.gradient_max)?;
                 info.set_item("dual", r.dual)?;
                 info.set_item("planner_calls", r.planner_calls)?;
                 cb.call1(py, (info,)).map(|x| x.into_bound(py))

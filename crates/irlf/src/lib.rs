@@ -48,13 +48,28 @@
 //! penalty ([`irl_maxent::LearnConfig`]) apply to IRLF as to MCE IRL, the
 //! penalty on `w^D`.
 //!
+//! ## One dependency
+//!
+//! This crate re-exports the stack below it as modules ([`mdp_core`],
+//! [`soft_planner`], [`feature_expect`], [`irl_maxent`]) and what a fit
+//! needs in [`prelude`], so `irlf` is the only dependency a user of IRLF
+//! needs; `use irlf::prelude::*;` brings the model types, the planner, the
+//! forward pass, the demonstrations, the configurations, the fit, its
+//! history and stop reasons into scope.
+//!
+//! ## Features
+//!
+//! None is on by default.
+//!
+//! - `serde`: serde derives on the configurations, the history, the fit's
+//!   record and the model and data types below, and the model file of
+//!   [`mdp_core::Mdp`] (`save` / `load`).
+//! - `faer`, `sprs`: [`mdp_core`]'s conversions (`Features::as_faer`,
+//!   `Transition::as_sprs`).
+//!
 //! ## Example
 //! ```
-//! use irl_maxent::{Demonstrations, LearnConfig};
-//! use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-//! use mdp_core::{Par, StartDistribution, SyntheticMdp};
-//! use soft_planner::{PlanSpec, SoftPlanner};
-//! use feature_expect::{feature_expectations, ForwardPass};
+//! use irlf::prelude::*;
 //!
 //! let mdp = SyntheticMdp::small(30, 3, 4, 2).build()?;
 //! let (t, phi) = (mdp.transition(), mdp.features());
@@ -75,6 +90,10 @@
 //! assert!(fit.weights_failure.is_some());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+
+pub use {feature_expect, irl_maxent, mdp_core, soft_planner};
+
+pub mod prelude;
 
 use irl_maxent::{
     run, Auxiliary, Demonstrations, Evaluator, Fit, IrlError, LearnConfig, NoObserver, Observer,
@@ -437,7 +456,7 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
     Ok((dual, g_d, g_f))
 }
 
-/// The README's example, compiled and run as a doctest.
-#[doc = include_str!("../../../README.md")]
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;

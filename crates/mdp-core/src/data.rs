@@ -87,6 +87,125 @@ impl Dataset {
         Ok(Dataset { trajectories })
     }
 
+    /// A dataset from `(state, action)` sequences, one per trajectory,
+    /// checked against the model: every index in range and every step's
+    /// successor reachable (as [`Dataset::check_transitions`]).
+    ///
+    /// ```
+    /// use mdp_core::{Dataset, MdpError, TransitionBuilder};
+    ///
+    /// let mut b = TransitionBuilder::new(2, 2); // action 0 stays, 1 switches
+    /// for s in 0..2 {
+    ///     b.add(s, 0, s, 1.0)?.add(s, 1, 1 - s, 1.0)?;
+    /// }
+    /// let t = b.build()?;
+    /// let data = Dataset::from_state_actions(&[vec![(0, 1), (1, 0)]], &t)?;
+    /// assert_eq!(data.trajectories()[0].states, vec![0, 1]);
+    /// // Staying in state 0 cannot lead to state 1.
+    /// let e = Dataset::from_state_actions(&[vec![(0, 0), (1, 0)]], &t).unwrap_err();
+    /// assert!(matches!(e, MdpError::ImpossibleStep { trajectory: 0, step: 0, .. }));
+    /// # Ok::<(), MdpError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Dataset::new`] (an empty list, an empty sequence, an index out
+    /// of range, naming trajectory and step), and
+    /// [`MdpError::ImpossibleStep`] for a step of probability zero.
+    pub fn from_state_actions<T, D>(sequences: &[T], dynamics: &D) -> Result<Self>
+    where
+        T: AsRef<[(usize, usize)]>,
+        D: crate::Dynamics + ?Sized,
+    {
+        let (n_states, n_actions) = (dynamics.n_states(), dynamics.n_actions());
+        let mut trajectories = Vec::with_capacity(sequences.len());
+        for (i, seq) in sequences.iter().enumerate() {
+            let seq = seq.as_ref();
+            let mut t = Trajectory::new(Vec::with_capacity(seq.len()), Vec::with_capacity(seq.len()));
+            for (step, &(s, a)) in seq.iter().enumerate() {
+                let context = || format!("trajectory {i}, step {step}");
+                t.states.push(state_index(s, n_states, context)?);
+                t.actions.push(action_index(a, n_actions, context)?);
+            }
+            trajectories.push(t);
+        }
+        let data = Dataset::new(trajectories, n_states, n_actions)?;
+        data.check_transitions(dynamics)?;
+        Ok(data)
+    }
+
+    /// A dataset from episodes as an environment records them: the states
+    /// acted in, optionally followed by the state the last action led to
+    /// (as gymnasium and imitation record episodes), and the actions. The
+    /// final state is checked as the successor of the last step and not
+    /// counted: a trajectory is the `h` states acted in.
+    ///
+    /// ```
+    /// use mdp_core::{Dataset, MdpError, TransitionBuilder};
+    ///
+    /// let mut b = TransitionBuilder::new(2, 2); // action 0 stays, 1 switches
+    /// for s in 0..2 {
+    ///     b.add(s, 0, s, 1.0)?.add(s, 1, 1 - s, 1.0)?;
+    /// }
+    /// let t = b.build()?;
+    /// // Observations 0, 1, 1 and actions 1, 0: two steps, ending in state 1.
+    /// let data = Dataset::from_episodes(&[(vec![0, 1, 1], vec![1, 0])], &t)?;
+    /// assert_eq!(data.trajectories()[0].states, vec![0, 1]);
+    /// // A final state the last action cannot reach is refused.
+    /// let e = Dataset::from_episodes(&[(vec![0, 1, 0], vec![1, 0])], &t).unwrap_err();
+    /// assert!(matches!(e, MdpError::ImpossibleStep { step: 1, successor: 0, .. }));
+    /// # Ok::<(), MdpError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`MdpError::TrajectoryLengths`] when an episode has neither as many
+    /// states as actions nor one more; otherwise as
+    /// [`Dataset::from_state_actions`], the final state's errors naming its
+    /// step.
+    pub fn from_episodes<S, A, D>(episodes: &[(S, A)], dynamics: &D) -> Result<Self>
+    where
+        S: AsRef<[usize]>,
+        A: AsRef<[usize]>,
+        D: crate::Dynamics + ?Sized,
+    {
+        let n_states = dynamics.n_states();
+        let mut sequences = Vec::with_capacity(episodes.len());
+        let mut finals = Vec::with_capacity(episodes.len());
+        for (i, (states, actions)) in episodes.iter().enumerate() {
+            let (states, actions) = (states.as_ref(), actions.as_ref());
+            let last = match states.len().checked_sub(actions.len()) {
+                Some(0) => None,
+                Some(1) => Some(states[actions.len()]),
+                _ => {
+                    return Err(MdpError::TrajectoryLengths {
+                        trajectory: i,
+                        states: states.len(),
+                        actions: actions.len(),
+                    })
+                }
+            };
+            sequences.push(states.iter().copied().zip(actions.iter().copied()).collect::<Vec<_>>());
+            finals.push(last);
+        }
+        let data = Dataset::from_state_actions(&sequences, dynamics)?;
+        for (i, (t, last)) in data.trajectories.iter().zip(finals).enumerate() {
+            let Some(last) = last else { continue };
+            let step = t.len() - 1;
+            let successor = state_index(last, n_states, || format!("trajectory {i}, final state"))?;
+            let (s, a) = (t.states[step], t.actions[step]);
+            let p = dynamics.probability(s as usize, a as usize, successor as usize);
+            if p.is_nan() || p <= 0.0 {
+                return Err(MdpError::ImpossibleStep {
+                    trajectory: i,
+                    step,
+                    state: s,
+                    action: a,
+                    successor,
+                });
+            }
+        }
+        Ok(data)
+    }
+
     /// The trajectories.
     pub fn trajectories(&self) -> &[Trajectory] {
         &self.trajectories
@@ -213,6 +332,30 @@ impl Dataset {
             }
         }
         Ok(mu)
+    }
+}
+
+/// `s` as a stored state index, or the error [`Dataset::new`] gives.
+fn state_index(s: usize, n_states: usize, context: impl Fn() -> String) -> Result<u32> {
+    match u32::try_from(s) {
+        Ok(x) if s < n_states => Ok(x),
+        _ => Err(MdpError::StateOutOfRange {
+            context: context(),
+            state: s as u64,
+            n_states,
+        }),
+    }
+}
+
+/// `a` as a stored action index, or the error [`Dataset::new`] gives.
+fn action_index(a: usize, n_actions: usize, context: impl Fn() -> String) -> Result<u32> {
+    match u32::try_from(a) {
+        Ok(x) if a < n_actions => Ok(x),
+        _ => Err(MdpError::ActionOutOfRange {
+            context: context(),
+            action: a as u64,
+            n_actions,
+        }),
     }
 }
 

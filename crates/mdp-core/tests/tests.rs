@@ -1235,3 +1235,62 @@ fn synthetic_factored_has_the_navigation_shape() {
     let (g, phi2) = SyntheticFactored::small(4).build().unwrap();
     assert_eq!((&f, &phi), (&g, &phi2));
 }
+
+/// The two-state stay/switch model: action 0 stays, action 1 switches.
+fn stay_switch() -> Transition {
+    let mut b = TransitionBuilder::new(2, 2);
+    for s in 0..2 {
+        b.add(s, 0, s, 1.0).unwrap().add(s, 1, 1 - s, 1.0).unwrap();
+    }
+    b.build().unwrap()
+}
+
+#[test]
+fn datasets_from_state_action_sequences_and_episodes() {
+    let t = stay_switch();
+    // The same data three ways: sequences, episodes without and with the
+    // final state.
+    let a = Dataset::from_state_actions(&[vec![(0, 1), (1, 0), (1, 1)]], &t).unwrap();
+    let b = Dataset::from_episodes(&[(vec![0, 1, 1], vec![1, 0, 1])], &t).unwrap();
+    let c = Dataset::from_episodes(&[(vec![0, 1, 1, 0], vec![1, 0, 1])], &t).unwrap();
+    let want = Dataset::new(vec![Trajectory::new(vec![0, 1, 1], vec![1, 0, 1])], 2, 2).unwrap();
+    assert_eq!((&a, &b, &c), (&want, &want, &want));
+
+    let check = |e: MdpError, want: &str| assert_eq!(e.to_string(), want, "{e:?}");
+    let none: [Vec<(usize, usize)>; 0] = [];
+    assert!(matches!(
+        Dataset::from_state_actions(&none, &t).unwrap_err(),
+        MdpError::Empty { what: "dataset" }
+    ));
+    assert!(matches!(
+        Dataset::from_state_actions(&[vec![(0, 1)], vec![]], &t).unwrap_err(),
+        MdpError::EmptyTrajectory { trajectory: 1 }
+    ));
+    let e = Dataset::from_state_actions(&[vec![(0, 1), (2, 0)]], &t).unwrap_err();
+    assert!(matches!(e, MdpError::StateOutOfRange { state: 2, n_states: 2, .. }));
+    assert!(e.to_string().contains("trajectory 0, step 1"), "{e}");
+    let e = Dataset::from_state_actions(&[vec![(0, 1)], vec![(1, 5)]], &t).unwrap_err();
+    assert!(matches!(e, MdpError::ActionOutOfRange { action: 5, n_actions: 2, .. }));
+    assert!(e.to_string().contains("trajectory 1, step 0"), "{e}");
+    // An index past u32 is out of range, not wrapped.
+    let e = Dataset::from_state_actions(&[vec![(1 << 32, 0)]], &t).unwrap_err();
+    assert!(matches!(e, MdpError::StateOutOfRange { state: 4_294_967_296, .. }));
+    assert!(matches!(
+        Dataset::from_state_actions(&[vec![(0, 0), (1, 0)]], &t).unwrap_err(),
+        MdpError::ImpossibleStep { trajectory: 0, step: 0, state: 0, action: 0, successor: 1 }
+    ));
+    // Episodes: two more states than actions, a final state out of range
+    // or unreachable.
+    check(
+        Dataset::from_episodes(&[(vec![0, 1, 1], vec![1])], &t).unwrap_err(),
+        &Dataset::new(vec![Trajectory::new(vec![0, 1, 1], vec![1])], 2, 2)
+            .unwrap_err()
+            .to_string(),
+    );
+    let e = Dataset::from_episodes(&[(vec![0, 7], vec![1])], &t).unwrap_err();
+    assert!(e.to_string().contains("trajectory 0, final state"), "{e}");
+    assert!(matches!(
+        Dataset::from_episodes(&[(vec![0, 1], vec![1]), (vec![1, 1], vec![1])], &t).unwrap_err(),
+        MdpError::ImpossibleStep { trajectory: 1, step: 0, state: 1, action: 1, successor: 1 }
+    ));
+}

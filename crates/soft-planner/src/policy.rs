@@ -151,7 +151,7 @@ impl Policy {
     /// slice indexed `s * A + a`.
     ///
     /// # Panics
-    /// If `t >= h`.
+    /// If `t >= h`; [`Policy::try_at`] returns `None` instead.
     #[inline]
     #[track_caller]
     pub fn at(&self, t: usize) -> &[f64] {
@@ -168,9 +168,42 @@ impl Policy {
         }
     }
 
+    /// `pi_t(. | .)` for step `t`, or `None` if `t >= h`.
+    #[inline]
+    pub fn try_at(&self, t: usize) -> Option<&[f64]> {
+        (t < self.horizon).then(|| self.at(t))
+    }
+
     /// `pi_t(a | s)` for step `t` in `0..h`.
+    ///
+    /// # Panics
+    /// If `t >= h`, `s >= S` or `a >= A`, with a message naming the index
+    /// and its bound; [`Policy::try_prob`] returns `None` instead.
+    #[inline]
+    #[track_caller]
     pub fn prob(&self, t: usize, s: usize, a: usize) -> f64 {
-        self.at(t)[s * self.n_actions + a]
+        match self.try_prob(t, s, a) {
+            Some(p) => p,
+            None => panic!(
+                "pi_t(a | s) at step {t}, state {s}, action {a} is outside the policy \
+                 (h = {}, S = {}, A = {})",
+                self.horizon, self.n_states, self.n_actions
+            ),
+        }
+    }
+
+    /// `pi_t(a | s)`, or `None` if `t >= h`, `s >= S` or `a >= A`.
+    #[inline]
+    pub fn try_prob(&self, t: usize, s: usize, a: usize) -> Option<f64> {
+        (t < self.horizon && s < self.n_states && a < self.n_actions)
+            .then(|| self.at(t)[s * self.n_actions + a])
+    }
+
+    /// `pi_t(. | s)`, the action distribution in state `s` at step `t`, or
+    /// `None` if `t >= h` or `s >= S`.
+    pub fn try_actions(&self, t: usize, s: usize) -> Option<&[f64]> {
+        (t < self.horizon && s < self.n_states)
+            .then(|| &self.at(t)[s * self.n_actions..(s + 1) * self.n_actions])
     }
 
     /// `V_1(s)`: the soft value at the first step (for a stationary policy,
@@ -181,7 +214,28 @@ impl Policy {
 
     /// `V_t` for step `t` in `0..h` (time-indexed policies only; a stationary
     /// policy returns its one value vector for every `t`).
+    ///
+    /// # Panics
+    /// If `t >= h` for a time-indexed policy; [`Policy::try_values_at`]
+    /// returns `None` instead.
+    #[track_caller]
     pub fn values_at(&self, t: usize) -> &[f64] {
+        match self.try_values_at(t) {
+            Some(v) => v,
+            None => panic!("step {t} outside horizon {}", self.horizon),
+        }
+    }
+
+    /// `V_t`, or `None` if `t >= h` (a stationary policy has its one value
+    /// vector for every `t`).
+    pub fn try_values_at(&self, t: usize) -> Option<&[f64]> {
+        if !self.stationary && t >= self.horizon {
+            return None;
+        }
+        Some(self.values_at_unchecked(t))
+    }
+
+    fn values_at_unchecked(&self, t: usize) -> &[f64] {
         let s = self.n_states;
         if self.stationary {
             &self.values[..s]

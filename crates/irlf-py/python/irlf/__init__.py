@@ -486,7 +486,7 @@ class _Learner:
 class MaxEntIRL(_Learner):
     """Maximum causal entropy IRL (eqs. 13-19): ``fit(model, demos)`` learns
     ``weights_``; ``history_`` holds one entry per iteration (arrays
-    ``feature_mismatch``, ``gradient_norm``, ``dual``, ``planner_calls``,
+    ``feature_mismatch``, ``gradient_norm``, ``gradient_max``, ``dual``, ``planner_calls``,
     ``weights``). ``optimizer``: ``"fixed"`` (the paper's step
     ``learning_rate``), ``"adam"`` (``adam = (step, beta1, beta2,
     epsilon)``; the step is in units of the initial gradient's max-norm
