@@ -351,3 +351,8 @@ impl Defaults {
     /// 100 test initial states.
     pub const TEST_STATES: usize = 100;
 }
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -280,3 +280,8 @@ pub const SCENARIOS: [(&str, &str, &str); 3] = [
 
 /// Horizon of the protocol.
 pub const HORIZON: usize = 15;
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -149,3 +149,8 @@ pub enum Error {
         source: std::io::Error,
     },
 }
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

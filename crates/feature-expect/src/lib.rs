@@ -111,3 +111,8 @@ pub fn empirical(
 ) -> Result<Vec<f64>> {
     Ok(data.feature_expectations(features, n_states, n_actions, discount)?)
 }
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

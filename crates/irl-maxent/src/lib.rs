@@ -209,3 +209,8 @@ pub fn dual_and_gradient<D: Dynamics + ?Sized>(
         .collect();
     Ok((g0 - feature_expect::value(w, demos.mu_tilde()), grad))
 }
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

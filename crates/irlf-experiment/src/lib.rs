@@ -52,3 +52,8 @@ pub use report::{
     behaviour_table, claims_section, finals_table, peak_rss_bytes, settings_line, value_panels,
     write_outputs, Summary,
 };
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

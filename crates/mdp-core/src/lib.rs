@@ -103,3 +103,8 @@ pub use par::Par;
 pub use reach::PassiveRestriction;
 pub use synthetic::{SyntheticFactored, SyntheticMdp};
 pub use transition::{Transition, TransitionBuilder, ROW_SUM_TOLERANCE};
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

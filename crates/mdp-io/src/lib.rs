@@ -54,3 +54,8 @@ pub mod write;
 
 pub use error::{BadLimit, InputError, Result};
 pub use limits::{read_file, read_text, Limits};
+
+/// The crate's README, its example compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
