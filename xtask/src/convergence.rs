@@ -31,8 +31,8 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::Result;
-use irlf_experiment::domain::{InstanceRequest, Silent};
 use irl_maxent::{Adam, Demonstrations, Lbfgs, LearnConfig, MaxEntIrl, Optimizer, StopReason};
+use irlf_experiment::domain::{InstanceRequest, Silent};
 use mdp_core::{with_transition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use rand::seq::index::sample;
 use rand::SeedableRng;
@@ -151,7 +151,11 @@ pub fn run(quick: bool, seed: u64) -> Result<Report> {
     let (budget_small, budget_large) = if quick { (2_000, 100) } else { (20_000, 300) };
     let mut report = BTreeMap::new();
 
-    report.extend(compare_domains(irlf_domains::registry(), seed, budget_small)?);
+    report.extend(compare_domains(
+        irlf_domains::registry(),
+        seed,
+        budget_small,
+    )?);
 
     let n_states = if quick { 50_000 } else { 837_808 };
     eprintln!("building the paper-scale model ({n_states} states)");
@@ -317,8 +321,8 @@ mod tests {
 
     #[test]
     fn a_domain_the_bench_was_not_written_for_is_compared_from_the_registry() {
-        let models =
-            compare_domains(vec![Box::new(irlf_domains::example::Example)], 7, 2_000).expect("runs");
+        let models = compare_domains(vec![Box::new(irlf_domains::example::Example)], 7, 2_000)
+            .expect("runs");
         assert_eq!(models.keys().collect::<Vec<_>>(), ["example"]);
         let m = &models["example"];
         assert_eq!(m.model.n_states, 2);

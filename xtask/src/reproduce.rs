@@ -46,7 +46,10 @@ pub fn run(args: &[String]) -> Result<()> {
     };
     let positional = flags.finish()?;
     let domains: Vec<String> = if positional.is_empty() {
-        irlf_domains::names().iter().map(|d| d.to_string()).collect()
+        irlf_domains::names()
+            .iter()
+            .map(|d| d.to_string())
+            .collect()
     } else {
         positional
     };

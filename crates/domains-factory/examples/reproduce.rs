@@ -26,7 +26,13 @@ fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     };
     for part in Factory.reproduce(&request, &Silent)? {
         println!("{}", part.report);
-        println!("figures: {:?}", part.figures.iter().map(|(name, _)| name).collect::<Vec<_>>());
+        println!(
+            "figures: {:?}",
+            part.figures
+                .iter()
+                .map(|(name, _)| name)
+                .collect::<Vec<_>>()
+        );
     }
     Ok(())
 }

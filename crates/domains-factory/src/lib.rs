@@ -21,6 +21,9 @@
 //!
 //! Sits above `irlf-experiment` (domains are at the top of the stack).
 //!
+//! `examples/reproduce.rs` runs the reproduction from code and prints its
+//! claims (`cargo run --release -p domains-factory --example reproduce`).
+//!
 //! ## Example
 //! ```
 //! use domains_factory::{build, outcomes, FactoryVariant, Action, W_D};

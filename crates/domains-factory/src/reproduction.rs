@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 
+use irl_maxent::InitialWeights;
 use irlf_experiment::claims::{
     evaluate, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent, Statistic,
 };
@@ -14,7 +15,6 @@ use irlf_experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
     Scenario, ScenarioResult, Summary, LEARNERS,
 };
-use irl_maxent::InitialWeights;
 use soft_planner::PlanSpec;
 
 use crate::{build, Defaults, FactoryVariant, W_D, W_F};

@@ -6,6 +6,7 @@
 
 use std::collections::BTreeMap;
 
+use irl_maxent::InitialWeights;
 use irlf_experiment::claims::{
     evaluate, judge, ClaimError, ClaimResult, ClaimSpec, Direction, Learner, Metric, Opponent,
     Statistic,
@@ -18,7 +19,6 @@ use irlf_experiment::{
     claims_section, finals_table, run_scenario, settings_line, value_panels, Model, Protocol,
     Scenario, ScenarioResult, Stat, Summary, LEARNERS,
 };
-use irl_maxent::InitialWeights;
 use mdp_core::Mdp;
 use serde_json::json;
 use soft_planner::PlanSpec;

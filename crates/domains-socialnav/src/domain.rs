@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
+use irl_maxent::InitialWeights;
 use irlf_experiment::claims::judge;
 use irlf_experiment::domain::{
     Domain, DomainError, Figure, Instance, InstanceRequest, Progress, Reproduction, Request,
@@ -14,7 +15,6 @@ use irlf_experiment::{
     behaviour_seed, claims_section, finals_table, run_scenario_with, settings_line, Behaviour,
     Hooks, Model, Protocol, Scenario, StartRole, Summary, LEARNERS,
 };
-use irl_maxent::InitialWeights;
 use mdp_core::Par;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -23,11 +23,11 @@
 
 use std::path::{Path, PathBuf};
 
-use irlf_experiment::domain::Progress;
 use irl_maxent::{
     Demonstrations, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, OnFailure,
     Optimizer, Returned, StopReason,
 };
+use irlf_experiment::domain::Progress;
 use mdp_core::{Dataset, FactoredTransition, Features, Par};
 use serde::{Deserialize, Serialize};
 

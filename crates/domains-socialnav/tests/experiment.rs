@@ -7,10 +7,10 @@ use domains_socialnav::generate::{generate, DataSpec, RunKind};
 use domains_socialnav::grid::Grid;
 use domains_socialnav::sim::STOP;
 use domains_socialnav::{build, ground_truth, CellStats, Settings, SocialNav};
-use irlf_experiment::domain::Silent;
 use irl_maxent::{
     Demonstrations, FitFailure, LearnConfig, MaxEntIrl, OnFailure, Optimizer, StopReason,
 };
+use irlf_experiment::domain::Silent;
 
 #[test]
 fn the_model_supports_every_demonstrated_step_on_the_quick_and_the_full_grid() {

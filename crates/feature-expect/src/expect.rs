@@ -17,6 +17,28 @@ const PARTS: usize = 16;
 /// Rows are split into a fixed number of ranges whose partial sums are added
 /// in range order, so the result is the same for any thread count.
 ///
+/// ```
+/// use feature_expect::{feature_expectations, ForwardPass};
+/// use mdp_core::{Features, Par, Reward, StartDistribution, Support, TransitionBuilder};
+/// use soft_planner::{PlanSpec, SoftPlanner};
+///
+/// // Two states; the only action moves 0 -> 1 and keeps 1. From state 0
+/// // over h = 3 steps the agent is in state 1 at steps 2 and 3.
+/// let mut b = TransitionBuilder::new(2, 1);
+/// b.add(0, 0, 1, 1.0)?.add(1, 0, 1, 1.0)?;
+/// let t = b.build()?;
+/// let phi = Features::sparse_binary_from_rows(Support::State, 1, &[vec![], vec![0u32]])?;
+/// let pi = SoftPlanner::new(PlanSpec::time_indexed(3), Par::Seq)
+///     .plan(&t, &Reward::per_state(vec![0.0, 0.0]))?;
+/// let start = StartDistribution::from_states(&[0], 2)?;
+/// let occ = ForwardPass::new(Par::Seq).occupancy(&t, &pi, &[&start], 1.0)?;
+/// assert_eq!(feature_expectations(&occ, &phi, Par::Seq)?, vec![vec![2.0]]);
+/// // Discounted by 0.5: 0.5 + 0.25.
+/// let occ = ForwardPass::new(Par::Seq).occupancy(&t, &pi, &[&start], 0.5)?;
+/// assert_eq!(feature_expectations(&occ, &phi, Par::Seq)?, vec![vec![0.75]]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
 /// # Errors
 /// [`mdp_core::MdpError::FeatureRows`] if `features` does not fit the model of `occ`.
 pub fn feature_expectations(

@@ -22,6 +22,11 @@
 //! buffers summed in a fixed order, so it is parallel, free of atomics and
 //! races, and bit-identical for any thread count.
 //!
+//! ## Features
+//!
+//! One feature, `serde` (off by default): serde derives on [`Occupancy`]
+//! and [`Granularity`] (and on the types of the crates below).
+//!
 //! ## Example
 //! ```
 //! use mdp_core::{Features, Par, StartDistribution, Support, TransitionBuilder};

@@ -27,8 +27,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Waiting at state 3 alternates left and right moves (3 -> 2 -> 3 ...
     // would leave it), so the demonstrations wait by stepping 3 -> 4 -> 3.
-    let from_left = vec![(0, 1), (1, 1), (2, 1), (3, 1), (4, 0), (3, 1), (4, 0), (3, 1)];
-    let from_right = vec![(5, 0), (4, 0), (3, 1), (4, 0), (3, 1), (4, 0), (3, 1), (4, 0)];
+    let from_left = vec![
+        (0, 1),
+        (1, 1),
+        (2, 1),
+        (3, 1),
+        (4, 0),
+        (3, 1),
+        (4, 0),
+        (3, 1),
+    ];
+    let from_right = vec![
+        (5, 0),
+        (4, 0),
+        (3, 1),
+        (4, 0),
+        (3, 1),
+        (4, 0),
+        (3, 1),
+        (4, 0),
+    ];
     let data = Dataset::from_state_actions(&[from_left, from_right], &t)?;
     let demos = Demonstrations::from_dataset(data, &phi, &t, 1.0)?;
 

@@ -73,6 +73,19 @@ impl Demonstrations {
     /// From known expectations (for example computed exactly from an
     /// expert policy) and their start distribution.
     ///
+    /// ```
+    /// use irl_maxent::mdp_core::{Features, MdpError, StartDistribution, Support};
+    /// use irl_maxent::{Demonstrations, IrlError};
+    ///
+    /// let phi = Features::dense(Support::State, 2, 2, vec![1.0, 0.0, 0.0, 1.0])?;
+    /// let d = Demonstrations::from_expectations(vec![3.0, 1.0], StartDistribution::uniform(2), &phi)?;
+    /// assert_eq!(d.mu_tilde(), &[3.0, 1.0]);
+    /// // One expectation per feature, finite.
+    /// let e = Demonstrations::from_expectations(vec![3.0], StartDistribution::uniform(2), &phi);
+    /// assert!(matches!(e, Err(IrlError::Model(MdpError::FeatureCount { .. }))));
+    /// # Ok::<(), IrlError>(())
+    /// ```
+    ///
     /// # Errors
     /// [`mdp_core::MdpError::FeatureCount`] or [`mdp_core::MdpError::NotFinite`].
     pub fn from_expectations(

@@ -63,6 +63,9 @@
 //! history, the stop reasons, the failure reports and the demonstrations,
 //! and on the types of the crates below.
 //!
+//! `examples/from_sequences.rs` learns from `(state, action)` sequences
+//! (`cargo run -p irl-maxent --example from_sequences`).
+//!
 //! Fourth in the stack (`mdp-core` ← `soft-planner` ← `feature-expect` ←
 //! **`irl-maxent`** ← `irlf`). The loop ([`run`]) is shared with IRLF, which
 //! plugs its closed-form multiplier in through [`Auxiliary`]; the per-
@@ -148,6 +151,29 @@ impl MaxEntIrl {
     }
 
     /// Learns `w` from `demos`.
+    ///
+    /// ```
+    /// use irl_maxent::mdp_core::{Features, StartDistribution, Support, TransitionBuilder};
+    /// use irl_maxent::{Demonstrations, LearnConfig, MaxEntIrl, Optimizer, StopReason};
+    ///
+    /// // One state, two self-loops, one feature per action. Demonstrations
+    /// // that take action 1 three times in four over h = 1 step are matched
+    /// // by the softmax policy of w = (0, ln 3): w_1 - w_0 = ln 3.
+    /// let mut b = TransitionBuilder::new(1, 2);
+    /// b.add(0, 0, 0, 1.0)?.add(0, 1, 0, 1.0)?;
+    /// let t = b.build()?;
+    /// let phi = Features::dense(Support::StateAction, 2, 2, vec![1.0, 0.0, 0.0, 1.0])?;
+    /// let demos = Demonstrations::from_expectations(vec![0.25, 0.75], StartDistribution::uniform(1), &phi)?;
+    /// let config = LearnConfig {
+    ///     optimizer: Optimizer::Lbfgs(Default::default()),
+    ///     tolerance: 1e-10,
+    ///     ..LearnConfig::new(1)
+    /// };
+    /// let fit = MaxEntIrl::new(config).fit(&t, &phi, &demos)?;
+    /// assert!(matches!(fit.stop, StopReason::Converged { .. }));
+    /// assert!((fit.weights[1] - fit.weights[0] - 3f64.ln()).abs() < 1e-8);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     ///
     /// # Errors
     /// An invalid config, or model, features and data that do not fit.

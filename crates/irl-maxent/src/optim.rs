@@ -8,7 +8,6 @@
 
 use std::collections::VecDeque;
 
-
 use crate::error::{IrlError, Result};
 
 /// How `w^D` moves along the dual's gradient.

@@ -82,7 +82,6 @@
 //! grows with their scale and the horizon) the iteration oscillates with
 //! growing amplitude whatever the step; the remedy is a larger `lambda`.
 
-
 use crate::history::IterationRecord;
 
 /// Iterates per window of the probe's trigger.

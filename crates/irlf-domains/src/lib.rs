@@ -138,7 +138,6 @@ pub fn help() -> String {
         .collect()
 }
 
-
 /// The crate's README, its example compiled and run as a doctest.
 #[doc = include_str!("../README.md")]
 #[cfg(doctest)]

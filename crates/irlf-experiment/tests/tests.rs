@@ -2,8 +2,10 @@
 //! crates sit above this one): the output keys other tools read, finite
 //! values, one entry per iteration, determinism.
 
-use irlf_experiment::{run_scenario, write_outputs, Model, Protocol, Scenario, Stat, Summary, LEARNERS};
 use irl_maxent::InitialWeights;
+use irlf_experiment::{
+    run_scenario, write_outputs, Model, Protocol, Scenario, Stat, Summary, LEARNERS,
+};
 use soft_planner::PlanSpec;
 
 fn protocol(runs: usize, iterations: usize) -> Protocol {

@@ -64,7 +64,10 @@ fn _irlf(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_LEARNING_RATE",
         irlf_experiment::Protocol::AUTHORS_LEARNING_RATE,
     )?;
-    m.add("DEFAULT_LAMBDA", irlf_experiment::Protocol::AUTHORS_LAMBDA_FIXED)?;
+    m.add(
+        "DEFAULT_LAMBDA",
+        irlf_experiment::Protocol::AUTHORS_LAMBDA_FIXED,
+    )?;
     let py = m.py();
     m.add("Error", py.get_type::<Error>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;

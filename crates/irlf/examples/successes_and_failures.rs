@@ -33,7 +33,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let success = (vec![3, 4, 5, 6, 6, 6, 6], vec![1, 1, 1, 1, 1, 1]);
     let slip = (vec![3, 2, 3, 4, 5, 6, 6], vec![1, 1, 1, 1, 1, 1]);
     let failure = (vec![3, 2, 1, 0, 0, 0, 0], vec![0, 0, 0, 0, 0, 0]);
-    let d = Demonstrations::from_dataset(Dataset::from_episodes(&[success, slip], &t)?, &phi, &t, 1.0)?;
+    let d =
+        Demonstrations::from_dataset(Dataset::from_episodes(&[success, slip], &t)?, &phi, &t, 1.0)?;
     let f = Demonstrations::from_dataset(Dataset::from_episodes(&[failure], &t)?, &phi, &t, 1.0)?;
 
     let learn = LearnConfig {
@@ -56,11 +57,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(w_f) => irlf.weights.iter().zip(w_f).map(|(a, b)| a + b).collect(),
         None => irlf.weights.clone(),
     };
-    for (name, w, stop) in [("MCE IRL", &mce.weights, &mce.stop), ("IRLF", &w_irlf, &irlf.stop)] {
+    for (name, w, stop) in [
+        ("MCE IRL", &mce.weights, &mce.stop),
+        ("IRLF", &w_irlf, &irlf.stop),
+    ] {
         let pi = planner.plan(&t, &phi.reward(w))?;
         let right = pi.try_prob(0, 3, 1).expect("state 3, action 1");
         let shown: Vec<String> = w.iter().map(|x| format!("{x:+.2}")).collect();
-        println!("{name:8} w = [{}]  P(right | middle) = {right:.3}  ({stop})", shown.join(", "));
+        println!(
+            "{name:8} w = [{}]  P(right | middle) = {right:.3}  ({stop})",
+            shown.join(", ")
+        );
     }
     Ok(())
 }

@@ -67,6 +67,10 @@
 //! - `faer`, `sprs`: [`mdp_core`]'s conversions (`Features::as_faer`,
 //!   `Transition::as_sprs`).
 //!
+//! `examples/successes_and_failures.rs` runs IRLF beside MCE IRL on a
+//! corridor whose failures go the other way
+//! (`cargo run -p irlf --example successes_and_failures`).
+//!
 //! ## Example
 //! ```
 //! use irlf::prelude::*;
@@ -365,6 +369,30 @@ impl Irlf {
     }
 
     /// Learns `w^D` and `w^F`; with `failures = None` this is MCE IRL.
+    ///
+    /// ```
+    /// use irlf::prelude::*;
+    ///
+    /// // One state, two self-loops, one feature per action, h = 1. The
+    /// // successes take action 1 three times in four, the failures always
+    /// // take action 0: eq. (38) makes w^F_0 - w^F_1 = (mu_pi,0 - 1 - mu_pi,1) / lambda,
+    /// // negative, so IRLF's planning reward turns away from action 0.
+    /// let mut b = TransitionBuilder::new(1, 2);
+    /// b.add(0, 0, 0, 1.0)?.add(0, 1, 0, 1.0)?;
+    /// let t = b.build()?;
+    /// let phi = Features::dense(Support::StateAction, 2, 2, vec![1.0, 0.0, 0.0, 1.0])?;
+    /// let start = StartDistribution::uniform(1);
+    /// let d = Demonstrations::from_expectations(vec![0.25, 0.75], start.clone(), &phi)?;
+    /// let f = Demonstrations::from_expectations(vec![1.0, 0.0], start, &phi)?;
+    /// let config = IrlfConfig {
+    ///     learn: LearnConfig { max_iterations: 20, ..LearnConfig::new(1) },
+    ///     lambda: Lambda::Fixed(2.0),
+    /// };
+    /// let fit = Irlf::new(config).fit(&t, &phi, &d, Some(Failures::new(&phi, &f)))?;
+    /// let w_f = fit.weights_failure.as_ref().expect("IRLF learns w^F");
+    /// assert!(w_f[0] < w_f[1]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     ///
     /// # Errors
     /// An invalid config, or model, features and data that do not fit.

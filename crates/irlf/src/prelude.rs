@@ -23,7 +23,7 @@ pub use crate::{Failures, Irlf, IrlfConfig, Lambda};
 pub use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 pub use irl_maxent::{
     Adam, AdamScale, Demonstrations, Fit, FitFailure, InitialWeights, IrlError, IterationRecord,
-    LearnConfig, Lbfgs, MaxEntIrl, Observer, OnFailure, Optimizer, Returned, StopReason,
+    Lbfgs, LearnConfig, MaxEntIrl, Observer, OnFailure, Optimizer, Returned, StopReason,
 };
 pub use mdp_core::{
     CompactTransition, Dataset, Dynamics, FactoredTransition, Features, Mdp, MdpError, Par,

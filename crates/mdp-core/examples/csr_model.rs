@@ -19,7 +19,11 @@ fn corridor(p_move: f64) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
     let (mut indptr, mut indices, mut values) = (vec![0], Vec::new(), Vec::new());
     for s in 0..S {
         for a in 0..A {
-            let target = if a == 0 { s.saturating_sub(1) } else { (s + 1).min(S - 1) };
+            let target = if a == 0 {
+                s.saturating_sub(1)
+            } else {
+                (s + 1).min(S - 1)
+            };
             let mut row = vec![(s as u32, 1.0 - p_move)];
             match target.cmp(&s) {
                 std::cmp::Ordering::Equal => row[0].1 = 1.0,
@@ -40,7 +44,9 @@ fn main() -> Result<(), MdpError> {
     let (indptr, indices, values) = corridor(0.8);
     let t = Transition::from_csr(S, A, indptr, indices, values)?;
     // One feature: "at the right end".
-    let rows: Vec<Vec<u32>> = (0..S).map(|s| if s == S - 1 { vec![0] } else { vec![] }).collect();
+    let rows: Vec<Vec<u32>> = (0..S)
+        .map(|s| if s == S - 1 { vec![0] } else { vec![] })
+        .collect();
     let phi = Features::sparse_binary_from_rows(Support::State, 1, &rows)?;
     let mdp = Mdp::new(t, phi)?;
     println!(

@@ -1,7 +1,6 @@
 //! Demonstrations and start distributions: [`Trajectory`], [`Dataset`] and
 //! [`StartDistribution`] (eq. 6: `P_D(s_1 = s) = N_1(s) / N`).
 
-
 use crate::error::{MdpError, Result};
 use crate::features::{Features, Support};
 
@@ -120,7 +119,8 @@ impl Dataset {
         let mut trajectories = Vec::with_capacity(sequences.len());
         for (i, seq) in sequences.iter().enumerate() {
             let seq = seq.as_ref();
-            let mut t = Trajectory::new(Vec::with_capacity(seq.len()), Vec::with_capacity(seq.len()));
+            let mut t =
+                Trajectory::new(Vec::with_capacity(seq.len()), Vec::with_capacity(seq.len()));
             for (step, &(s, a)) in seq.iter().enumerate() {
                 let context = || format!("trajectory {i}, step {step}");
                 t.states.push(state_index(s, n_states, context)?);
@@ -183,7 +183,13 @@ impl Dataset {
                     })
                 }
             };
-            sequences.push(states.iter().copied().zip(actions.iter().copied()).collect::<Vec<_>>());
+            sequences.push(
+                states
+                    .iter()
+                    .copied()
+                    .zip(actions.iter().copied())
+                    .collect::<Vec<_>>(),
+            );
             finals.push(last);
         }
         let data = Dataset::from_state_actions(&sequences, dynamics)?;

@@ -9,7 +9,6 @@
 //! - sparse valued: the same with a real value per stored entry (a CSR
 //!   matrix, for example `scipy.sparse.csr_matrix` features).
 
-
 use crate::error::{MdpError, Result};
 
 mod rows;

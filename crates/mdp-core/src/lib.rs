@@ -8,7 +8,8 @@
 //!
 //! - [`Transition`]: `P(s' | s, a)` as a validated CSR matrix of shape
 //!   `(S * A, S)`, rows numbered `s * A + a`, `u32` successor indices. It is
-//!   never densified; [`Transition::as_sprs`] gives a zero-copy `sprs` view.
+//!   never densified; `Transition::as_sprs` (the `sprs` feature) gives a
+//!   zero-copy `sprs` view.
 //! - [`CompactTransition`]: the same model with `f32` probabilities and
 //!   `u32` row pointers (36 % fewer bytes per sweep), for the memory-bound
 //!   passes at the paper's scale; see its documentation for what the
@@ -20,11 +21,15 @@
 //!   from a seed set, on which plans and forward passes from starts inside
 //!   it give the full model's results.
 //! - [`Features`]: reward features `phi_k` (eq. 2), per state or per
-//!   state-action, dense (viewable through `faer`) or sparse binary, and the
+//!   state-action, dense (viewable through `faer` with the `faer` feature)
+//!   or sparse binary or valued, and the
 //!   reward `R = w . phi` ([`Features::reward`], [`Reward`]).
 //! - [`Mdp`]: a transition with its features, saved and loaded with
-//!   `postcard` behind a checksummed header ([`Mdp::save`], [`Mdp::load`]).
-//! - [`Trajectory`], [`Dataset`]: demonstrations; the empirical feature
+//!   `postcard` behind a checksummed header (`Mdp::save`, `Mdp::load`; the
+//!   `serde` feature).
+//! - [`Trajectory`], [`Dataset`]: demonstrations, from `(state, action)`
+//!   sequences or recorded episodes checked against the model
+//!   ([`Dataset::from_state_actions`], [`Dataset::from_episodes`]); the empirical feature
 //!   expectation of eq. (5) and the start distribution `P_D(s_1) = N_1(s)/N`
 //!   of eq. (6) ([`StartDistribution`]).
 //! - [`Dynamics`]: the narrow operator interface (a backup `v -> P v` over a
@@ -44,7 +49,28 @@
 //! [`MdpError`] naming what is wrong and where, such as
 //! [`MdpError::RowNotStochastic`] with the state, action and sum.
 //!
-//! ## Example
+//! ## Features
+//!
+//! None is on by default: the crate then depends on `rayon`, `rand`,
+//! `rand_chacha` and `thiserror` only.
+//!
+//! - `serde`: serde derives on the model and data types, and the model
+//!   file (`Mdp::save`, `Mdp::load`, `Mdp::to_bytes`, `Mdp::from_bytes`;
+//!   postcard, not bincode, which is unmaintained: RUSTSEC-2025-0141).
+//! - `faer`: `Features::as_faer`, a faer view of a dense feature map
+//!   ([`Features::dense_values`] gives the same values without it).
+//! - `sprs`: `Transition::as_sprs`, a zero-copy sprs view of the CSR
+//!   arrays ([`Transition::csr`] gives them without it).
+//!
+//! `rayon` is not optional: it is the engine of [`Par::Rayon`], and every
+//! kernel's bit-identity across thread counts is tested through it; it is
+//! pure Rust and builds in seconds.
+//!
+//! ## Examples
+//!
+//! `examples/csr_model.rs`: a model from your own CSR arrays, and the
+//! error a bad row gets (`cargo run -p mdp-core --example csr_model`).
+//!
 //! ```
 //! use mdp_core::{Dataset, Features, Support, Trajectory, TransitionBuilder};
 //!

@@ -51,7 +51,7 @@ impl Mdp {
     /// Bundles a transition model with a feature map of matching rows.
     ///
     /// # Errors
-    /// [`MdpError::FeatureRows`].
+    /// [`crate::MdpError::FeatureRows`].
     pub fn new(transition: Transition, features: Features) -> Result<Self> {
         features.check_model(transition.n_states(), transition.n_actions())?;
         Ok(Mdp {

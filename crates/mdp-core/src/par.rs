@@ -6,7 +6,6 @@
 //! therefore bit-identical for [`Par::Seq`] and for [`Par::Rayon`] with any
 //! number of threads (`RAYON_NUM_THREADS`, or a pool installed by the caller).
 
-
 /// How a kernel may use threads.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

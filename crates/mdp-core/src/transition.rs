@@ -18,7 +18,6 @@
 //! strictly increasing. There is no implicit terminal state: an absorbing
 //! state is a row with a single self-loop of probability one.
 
-
 use crate::error::{MdpError, Result};
 use crate::kernels;
 
@@ -84,6 +83,18 @@ impl<'de> serde::Deserialize<'de> for Transition {
 impl Transition {
     /// Builds a model from CSR arrays of shape `(S * A, S)`, validating every
     /// row.
+    ///
+    /// ```
+    /// use mdp_core::{MdpError, Transition};
+    ///
+    /// // S = 2, A = 1: state 0 moves to 1 with probability 0.7, 1 is absorbing.
+    /// let t = Transition::from_csr(2, 1, vec![0, 2, 3], vec![0, 1, 1], vec![0.3, 0.7, 1.0])?;
+    /// assert_eq!(t.prob(0, 0, 1), 0.7);
+    /// // A row that sums to 0.9 is refused, naming its state and action.
+    /// let e = Transition::from_csr(2, 1, vec![0, 2, 3], vec![0, 1, 1], vec![0.2, 0.7, 1.0]);
+    /// assert!(matches!(e, Err(MdpError::RowNotStochastic { state: 0, action: 0, .. })));
+    /// # Ok::<(), MdpError>(())
+    /// ```
     ///
     /// # Errors
     /// A typed [`MdpError`] naming the first problem found: wrong lengths,

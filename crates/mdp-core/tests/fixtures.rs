@@ -26,7 +26,9 @@ fn committed_fixture_decodes_to_the_same_model() {
     if std::env::var_os("IRLF_WRITE_FIXTURES").is_some() {
         // The link's target, so that the atomic write (a rename) replaces
         // the file in `fixtures/`, not the link.
-        two_state().save(std::fs::canonicalize(&path).unwrap()).unwrap();
+        two_state()
+            .save(std::fs::canonicalize(&path).unwrap())
+            .unwrap();
     }
     let loaded = Mdp::load(&path).unwrap();
     assert_eq!(loaded, two_state());

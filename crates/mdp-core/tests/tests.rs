@@ -1267,17 +1267,43 @@ fn datasets_from_state_action_sequences_and_episodes() {
         MdpError::EmptyTrajectory { trajectory: 1 }
     ));
     let e = Dataset::from_state_actions(&[vec![(0, 1), (2, 0)]], &t).unwrap_err();
-    assert!(matches!(e, MdpError::StateOutOfRange { state: 2, n_states: 2, .. }));
+    assert!(matches!(
+        e,
+        MdpError::StateOutOfRange {
+            state: 2,
+            n_states: 2,
+            ..
+        }
+    ));
     assert!(e.to_string().contains("trajectory 0, step 1"), "{e}");
     let e = Dataset::from_state_actions(&[vec![(0, 1)], vec![(1, 5)]], &t).unwrap_err();
-    assert!(matches!(e, MdpError::ActionOutOfRange { action: 5, n_actions: 2, .. }));
+    assert!(matches!(
+        e,
+        MdpError::ActionOutOfRange {
+            action: 5,
+            n_actions: 2,
+            ..
+        }
+    ));
     assert!(e.to_string().contains("trajectory 1, step 0"), "{e}");
     // An index past u32 is out of range, not wrapped.
     let e = Dataset::from_state_actions(&[vec![(1 << 32, 0)]], &t).unwrap_err();
-    assert!(matches!(e, MdpError::StateOutOfRange { state: 4_294_967_296, .. }));
+    assert!(matches!(
+        e,
+        MdpError::StateOutOfRange {
+            state: 4_294_967_296,
+            ..
+        }
+    ));
     assert!(matches!(
         Dataset::from_state_actions(&[vec![(0, 0), (1, 0)]], &t).unwrap_err(),
-        MdpError::ImpossibleStep { trajectory: 0, step: 0, state: 0, action: 0, successor: 1 }
+        MdpError::ImpossibleStep {
+            trajectory: 0,
+            step: 0,
+            state: 0,
+            action: 0,
+            successor: 1
+        }
     ));
     // Episodes: two more states than actions, a final state out of range
     // or unreachable.
@@ -1291,6 +1317,12 @@ fn datasets_from_state_action_sequences_and_episodes() {
     assert!(e.to_string().contains("trajectory 0, final state"), "{e}");
     assert!(matches!(
         Dataset::from_episodes(&[(vec![0, 1], vec![1]), (vec![1, 1], vec![1])], &t).unwrap_err(),
-        MdpError::ImpossibleStep { trajectory: 1, step: 0, state: 1, action: 1, successor: 1 }
+        MdpError::ImpossibleStep {
+            trajectory: 1,
+            step: 0,
+            state: 1,
+            action: 1,
+            successor: 1
+        }
     ));
 }

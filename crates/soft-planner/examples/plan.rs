@@ -30,17 +30,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = b.build()?;
     let mut r = vec![-0.1; N * N];
     r[cell(N - 1, N - 1)] = 1.0;
-    let pi = SoftPlanner::new(PlanSpec::time_indexed(12), Par::Rayon)
-        .plan(&t, &Reward::per_state(r))?;
+    let pi =
+        SoftPlanner::new(PlanSpec::time_indexed(12), Par::Rayon).plan(&t, &Reward::per_state(r))?;
 
     for y in 0..N {
         let mut line = String::new();
         for x in 0..N {
             let probs = pi.try_actions(0, cell(x, y)).expect("a state of the grid");
-            let (a, p) = probs
-                .iter()
-                .enumerate()
-                .fold((0, 0.0), |best, (a, &p)| if p > best.1 { (a, p) } else { best });
+            let (a, p) =
+                probs.iter().enumerate().fold(
+                    (0, 0.0),
+                    |best, (a, &p)| if p > best.1 { (a, p) } else { best },
+                );
             line.push_str(&format!(" {}{:.2}", MOVES[a].2, p));
         }
         println!("{line}");

@@ -38,6 +38,17 @@
 //!
 //! Main types: [`SoftPlanner`], [`PlanSpec`], [`Policy`], [`Episodes`], [`Isa`].
 //!
+//! ## Features and examples
+//!
+//! One feature, `serde` (off by default): serde derives on [`PlanSpec`]
+//! and [`Policy`] (and on `mdp-core`'s types). [`Policy::prob`] panics on
+//! an index outside the policy, naming it; [`Policy::try_prob`],
+//! [`Policy::try_at`], [`Policy::try_actions`] and
+//! [`Policy::try_values_at`] return `None` instead.
+//!
+//! `examples/plan.rs` plans on a small grid and reads the policy
+//! (`cargo run -p soft-planner --example plan`).
+//!
 //! ## Example
 //! ```
 //! use mdp_core::{Reward, TransitionBuilder, Par};
@@ -109,6 +120,22 @@ impl SoftPlanner {
     }
 
     /// Plans into a new [`Policy`].
+    ///
+    /// ```
+    /// use mdp_core::{Par, Reward, TransitionBuilder};
+    /// use soft_planner::{PlanSpec, SoftPlanner};
+    ///
+    /// // One state, two self-loops with rewards 0 and 1, one step: the policy
+    /// // is the softmax of the rewards and V_1 their log-sum-exp.
+    /// let mut b = TransitionBuilder::new(1, 2);
+    /// b.add(0, 0, 0, 1.0)?.add(0, 1, 0, 1.0)?;
+    /// let r = Reward::per_state_action(vec![0.0, 1.0]);
+    /// let pi = SoftPlanner::new(PlanSpec::time_indexed(1), Par::Seq).plan(&b.build()?, &r)?;
+    /// let e = std::f64::consts::E;
+    /// assert!((pi.prob(0, 0, 1) - e / (1.0 + e)).abs() < 1e-15);
+    /// assert!((pi.start_values()[0] - (1.0 + e).ln()).abs() < 1e-15);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     ///
     /// # Errors
     /// As [`SoftPlanner::plan_into`].

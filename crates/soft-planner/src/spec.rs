@@ -1,6 +1,5 @@
 //! What to plan: horizon, discount and policy mode.
 
-
 use crate::error::{PlannerError, Result};
 
 /// When discounted soft value iteration for a stationary policy stops.

@@ -4,10 +4,10 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use irlf_experiment::Protocol;
 use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 use irl_maxent::{Demonstrations, InitialWeights, IterationView, LearnConfig};
 use irlf::{Failures, Irlf, IrlfConfig};
+use irlf_experiment::Protocol;
 use mdp_core::{CompactTransition, Dynamics, Features, Par, StartDistribution, SyntheticMdp};
 use soft_planner::{Isa, PlanSpec, Policy, SoftPlanner};
 
