@@ -7,6 +7,9 @@
 //! - Every Rust source file opens with a `//!` doc comment and holds at
 //!   most 750 lines before its test module; every module of the Python
 //!   package opens with a docstring and holds at most 750 lines.
+//! - Every crate that may be published (no `publish = false`) declares its
+//!   description, repository, readme, keywords, categories and
+//!   documentation, and has its README and both licence files.
 //! - No front end (xtask, irlf-cli, irlf-py) depends on a domain crate or
 //!   names one: they go through the `irlf-domains` registry (and what one
 //!   domain has beyond the `Domain` trait, through its module there).
@@ -67,6 +70,7 @@ pub fn run(args: &[String]) -> Result<()> {
             }
         }
         check_docs(&dir.join("src"), &mut problems)?;
+        check_publishable(&dir, &name, &text, &mut problems);
     }
     check_docs(&root.join("xtask/src"), &mut problems)?;
     check_python(&root.join("crates/irlf-py/python"), &mut problems)?;
@@ -78,8 +82,63 @@ pub fn run(args: &[String]) -> Result<()> {
             problems.join("\n  ")
         );
     }
-    println!("tidy: crate stack, file docs and sizes, front ends through the registry ok");
+    println!("tidy: crate stack, file docs and sizes, package metadata, front ends through the registry ok");
     Ok(())
+}
+
+/// What crates.io and docs.rs show of a package, which every crate that may
+/// be published declares.
+const PACKAGE_FIELDS: &[&str] = &[
+    "description",
+    "repository",
+    "readme",
+    "keywords",
+    "categories",
+    "documentation",
+];
+
+/// A crate without `publish = false` has the metadata of
+/// [`PACKAGE_FIELDS`], its README and the two licence files (links to the
+/// root's are packaged as files).
+fn check_publishable(dir: &Path, name: &str, manifest: &str, problems: &mut Vec<String>) {
+    if manifest.lines().any(|l| l.trim() == "publish = false") {
+        return;
+    }
+    for field in missing_package_fields(manifest) {
+        problems.push(format!(
+            "{name}: Cargo.toml has no `{field}` (every published crate declares {})",
+            PACKAGE_FIELDS.join(", ")
+        ));
+    }
+    if !dir.join("README.md").is_file() {
+        problems.push(format!("{name}: no README.md (what it is, and an example)"));
+    }
+    for file in ["LICENSE-MIT", "LICENSE-APACHE"] {
+        if !dir.join(file).is_file() {
+            problems.push(format!("{name}: no {file} (a link to the root's will do)"));
+        }
+    }
+}
+
+/// The fields of [`PACKAGE_FIELDS`] that the `[package]` table lacks
+/// (`field.workspace = true` counts).
+fn missing_package_fields(manifest: &str) -> Vec<&'static str> {
+    let package: Vec<&str> = manifest
+        .lines()
+        .skip_while(|l| l.trim() != "[package]")
+        .skip(1)
+        .take_while(|l| !l.trim_start().starts_with('['))
+        .collect();
+    PACKAGE_FIELDS
+        .iter()
+        .copied()
+        .filter(|field| {
+            !package.iter().any(|l| {
+                l.split_once(['=', '.'])
+                    .is_some_and(|(key, _)| key.trim() == *field)
+            })
+        })
+        .collect()
 }
 
 /// Names in the `[dependencies]`, `[dev-dependencies]` and
@@ -253,6 +312,25 @@ mod tests {
         );
         // An attribute inside an item is not the module.
         assert_eq!(source_lines("//! a\n    #[cfg(test)]\nfn f() {}\n"), 3);
+    }
+
+    #[test]
+    fn a_package_without_its_metadata_is_named_field_by_field() {
+        let full = "[package]\nname = \"x\"\ndescription = \"d\"\nrepository.workspace = true\nreadme = \"README.md\"\nkeywords = []\ncategories = []\ndocumentation = \"u\"\n\n[dependencies]\n";
+        assert!(missing_package_fields(full).is_empty());
+        // A field of another table does not count.
+        let partial =
+            "[package]\nname = \"x\"\ndescription = \"d\"\n\n[dependencies]\nreadme = \"1\"\n";
+        assert_eq!(
+            missing_package_fields(partial),
+            [
+                "repository",
+                "readme",
+                "keywords",
+                "categories",
+                "documentation"
+            ]
+        );
     }
 
     #[test]
