@@ -252,10 +252,26 @@ impl Transition {
         (&self.indices[range.clone()], &self.values[range])
     }
 
+    /// `P(s' | s, a)` (zero where not stored), or `None` if `s`, `a` or
+    /// `s'` is out of range.
+    pub fn try_prob(&self, s: usize, a: usize, s_next: usize) -> Option<f64> {
+        (s < self.n_states && a < self.n_actions && s_next < self.n_states)
+            .then(|| self.prob(s, a, s_next))
+    }
+
     /// `P(s' | s, a)` (zero where not stored), by binary search in the row.
+    ///
+    /// # Panics
+    /// If `s` or `a` is out of range, naming them ([`Transition::try_prob`]
+    /// returns `None` instead); an `s'` out of range has probability zero.
+    #[track_caller]
     pub fn prob(&self, s: usize, a: usize, s_next: usize) -> f64 {
         let (idx, val) = self.row(s, a);
-        match idx.binary_search(&(s_next as u32)) {
+        // A successor past u32 is past every stored one (not wrapped onto one).
+        let Ok(s_next) = u32::try_from(s_next) else {
+            return 0.0;
+        };
+        match idx.binary_search(&s_next) {
             Ok(k) => val[k],
             Err(_) => 0.0,
         }
@@ -425,6 +441,11 @@ mod tests {
         assert_eq!(t.nnz(), 6);
         assert_eq!(t.prob(0, 1, 1), 0.8);
         assert_eq!(t.prob(1, 0, 0), 0.0);
+        assert_eq!(t.prob(0, 1, 1 << 32), 0.0, "no wrap onto successor 0");
+        assert_eq!(t.try_prob(0, 1, 1), Some(0.8));
+        assert_eq!(t.try_prob(2, 0, 0), None);
+        assert_eq!(t.try_prob(0, 2, 0), None);
+        assert_eq!(t.try_prob(0, 0, 2), None);
         #[cfg(feature = "sprs")]
         {
             let m = t.as_sprs();

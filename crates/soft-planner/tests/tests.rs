@@ -632,3 +632,32 @@ fn the_action_major_backup_gives_the_row_major_bits() {
     }
     assert_eq!(checked, 8 * 3 * 2 * variants.len());
 }
+
+#[test]
+fn checked_accessors_are_the_unchecked_ones_in_range_and_none_outside() {
+    let t = stay_switch();
+    let r = Reward::per_state(vec![0.0, 1.0]);
+    for spec in [PlanSpec::time_indexed(2), PlanSpec::stationary(2, 0.9, 20)] {
+        let pi = SoftPlanner::new(spec, Par::Seq).plan(&t, &r).unwrap();
+        for step in 0..2 {
+            assert_eq!(pi.try_at(step), Some(pi.at(step)));
+            assert_eq!(pi.try_values_at(step), Some(pi.values_at(step)));
+            for s in 0..2 {
+                assert_eq!(
+                    pi.try_actions(step, s),
+                    Some(&pi.at(step)[s * 2..s * 2 + 2])
+                );
+                for a in 0..2 {
+                    assert_eq!(pi.try_prob(step, s, a), Some(pi.prob(step, s, a)));
+                }
+            }
+        }
+        assert_eq!(pi.try_at(2), None);
+        assert_eq!(pi.try_prob(2, 0, 0), None);
+        assert_eq!(pi.try_prob(0, 2, 0), None);
+        assert_eq!(pi.try_prob(0, 0, 2), None);
+        assert_eq!(pi.try_actions(0, 2), None);
+        // A stationary policy has its one value vector at every step.
+        assert_eq!(pi.try_values_at(5).is_some(), pi.is_stationary());
+    }
+}
