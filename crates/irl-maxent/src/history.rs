@@ -17,10 +17,12 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// `w^D` the policy was planned with.
     pub weights: Vec<f64>,
-    /// `w^F` the policy was planned with (IRLF only).
+    /// `w^F` the policy was planned with (IRLF with one set of failures;
+    /// with several kinds, each kind's is in [`IterationRecord::failure_kinds`]).
     pub weights_failure: Option<Vec<f64>>,
     /// The `lambda` that produced this iteration's `w^F` by eq. (38), the
-    /// initial one at iteration 0 (IRLF only); the dual uses it too.
+    /// initial one at iteration 0 (IRLF with one set of failures); the dual
+    /// uses it too.
     pub lambda: Option<f64>,
     /// `||mu_pi|D - mu~D + l2 w^D||_2`, the norm of the gradient of eq.
     /// (19)/(36) (with the L2 penalty's term, zero when `l2 = 0`).
@@ -46,6 +48,38 @@ pub struct IterationRecord {
     /// [`crate::FitFailure`]).
     #[cfg_attr(feature = "serde", serde(default))]
     pub planner_calls: usize,
+    /// Each kind of failure's multiplier at this iteration, in the order
+    /// the kinds were given (IRLF; one entry for one set of failures, none
+    /// for MCE IRL).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub failure_kinds: Vec<FailureKindRecord>,
+}
+
+impl IterationRecord {
+    /// Whether every kind's `lambda` is the same at both iterations (they
+    /// then solve the same objective).
+    pub fn same_lambdas(&self, other: &IterationRecord) -> bool {
+        self.failure_kinds.len() == other.failure_kinds.len()
+            && (self.failure_kinds.iter())
+                .zip(&other.failure_kinds)
+                .all(|(a, b)| a.lambda == b.lambda)
+    }
+}
+
+/// One kind of failure's multiplier `w^{F_k}` at one iteration.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FailureKindRecord {
+    /// `lambda_k`, the one `weights` were solved with by eq. (38) (the
+    /// initial one at iteration 0).
+    pub lambda: f64,
+    /// `w^{F_k}` the policy was planned with.
+    pub weights: Vec<f64>,
+    /// `||w^{F_k}||_2`.
+    pub weights_norm: f64,
+    /// `max_j |mu_pi|F_k,j - mu~^{F_k}_j|`: how far this iteration's policy,
+    /// from the kind's own starts, is from the kind's demonstrations.
+    pub mismatch: f64,
 }
 
 /// What an [`Observer`] is shown at each iteration, before the weights move.
@@ -56,8 +90,12 @@ pub struct IterationView<'a> {
     pub policy: &'a Policy,
     /// `mu_pi|D`.
     pub mu_pi: &'a [f64],
-    /// `mu_pi|F` under the failure features (IRLF only).
+    /// `mu_pi|F` under the failure features (IRLF with one set of
+    /// failures).
     pub mu_pi_failure: Option<&'a [f64]>,
+    /// `mu_pi|F_k` under each kind's features, in the kinds' order (IRLF;
+    /// empty for MCE IRL).
+    pub mu_pi_kinds: &'a [Vec<f64>],
     /// Feature expectations (under the success features) from each extra
     /// start distribution, pushed in the same forward pass.
     pub extra_mu: &'a [Vec<f64>],
@@ -188,8 +226,11 @@ impl std::fmt::Display for StopReason {
 pub struct Fit {
     /// `w^D` of the returned iterate ([`Fit::returned_iteration`]).
     pub weights: Vec<f64>,
-    /// `w^F` of the returned iterate (IRLF only).
+    /// `w^F` of the returned iterate (IRLF with one set of failures).
     pub weights_failure: Option<Vec<f64>>,
+    /// Each kind's `w^{F_k}` of the returned iterate, in the kinds' order
+    /// (IRLF; one for one set of failures, none for MCE IRL).
+    pub weights_failure_kinds: Vec<Vec<f64>>,
     /// The policy of the returned iterate.
     pub policy: Policy,
     /// One record per iteration.

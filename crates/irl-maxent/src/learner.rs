@@ -7,38 +7,49 @@ use crate::config::{LearnConfig, OnFailure, Returned};
 use crate::demos::Demonstrations;
 use crate::error::{IrlError, Result};
 use crate::evaluator::Evaluator;
-use crate::history::{Fit, IterationRecord, IterationView, Observer, StopReason};
+use crate::history::{
+    FailureKindRecord, Fit, IterationRecord, IterationView, Observer, StopReason,
+};
 use crate::optim::{accept, backtrack, AdamState, Lbfgs, LbfgsMemory, Optimizer};
 use crate::watch::{Current, FitFailure, Tests, Verdict, Watch};
 
-/// A second block of Lagrange multipliers solved in closed form each
-/// iteration, planned with alongside `w^D` (IRLF's `w^F`, eq. 38).
+/// Further blocks of Lagrange multipliers, each solved in closed form every
+/// iteration and planned with alongside `w^D`: IRLF's `w^F` (eq. 38), one
+/// block per kind of failure. Block `k` has its own feature map, start
+/// distribution, empirical expectations and `lambda`; every block's start
+/// goes through the same forward pass as `P_D`.
 pub trait Auxiliary {
-    /// Its feature map (`phi^F`).
-    fn features(&self) -> &Features;
-    /// Its start distribution (`P_F`).
-    fn start(&self) -> &StartDistribution;
-    /// Its current weights.
-    fn weights(&self) -> &[f64];
-    /// The regulariser `lambda` in phase with [`Auxiliary::weights`]: the
-    /// one they were solved with.
-    fn lambda(&self) -> f64;
-    /// Its terms of the dual at the current weights.
+    /// The number of blocks `K` (at least one).
+    fn blocks(&self) -> usize;
+    /// Block `k`'s feature map (`phi^{F_k}`).
+    fn features(&self, k: usize) -> &Features;
+    /// Block `k`'s start distribution (`P_{F_k}`).
+    fn start(&self, k: usize) -> &StartDistribution;
+    /// Block `k`'s empirical feature expectations (`mu~^{F_k}`).
+    fn mu_tilde(&self, k: usize) -> &[f64];
+    /// Block `k`'s current weights.
+    fn weights(&self, k: usize) -> &[f64];
+    /// The regulariser `lambda_k` in phase with [`Auxiliary::weights`]: the
+    /// one block `k`'s weights were solved with.
+    fn lambda(&self, k: usize) -> f64;
+    /// Every block's terms of the dual at the current weights.
     fn dual_term(&self) -> f64;
-    /// Checks it fits the model and horizon.
+    /// Checks every block fits the model and horizon.
     ///
     /// # Errors
     /// Any mismatch.
     fn check(&self, n_states: usize, horizon: usize) -> Result<()>;
-    /// Moves the weights given `mu_pi|F` of this iteration's policy.
-    fn update(&mut self, mu_pi: &[f64]);
+    /// Moves every block's weights given this iteration's `mu_pi|F_k`, one
+    /// vector per block.
+    fn update(&mut self, mu_pi: &[Vec<f64>]);
 }
 
 /// The dual, its gradient and the expectations at one point: one planner
 /// call and one forward pass.
 struct Point {
     w: Vec<f64>,
-    wf: Option<Vec<f64>>,
+    /// Each block's weights (none without an auxiliary).
+    wf: Vec<Vec<f64>>,
     grad: Vec<f64>,
     gradient_norm: f64,
     gradient_max: f64,
@@ -48,7 +59,8 @@ struct Point {
     /// with `w . phi^D` alone (no auxiliary) and no penalty.
     certificate: Option<(f64, f64)>,
     mu: Vec<f64>,
-    mu_failure: Option<Vec<f64>>,
+    /// Each block's `mu_pi|F_k`.
+    mu_failure: Vec<Vec<f64>>,
     extra_mu: Vec<Vec<f64>>,
 }
 
@@ -76,33 +88,54 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
     /// extra starts) in one pass and evaluates the dual and its gradient.
     fn evaluate(&mut self, w: &[f64], aux: Option<&dyn Auxiliary>) -> Result<Point> {
         let features = self.features;
-        let wf = aux.map(|x| x.weights().to_vec());
+        let blocks = aux.map_or(0, |x| x.blocks());
+        let wf: Vec<Vec<f64>> = (0..blocks)
+            .filter_map(|k| aux.map(|x| x.weights(k).to_vec()))
+            .collect();
         self.calls += 1;
         self.holds = None;
         {
             let mut terms: Vec<(&Features, &[f64])> = vec![(features, w)];
-            if let (Some(x), Some(wf)) = (aux, wf.as_deref()) {
-                terms.push((x.features(), wf));
+            if let Some(x) = aux {
+                terms.extend(
+                    wf.iter()
+                        .enumerate()
+                        .map(|(k, wk)| (x.features(k), &wk[..])),
+                );
             }
             self.ev.plan(&terms)?;
         }
         let mut starts: Vec<&StartDistribution> = vec![self.demos.start()];
+        let mut maps = vec![features];
         if let Some(x) = aux {
-            starts.push(x.start());
+            starts.extend((0..blocks).map(|k| x.start(k)));
+            maps.extend((0..blocks).map(|k| x.features(k)));
         }
         let first_extra = starts.len();
         starts.extend(self.extra_starts.iter());
-        let mut maps = vec![features];
-        if let Some(x) = aux {
-            maps.push(x.features());
-        }
         self.ev.push(&starts, &maps)?;
         let mut mu_all = self.ev.expectations(features)?;
-        let mu_failure = match aux {
-            Some(x) if std::ptr::eq(x.features(), features) => Some(mu_all[1].clone()),
-            Some(x) => Some(self.ev.expectations(x.features())?.swap_remove(1)),
-            None => None,
-        };
+        // Block k's start is column 1 + k; a map other than phi^D is
+        // counted once however many blocks share it.
+        let mut mu_failure = Vec::with_capacity(blocks);
+        if let Some(x) = aux {
+            let mut other: Vec<(&Features, Vec<Vec<f64>>)> = Vec::new();
+            for k in 0..blocks {
+                let map = x.features(k);
+                if std::ptr::eq(map, features) {
+                    mu_failure.push(mu_all[1 + k].clone());
+                    continue;
+                }
+                let i = match other.iter().position(|(m, _)| std::ptr::eq(*m, map)) {
+                    Some(i) => i,
+                    None => {
+                        other.push((map, self.ev.expectations(map)?));
+                        other.len() - 1
+                    }
+                };
+                mu_failure.push(std::mem::take(&mut other[i].1[1 + k]));
+            }
+        }
         let extra_mu = mu_all.split_off(first_extra);
         let mu = mu_all.swap_remove(0);
         let feature_mismatch = mu
@@ -180,23 +213,41 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
             Some(d) => Some(policy.log_likelihood(d)?),
             None => None,
         };
+        let failure_kinds = match aux {
+            Some(x) => (0..x.blocks())
+                .map(|k| FailureKindRecord {
+                    lambda: x.lambda(k),
+                    weights_norm: point.wf[k].iter().map(|v| v * v).sum::<f64>().sqrt(),
+                    mismatch: point.mu_failure[k]
+                        .iter()
+                        .zip(x.mu_tilde(k))
+                        .fold(0.0f64, |a, (m, t)| a.max((m - t).abs())),
+                    weights: point.wf[k].clone(),
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        // One block is reported as the paper's single `w^F` and `lambda`.
+        let single = aux.filter(|x| x.blocks() == 1);
         let record = IterationRecord {
             iteration,
             weights: point.w.clone(),
-            weights_failure: point.wf.clone(),
-            lambda: aux.map(|x| x.lambda()),
+            weights_failure: single.map(|_| point.wf[0].clone()),
+            lambda: single.map(|x| x.lambda(0)),
             gradient_norm: point.gradient_norm,
             feature_mismatch: point.feature_mismatch,
             gradient_max: point.gradient_max,
             dual: point.dual,
             log_likelihood,
             planner_calls: self.calls,
+            failure_kinds,
         };
         observer.observe(&IterationView {
             record: &record,
             policy,
             mu_pi: &point.mu,
-            mu_pi_failure: point.mu_failure.as_deref(),
+            mu_pi_failure: single.map(|_| &point.mu_failure[0][..]),
+            mu_pi_kinds: &point.mu_failure,
             extra_mu: &point.extra_mu,
         });
         Ok(record)
@@ -383,12 +434,13 @@ where
         }
     };
     // IRLF's iterates before lambda reached its final value solve another
-    // objective: the best is chosen among those that share the last one.
-    let final_lambda = history.last().and_then(|r| r.lambda);
+    // objective: the best is chosen among those that share the last one
+    // (every kind's).
+    let last = history.last().expect("the loop records an iterate").clone();
     let best_iteration = history
         .iter()
         .enumerate()
-        .filter(|(_, r)| r.lambda == final_lambda)
+        .filter(|(_, r)| r.same_lambdas(&last))
         .fold((history.len() - 1, f64::INFINITY), |(bi, bv), (i, r)| {
             if r.gradient_max < bv {
                 (i, r.gradient_max)
@@ -404,8 +456,11 @@ where
     let chosen = &history[returned_iteration];
     if obj.holds != Some(returned_iteration) {
         let mut terms: Vec<(&Features, &[f64])> = vec![(features, &chosen.weights)];
-        if let (Some(x), Some(wf)) = (aux.as_deref(), chosen.weights_failure.as_deref()) {
-            terms.push((x.features(), wf));
+        if let Some(x) = aux.as_deref() {
+            terms.extend(
+                (chosen.failure_kinds.iter().enumerate())
+                    .map(|(k, r)| (x.features(k), &r.weights[..])),
+            );
         }
         obj.calls += 1;
         obj.ev.plan(&terms)?;
@@ -413,6 +468,11 @@ where
     Ok(Fit {
         weights: chosen.weights.clone(),
         weights_failure: chosen.weights_failure.clone(),
+        weights_failure_kinds: chosen
+            .failure_kinds
+            .iter()
+            .map(|k| k.weights.clone())
+            .collect(),
         policy: obj.ev.into_policy(),
         stop,
         best_iteration,
@@ -438,7 +498,9 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
         // IRLF's failures count only at a finite lambda (infinity ignores
         // them, and the iterates are MCE IRL's exactly).
         Optimizer::Adam(p) => {
-            let with_failures = aux.as_deref().is_some_and(|x| x.lambda().is_finite());
+            let with_failures = aux
+                .as_deref()
+                .is_some_and(|x| (0..x.blocks()).any(|k| x.lambda(k).is_finite()));
             Some(AdamState::new(p, w.len(), p.is_relative(with_failures)))
         }
         _ => None,
@@ -458,8 +520,8 @@ fn first_order<D: Dynamics + ?Sized, O: Observer + ?Sized>(
                 }
             }
         }
-        if let (Some(x), Some(mf)) = (aux.as_deref_mut(), point.mu_failure.as_deref()) {
-            x.update(mf);
+        if let Some(x) = aux.as_deref_mut() {
+            x.update(&point.mu_failure);
         }
     }
     unreachable!("the loop returns when a budget runs out")

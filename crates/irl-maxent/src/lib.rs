@@ -126,7 +126,9 @@ pub use config::{InitialWeights, LearnConfig, OnFailure, Returned};
 pub use demos::Demonstrations;
 pub use error::{IrlError, Result};
 pub use evaluator::Evaluator;
-pub use history::{Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason};
+pub use history::{
+    FailureKindRecord, Fit, IterationRecord, IterationView, NoObserver, Observer, StopReason,
+};
 pub use learner::{run, Auxiliary};
 pub use optim::{Adam, AdamScale, Lbfgs, Optimizer, UnknownOptimizer};
 pub use watch::{Divergence, DivergenceTest, FitFailure, Unbounded, UnboundedFeature};

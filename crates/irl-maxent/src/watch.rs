@@ -455,7 +455,7 @@ impl Watch {
             }
             if k >= NO_PROGRESS_WINDOW {
                 let window = &history[k + 1 - NO_PROGRESS_WINDOW..];
-                if window.iter().all(|r| r.lambda == rec.lambda) {
+                if window.iter().all(|r| r.same_lambdas(rec)) {
                     let half = NO_PROGRESS_WINDOW / 2;
                     let mean = |w: &[IterationRecord]| {
                         w.iter().map(|r| r.gradient_norm).sum::<f64>() / w.len() as f64

@@ -48,6 +48,52 @@
 //! penalty ([`irl_maxent::LearnConfig`]) apply to IRLF as to MCE IRL, the
 //! penalty on `w^D`.
 //!
+//! ## Several kinds of failure
+//!
+//! The paper pools every failed demonstration into one set `F`.
+//! [`Irlf::fit_kinds`] takes `K` labelled sets instead ([`FailureKind`]:
+//! a name, its demonstrations and feature map, and its own schedule of
+//! `lambda_k`), which goes beyond the paper. Section 3's construction is
+//! repeated per kind: kind `k` gets its own dissimilarity variables `z^k`,
+//! `theta^k` (one constraint `|mu_pi|F_k - mu~^{F_k}| >= z^k` per feature)
+//! and its own constant `lambda_k`, so the Lagrangian gains one term per
+//! kind, and the steps of eqs. (29)-(38) go through term by term:
+//!
+//! ```text
+//! L*(w^D, w^{F_1..K}) = sum_s P_D(s) V_1(s; w^D + sum_k w^{F_k})
+//!                       - w^D . mu~D - sum_k ( w^{F_k} . mu~^{F_k} + (lambda_k/2) ||w^{F_k}||^2 )
+//! grad_{w^{F_k}} L*   = mu_pi|F_k - mu~^{F_k} - lambda_k w^{F_k}
+//! w^{F_k}             = (mu_pi|F_k - mu~^{F_k}) / lambda_k               (eq. 38, per kind)
+//! ```
+//!
+//! where `mu_pi|F_k` is pushed from the kind's own start distribution
+//! `P_{F_k}` (every kind's start goes through the same forward pass as
+//! `P_D`'s, so `K` kinds cost one pass), the planner's reward is
+//! `(w^D + sum_k w^{F_k}) . phi`, `w^D` moves by eq. (36) as before, and
+//! each `lambda_k` follows its own schedule. The dual is exact when every
+//! `P_{F_k} = P_D` ([`dual_and_gradients_kinds`]). With one kind, every
+//! number is [`Irlf::fit`]'s, bit for bit.
+//!
+//! **What it changes, and what it cannot.** Eq. (38) is linear in
+//! `mu_pi|F_k` and `mu~^{F_k}`, and the forward pass is linear in its start
+//! distribution. If the pooled set is the kinds' union (`n_k` runs of kind
+//! `k` out of `N`), then `P_F = sum_k (n_k/N) P_{F_k}`, `mu~F = sum_k (n_k/N)
+//! mu~^{F_k}` and `mu_pi|F = sum_k (n_k/N) mu_pi|F_k`, so pooled IRLF's
+//! multiplier is `w^F = sum_k (n_k/N) (mu_pi|F_k - mu~^{F_k}) / lambda`.
+//! When the kinds share one feature map, per-kind IRLF therefore plans
+//! with pooled IRLF's reward after reweighting: kind `k`'s term weighs
+//! `1/lambda_k` instead of `n_k / (N lambda)`; with kinds of equal size and
+//! `lambda_k = K lambda` the two follow the same iterates
+//! (`tests/kinds.rs`). In particular two kinds that fail on opposite sides
+//! of the successful behaviour cancel in `sum_k w^{F_k}` exactly as they
+//! cancel in the pooled mean: each `w^{F_k}` points away from its kind, but
+//! their sum does not. What per-kind IRLF adds is a `lambda_k` per kind
+//! (weighing kinds apart from their counts), a feature map per kind, and
+//! per-kind diagnostics: the history's
+//! [`irl_maxent::IterationRecord::failure_kinds`] holds, per iteration and
+//! kind, `lambda_k`, `w^{F_k}`, its norm and the kind's mismatch
+//! `max_j |mu_pi|F_k,j - mu~^{F_k}_j|`.
+//!
 //! ## One dependency
 //!
 //! This crate re-exports the stack below it as modules ([`mdp_core`],
@@ -285,10 +331,33 @@ pub fn failure_gradient(mu_pi_f: &[f64], mu_tilde_f: &[f64], w_f: &[f64], lambda
         .collect()
 }
 
-/// The closed-form multiplier as the shared loop's [`Auxiliary`].
-struct FailureTerm<'a> {
-    failures: Failures<'a>,
-    schedule: Lambda,
+/// One kind of failed demonstrations, with its own `lambda_k` schedule:
+/// its multiplier is `w^{F_k} = (mu_pi|F_k - mu~^{F_k}) / lambda_k`, with
+/// `mu_pi|F_k` pushed from the kind's own start distribution.
+#[derive(Clone, Copy, Debug)]
+pub struct FailureKind<'a> {
+    /// The kind's name (unique among the kinds of a fit; errors name it).
+    pub name: &'a str,
+    /// Its demonstrations and feature map.
+    pub failures: Failures<'a>,
+    /// Its schedule of `lambda_k`.
+    pub lambda: Lambda,
+}
+
+impl<'a> FailureKind<'a> {
+    /// A kind named `name` with its failures and schedule.
+    pub fn new(name: &'a str, failures: Failures<'a>, lambda: Lambda) -> Self {
+        FailureKind {
+            name,
+            failures,
+            lambda,
+        }
+    }
+}
+
+/// One kind's closed-form multiplier and where its schedule stands.
+struct KindTerm<'a> {
+    kind: FailureKind<'a>,
     /// The `lambda` the next update solves eq. (38) with.
     next_lambda: f64,
     /// The `lambda` that produced `weights` (the initial one for the
@@ -297,57 +366,93 @@ struct FailureTerm<'a> {
     weights: Vec<f64>,
 }
 
-impl Auxiliary for FailureTerm<'_> {
-    fn features(&self) -> &Features {
-        self.failures.features
+/// Every kind's closed-form multiplier, as the shared loop's [`Auxiliary`]
+/// (one block per kind).
+struct FailureTerms<'a> {
+    kinds: Vec<KindTerm<'a>>,
+}
+
+impl<'a> FailureTerms<'a> {
+    fn new(kinds: &[FailureKind<'a>]) -> Self {
+        let kinds = kinds
+            .iter()
+            .map(|&kind| KindTerm {
+                kind,
+                next_lambda: kind.lambda.initial(),
+                lambda: kind.lambda.initial(),
+                weights: vec![0.0; kind.failures.features.n_features()],
+            })
+            .collect();
+        FailureTerms { kinds }
+    }
+}
+
+impl Auxiliary for FailureTerms<'_> {
+    fn blocks(&self) -> usize {
+        self.kinds.len()
     }
 
-    fn start(&self) -> &StartDistribution {
-        self.failures.demos.start()
+    fn features(&self, k: usize) -> &Features {
+        self.kinds[k].kind.failures.features
     }
 
-    fn weights(&self) -> &[f64] {
-        &self.weights
+    fn start(&self, k: usize) -> &StartDistribution {
+        self.kinds[k].kind.failures.demos.start()
     }
 
-    fn lambda(&self) -> f64 {
-        self.lambda
+    fn mu_tilde(&self, k: usize) -> &[f64] {
+        self.kinds[k].kind.failures.demos.mu_tilde()
+    }
+
+    fn weights(&self, k: usize) -> &[f64] {
+        &self.kinds[k].weights
+    }
+
+    fn lambda(&self, k: usize) -> f64 {
+        self.kinds[k].lambda
     }
 
     fn dual_term(&self) -> f64 {
-        failure_dual_term(&self.weights, self.failures.demos.mu_tilde(), self.lambda)
+        self.kinds
+            .iter()
+            .map(|t| failure_dual_term(&t.weights, t.kind.failures.demos.mu_tilde(), t.lambda))
+            .sum()
     }
 
     fn check(&self, n_states: usize, horizon: usize) -> Result<()> {
-        let f = self.failures.features;
-        let d = self.failures.demos;
-        f.check_weights("failed demonstrations' feature expectation", d.mu_tilde())?;
-        if d.start().n_states() != n_states {
-            return Err(mdp_core::MdpError::Length {
-                what: "failed demonstrations' start distribution",
-                expected: n_states,
-                found: d.start().n_states(),
+        for t in &self.kinds {
+            let f = t.kind.failures.features;
+            let d = t.kind.failures.demos;
+            f.check_weights("failed demonstrations' feature expectation", d.mu_tilde())?;
+            if d.start().n_states() != n_states {
+                return Err(mdp_core::MdpError::Length {
+                    what: "failed demonstrations' start distribution",
+                    expected: n_states,
+                    found: d.start().n_states(),
+                }
+                .into());
             }
-            .into());
-        }
-        if let Some(data) = d.dataset() {
-            let h = data.horizon()?;
-            if h != horizon {
-                return Err(IrlError::HorizonMismatch {
-                    which: "failed",
-                    expected: horizon,
-                    found: h,
-                });
+            if let Some(data) = d.dataset() {
+                let h = data.horizon()?;
+                if h != horizon {
+                    return Err(IrlError::HorizonMismatch {
+                        which: "failed",
+                        expected: horizon,
+                        found: h,
+                    });
+                }
             }
         }
         Ok(())
     }
 
-    fn update(&mut self, mu_pi: &[f64]) {
-        self.weights =
-            closed_form_failure_weights(mu_pi, self.failures.demos.mu_tilde(), self.next_lambda);
-        self.lambda = self.next_lambda;
-        self.next_lambda = self.schedule.next(self.next_lambda);
+    fn update(&mut self, mu_pi: &[Vec<f64>]) {
+        for (t, mu) in self.kinds.iter_mut().zip(mu_pi) {
+            let mu_tilde = t.kind.failures.demos.mu_tilde();
+            t.weights = closed_form_failure_weights(mu, mu_tilde, t.next_lambda);
+            t.lambda = t.next_lambda;
+            t.next_lambda = t.kind.lambda.next(t.next_lambda);
+        }
     }
 }
 
@@ -428,14 +533,64 @@ impl Irlf {
         observer: &mut O,
     ) -> Result<Fit> {
         self.config.lambda.check()?;
-        let mut term = failures.map(|f| FailureTerm {
-            failures: f,
-            schedule: self.config.lambda,
-            next_lambda: self.config.lambda.initial(),
-            lambda: self.config.lambda.initial(),
-            weights: vec![0.0; f.features.n_features()],
-        });
-        let aux = term.as_mut().map(|t| t as &mut dyn Auxiliary);
+        let kinds: Vec<FailureKind<'_>> = failures
+            .map(|f| FailureKind::new("failed", f, self.config.lambda))
+            .into_iter()
+            .collect();
+        self.fit_kinds_with(
+            dynamics,
+            features,
+            successes,
+            &kinds,
+            extra_starts,
+            observer,
+        )
+    }
+
+    /// Learns `w^D` and one `w^{F_k}` per kind of failure, each kind with
+    /// its own demonstrations, feature map and `lambda_k` schedule (the
+    /// configuration's `lambda` is not used); with no kinds this is MCE
+    /// IRL, with one it is [`Irlf::fit`] with that kind's schedule.
+    ///
+    /// # Errors
+    /// As [`Irlf::fit`]; [`IrlError::InvalidConfig`] for an invalid
+    /// schedule or a name that is empty or given twice.
+    pub fn fit_kinds<D: Dynamics + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        successes: &Demonstrations,
+        kinds: &[FailureKind<'_>],
+    ) -> Result<Fit> {
+        self.fit_kinds_with(dynamics, features, successes, kinds, &[], &mut NoObserver)
+    }
+
+    /// As [`Irlf::fit_kinds`], also pushing `extra_starts` in every forward
+    /// pass and calling `observer` at every iteration.
+    ///
+    /// # Errors
+    /// As [`Irlf::fit_kinds`].
+    pub fn fit_kinds_with<D: Dynamics + ?Sized, O: Observer + ?Sized>(
+        &self,
+        dynamics: &D,
+        features: &Features,
+        successes: &Demonstrations,
+        kinds: &[FailureKind<'_>],
+        extra_starts: &[StartDistribution],
+        observer: &mut O,
+    ) -> Result<Fit> {
+        for (i, kind) in kinds.iter().enumerate() {
+            kind.lambda.check()?;
+            if kind.name.is_empty() || kinds[..i].iter().any(|k| k.name == kind.name) {
+                return Err(IrlError::InvalidConfig {
+                    name: "failure kind",
+                    value: format!("{:?}", kind.name),
+                    expected: "a name that is not empty and not given to another kind",
+                });
+            }
+        }
+        let mut terms = FailureTerms::new(kinds);
+        let aux = (!kinds.is_empty()).then_some(&mut terms as &mut dyn Auxiliary);
         run(
             dynamics,
             features,
@@ -464,23 +619,77 @@ pub fn dual_and_gradients<D: Dynamics + ?Sized>(
     w_f: &[f64],
     lambda: f64,
 ) -> Result<(f64, Vec<f64>, Vec<f64>)> {
-    ev.plan(&[(features, w_d), (failures.features, w_f)])?;
-    let v = ev.policy().expected_start_value(successes.start().probs());
-    ev.push(
-        &[successes.start(), failures.demos.start()],
-        &[features, failures.features],
+    let (dual, g_d, mut g_f) = dual_and_gradients_kinds(
+        ev,
+        features,
+        successes,
+        &[failures],
+        w_d,
+        &[w_f.to_vec()],
+        &[lambda],
     )?;
+    Ok((dual, g_d, g_f.swap_remove(0)))
+}
+
+/// The dual with one multiplier per kind of failure (the crate's docs
+/// derive it),
+///
+/// ```text
+/// L*(w^D, w^{F_1..K}) = sum_s P_D(s) V_1(s; w^D + sum_k w^{F_k})
+///                       - w^D . mu~D - sum_k (w^{F_k} . mu~^{F_k} + (lambda_k/2) ||w^{F_k}||^2)
+/// ```
+///
+/// and its gradients `mu_pi|D - mu~D` and, per kind,
+/// `mu_pi|F_k - mu~^{F_k} - lambda_k w^{F_k}` (`mu_pi|F_k` from the kind's
+/// own start, so `L*` is the dual when every `P_{F_k} = P_D`), all from one
+/// plan and one forward pass.
+///
+/// # Errors
+/// Any mismatch between model, features and data.
+///
+/// # Panics
+/// If `kinds`, `w_f` and `lambdas` differ in length.
+#[allow(clippy::too_many_arguments)]
+#[track_caller]
+pub fn dual_and_gradients_kinds<D: Dynamics + ?Sized>(
+    ev: &mut Evaluator<'_, D>,
+    features: &Features,
+    successes: &Demonstrations,
+    kinds: &[Failures<'_>],
+    w_d: &[f64],
+    w_f: &[Vec<f64>],
+    lambdas: &[f64],
+) -> Result<(f64, Vec<f64>, Vec<Vec<f64>>)> {
+    assert!(
+        kinds.len() == w_f.len() && kinds.len() == lambdas.len(),
+        "{} kinds, {} weight vectors, {} lambdas",
+        kinds.len(),
+        w_f.len(),
+        lambdas.len()
+    );
+    let mut terms: Vec<(&Features, &[f64])> = vec![(features, w_d)];
+    terms.extend(kinds.iter().zip(w_f).map(|(f, w)| (f.features, &w[..])));
+    ev.plan(&terms)?;
+    let v = ev.policy().expected_start_value(successes.start().probs());
+    let mut starts = vec![successes.start()];
+    starts.extend(kinds.iter().map(|f| f.demos.start()));
+    let mut maps = vec![features];
+    maps.extend(kinds.iter().map(|f| f.features));
+    ev.push(&starts, &maps)?;
     let mu_d = ev.expectations(features)?.swap_remove(0);
-    let mu_f = ev.expectations(failures.features)?.swap_remove(1);
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let dual = v - dot(w_d, successes.mu_tilde())
-        + failure_dual_term(w_f, failures.demos.mu_tilde(), lambda);
+    let mut dual = v - dot(w_d, successes.mu_tilde());
+    let mut g_f = Vec::with_capacity(kinds.len());
+    for (k, (f, w)) in kinds.iter().zip(w_f).enumerate() {
+        dual += failure_dual_term(w, f.demos.mu_tilde(), lambdas[k]);
+        let mu_f = ev.expectations(f.features)?.swap_remove(1 + k);
+        g_f.push(failure_gradient(&mu_f, f.demos.mu_tilde(), w, lambdas[k]));
+    }
     let g_d = mu_d
         .iter()
         .zip(successes.mu_tilde())
         .map(|(a, b)| a - b)
         .collect();
-    let g_f = failure_gradient(&mu_f, failures.demos.mu_tilde(), w_f, lambda);
     Ok((dual, g_d, g_f))
 }
 

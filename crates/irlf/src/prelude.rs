@@ -19,11 +19,12 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub use crate::{Failures, Irlf, IrlfConfig, Lambda};
+pub use crate::{FailureKind, Failures, Irlf, IrlfConfig, Lambda};
 pub use feature_expect::{feature_expectations, ForwardPass, Granularity, Occupancy};
 pub use irl_maxent::{
-    Adam, AdamScale, Demonstrations, Fit, FitFailure, InitialWeights, IrlError, IterationRecord,
-    Lbfgs, LearnConfig, MaxEntIrl, Observer, OnFailure, Optimizer, Returned, StopReason,
+    Adam, AdamScale, Demonstrations, FailureKindRecord, Fit, FitFailure, InitialWeights, IrlError,
+    IterationRecord, Lbfgs, LearnConfig, MaxEntIrl, Observer, OnFailure, Optimizer, Returned,
+    StopReason,
 };
 pub use mdp_core::{
     CompactTransition, Dataset, Dynamics, FactoredTransition, Features, Mdp, MdpError, Par,
