@@ -193,6 +193,14 @@ impl LearnConfig {
     /// The `irlf` command's memory tests check it against the measured peak
     /// of fits with each optimizer, with and without failures.
     pub fn feature_vectors_held(&self, with_failures: bool) -> u64 {
+        self.feature_vectors_held_kinds(usize::from(with_failures))
+    }
+
+    /// As [`LearnConfig::feature_vectors_held`] for IRLF with `kinds` kinds
+    /// of failure (0: MCE IRL), each with a feature map of `K` features:
+    /// every kind adds its `w^{F_k}` to each iterate and its expectations
+    /// and multiplier to the loop.
+    pub fn feature_vectors_held_kinds(&self, kinds: usize) -> u64 {
         // Every iterate costs a planner call, so the call budget bounds the
         // history as well.
         let iterates = self
@@ -204,7 +212,8 @@ impl LearnConfig {
             Optimizer::Adam(_) => 2,
             Optimizer::Lbfgs(l) => 3 + 2 * (l.memory as u64).min(iterates),
         };
-        let (fixed, per_iterate) = if with_failures { (8, 2) } else { (5, 1) };
+        let kinds = kinds as u64;
+        let (fixed, per_iterate) = (5 + 3 * kinds, 1 + kinds);
         fixed + optimizer + per_iterate * iterates
     }
 

@@ -17,8 +17,10 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// `w^D` the policy was planned with.
     pub weights: Vec<f64>,
-    /// `w^F` the policy was planned with (IRLF with one set of failures;
-    /// with several kinds, each kind's is in [`IterationRecord::failure_kinds`]).
+    /// The failures' multipliers the policy was planned with (IRLF): `w^F`
+    /// for one set of failures; for several kinds, every kind's `w^{F_k}`
+    /// one after another in the kinds' order, each as long as its feature
+    /// map ([`Fit::weights_failure_kinds`] splits the returned iterate's).
     pub weights_failure: Option<Vec<f64>>,
     /// The `lambda` that produced this iteration's `w^F` by eq. (38), the
     /// initial one at iteration 0 (IRLF with one set of failures); the dual
@@ -66,16 +68,15 @@ impl IterationRecord {
     }
 }
 
-/// One kind of failure's multiplier `w^{F_k}` at one iteration.
+/// One kind of failure's multiplier `w^{F_k}` at one iteration (its
+/// values are in [`IterationRecord::weights_failure`]).
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FailureKindRecord {
-    /// `lambda_k`, the one `weights` were solved with by eq. (38) (the
+    /// `lambda_k`, the one `w^{F_k}` was solved with by eq. (38) (the
     /// initial one at iteration 0).
     pub lambda: f64,
-    /// `w^{F_k}` the policy was planned with.
-    pub weights: Vec<f64>,
-    /// `||w^{F_k}||_2`.
+    /// `||w^{F_k}||_2` of the `w^{F_k}` the policy was planned with.
     pub weights_norm: f64,
     /// `max_j |mu_pi|F_k,j - mu~^{F_k}_j|`: how far this iteration's policy,
     /// from the kind's own starts, is from the kind's demonstrations.
@@ -226,7 +227,9 @@ impl std::fmt::Display for StopReason {
 pub struct Fit {
     /// `w^D` of the returned iterate ([`Fit::returned_iteration`]).
     pub weights: Vec<f64>,
-    /// `w^F` of the returned iterate (IRLF with one set of failures).
+    /// The failures' multipliers of the returned iterate (IRLF), laid out
+    /// as [`IterationRecord::weights_failure`]: `w^F` for one set of
+    /// failures, every kind's one after another for several.
     pub weights_failure: Option<Vec<f64>>,
     /// Each kind's `w^{F_k}` of the returned iterate, in the kinds' order
     /// (IRLF; one for one set of failures, none for MCE IRL).

@@ -222,7 +222,6 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
                         .iter()
                         .zip(x.mu_tilde(k))
                         .fold(0.0f64, |a, (m, t)| a.max((m - t).abs())),
-                    weights: point.wf[k].clone(),
                 })
                 .collect(),
             None => Vec::new(),
@@ -232,7 +231,7 @@ impl<D: Dynamics + ?Sized> Objective<'_, '_, D> {
         let record = IterationRecord {
             iteration,
             weights: point.w.clone(),
-            weights_failure: single.map(|_| point.wf[0].clone()),
+            weights_failure: aux.map(|_| point.wf.concat()),
             lambda: single.map(|x| x.lambda(0)),
             gradient_norm: point.gradient_norm,
             feature_mismatch: point.feature_mismatch,
@@ -456,11 +455,9 @@ where
     let chosen = &history[returned_iteration];
     if obj.holds != Some(returned_iteration) {
         let mut terms: Vec<(&Features, &[f64])> = vec![(features, &chosen.weights)];
-        if let Some(x) = aux.as_deref() {
-            terms.extend(
-                (chosen.failure_kinds.iter().enumerate())
-                    .map(|(k, r)| (x.features(k), &r.weights[..])),
-            );
+        if let (Some(x), Some(wf)) = (aux.as_deref(), chosen.weights_failure.as_deref()) {
+            let blocks = split_blocks(x, wf).into_iter().enumerate();
+            terms.extend(blocks.map(|(k, w)| (x.features(k), w)));
         }
         obj.calls += 1;
         obj.ev.plan(&terms)?;
@@ -468,11 +465,13 @@ where
     Ok(Fit {
         weights: chosen.weights.clone(),
         weights_failure: chosen.weights_failure.clone(),
-        weights_failure_kinds: chosen
-            .failure_kinds
-            .iter()
-            .map(|k| k.weights.clone())
-            .collect(),
+        weights_failure_kinds: match (aux.as_deref(), chosen.weights_failure.as_deref()) {
+            (Some(x), Some(wf)) => split_blocks(x, wf)
+                .into_iter()
+                .map(<[f64]>::to_vec)
+                .collect(),
+            _ => Vec::new(),
+        },
         policy: obj.ev.into_policy(),
         stop,
         best_iteration,
@@ -481,6 +480,18 @@ where
         planner_calls: obj.calls,
         history,
     })
+}
+
+/// The blocks' weights laid one after another (as a record holds them),
+/// split into one slice per block.
+fn split_blocks<'w>(aux: &dyn Auxiliary, mut weights: &'w [f64]) -> Vec<&'w [f64]> {
+    (0..aux.blocks())
+        .map(|k| {
+            let (block, rest) = weights.split_at(aux.features(k).n_features());
+            weights = rest;
+            block
+        })
+        .collect()
 }
 
 /// The fixed step and Adam: one planner call per iterate; the auxiliary

@@ -91,8 +91,10 @@
 //! (weighing kinds apart from their counts), a feature map per kind, and
 //! per-kind diagnostics: the history's
 //! [`irl_maxent::IterationRecord::failure_kinds`] holds, per iteration and
-//! kind, `lambda_k`, `w^{F_k}`, its norm and the kind's mismatch
-//! `max_j |mu_pi|F_k,j - mu~^{F_k}_j|`.
+//! kind, `lambda_k`, `||w^{F_k}||` and the kind's mismatch
+//! `max_j |mu_pi|F_k,j - mu~^{F_k}_j|` (the multipliers themselves are in
+//! `weights_failure`, one kind after another; [`irl_maxent::Fit`] splits
+//! the returned ones in `weights_failure_kinds`).
 //!
 //! ## One dependency
 //!

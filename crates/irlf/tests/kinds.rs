@@ -168,7 +168,14 @@ fn one_set_of_failures_is_algorithm_1_bit_for_bit() {
         for r in &one.history {
             let k = &r.failure_kinds[0];
             assert_eq!(Some(k.lambda), r.lambda);
-            assert_eq!(Some(&k.weights), r.weights_failure.as_ref());
+            let norm = r
+                .weights_failure
+                .as_ref()
+                .unwrap()
+                .iter()
+                .map(|w| w * w)
+                .sum::<f64>();
+            assert_eq!(k.weights_norm, norm.sqrt());
         }
     }
 }
@@ -199,10 +206,17 @@ fn a_kind_at_infinite_lambda_changes_no_bit() {
             x.iteration
         );
         assert_eq!(x.failure_kinds[0], y.failure_kinds[0]);
-        assert!(y.failure_kinds[1].weights.iter().all(|w| *w == 0.0));
         assert_eq!(y.failure_kinds[1].lambda, f64::INFINITY);
-        // One set is reported as the paper's w^F; two are per kind only.
-        assert!(y.weights_failure.is_none() && y.lambda.is_none());
+        // The record lays the kinds' multipliers one after another: a's,
+        // then b's zeros.
+        let (wx, wy) = (
+            x.weights_failure.as_ref().unwrap(),
+            y.weights_failure.as_ref().unwrap(),
+        );
+        assert_eq!(bits(&wy[..wx.len()]), bits(wx));
+        assert!(wy[wx.len()..].iter().all(|w| *w == 0.0) && wy.len() == 2 * wx.len());
+        // One set's lambda is reported as the paper's; two are per kind only.
+        assert!(y.lambda.is_none());
     }
     assert_eq!(alone.policy, both.policy);
 }
@@ -271,10 +285,16 @@ fn kinds_of_equal_weight_at_twice_lambda_are_the_pooled_fit() {
             for (a, b) in p.weights.iter().zip(&e.weights) {
                 close(*a, *b, "w^D");
             }
-            let w_f = p.weights_failure.as_ref().unwrap();
+            let (w_f, w_k) = (
+                p.weights_failure.as_ref().unwrap(),
+                e.weights_failure.as_ref().unwrap(),
+            );
             for j in 0..w_f.len() {
-                let sum = e.failure_kinds[0].weights[j] + e.failure_kinds[1].weights[j];
-                close(w_f[j], sum, "w^F against the kinds' sum");
+                close(
+                    w_f[j],
+                    w_k[j] + w_k[w_f.len() + j],
+                    "w^F against the kinds' sum",
+                );
             }
             // The duals are different functions (one constraint per kind
             // against one for the mixture); only their iterates coincide.
@@ -450,9 +470,11 @@ fn opposite_failures_cancel_pooled_and_per_kind_alike() {
             "pooled w^F at {}",
             p.iteration
         );
-        let (wl, wr) = (&k.failure_kinds[0].weights, &k.failure_kinds[1].weights);
+        // The kinds' multipliers one after another: left's, then right's.
+        let w = k.weights_failure.as_ref().unwrap();
+        let (wl, wr) = (&w[..1], &w[1..]);
         if k.iteration == 0 {
-            assert_eq!((wl, wr), (&vec![0.0], &vec![0.0]));
+            assert_eq!((wl, wr), (&[0.0][..], &[0.0][..]));
         } else {
             assert_eq!(
                 (wl[0], wr[0]),
