@@ -7,17 +7,13 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 mod export;
+mod learn;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use feature_expect::{feature_expectations, value, ForwardPass};
-use irl_maxent::{
-    Adam, AdamScale, Demonstrations, InitialWeights, IterationView, Lbfgs, LearnConfig, MaxEntIrl,
-    Optimizer, Returned,
-};
-use irlf::{Failures, Irlf, IrlfConfig, Lambda};
-use irlf_cli::bundle::{read_bundle, read_demos, read_start, read_weights};
+use irlf_cli::bundle::{read_bundle, read_start, read_weights};
 use irlf_cli::npz::{Limits, Npz};
-use irlf_cli::output::{check_finite, check_outputs, write_outputs, LearnSummary, Output};
+use irlf_cli::output::{check_finite, check_outputs, write_outputs, Output};
 use irlf_cli::write::Out;
 use irlf_cli::{CliError, Result};
 use mdp_core::{
@@ -106,64 +102,7 @@ enum Command {
         out: PathBuf,
     },
     /// MCE IRL or IRLF from demonstrations.
-    Learn {
-        mdp: PathBuf,
-        #[arg(long)]
-        success: PathBuf,
-        #[arg(long)]
-        failure: Option<PathBuf>,
-        #[arg(long, value_enum, default_value_t = Algo::Maxent)]
-        algo: Algo,
-        #[arg(long)]
-        horizon: usize,
-        #[arg(long, default_value_t = 100)]
-        iterations: usize,
-        /// How w^D moves: the paper's fixed step, Adam, or L-BFGS (MCE IRL only).
-        #[arg(long, value_enum, default_value_t = OptimizerArg::Fixed)]
-        optimizer: OptimizerArg,
-        /// Step size of the fixed step and of Adam.
-        #[arg(long, default_value_t = 0.1)]
-        step: f64,
-        /// What Adam's --step is measured in: absolute (each weight moves by about --step per
-        /// iteration), relative (times the first gradient's max-norm), or auto (relative for
-        /// IRLF, absolute for MCE IRL).
-        #[arg(long, value_enum, default_value_t = AdamScaleArg::Auto)]
-        adam_scale: AdamScaleArg,
-        #[arg(long, default_value_t = 1.0 / 0.9)]
-        lambda: f64,
-        /// Anneal lambda by this factor per iteration (IRLF).
-        #[arg(long)]
-        lambda_decay: Option<f64>,
-        #[arg(long)]
-        lambda_min: Option<f64>,
-        /// Stop when the gradient (max-norm; the feature mismatch without --l2) is below this.
-        #[arg(long, default_value_t = 1e-6)]
-        tolerance: f64,
-        /// L2 penalty (l2/2)|w^D|^2 on the dual: a minimiser always exists, where
-        /// mu_pi - mu~ = -l2 w (for demonstrations no policy of the model matches exactly).
-        #[arg(long, default_value_t = 0.0)]
-        l2: f64,
-        /// Return the last iterate rather than the one of smallest gradient.
-        #[arg(long)]
-        last: bool,
-        /// Do not check the demonstrations' steps against the model (a step of probability
-        /// zero is otherwise an error).
-        #[arg(long)]
-        unchecked_demos: bool,
-        /// Stop when the dual's relative change between iterates is at most this.
-        #[arg(long, default_value_t = 0.0)]
-        dual_tolerance: f64,
-        /// Stop before planning more than this many times.
-        #[arg(long)]
-        max_planner_calls: Option<usize>,
-        /// Random initial weights (uniform on [-0.1, 0.1]) from this seed; zeros if absent.
-        #[arg(long)]
-        seed: Option<u64>,
-        #[command(flatten)]
-        storage: Storage,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Learn(learn::LearnArgs),
     /// The value w . mu of a policy from a start distribution.
     Evaluate {
         mdp: PathBuf,
@@ -297,6 +236,14 @@ fn check_horizon(h: usize, source: &str) -> Result<()> {
     Ok(())
 }
 
+/// The global flags every subcommand reads.
+struct Globals {
+    json: bool,
+    quiet: bool,
+    max_memory: Option<u64>,
+    limits: Limits,
+}
+
 fn run(cli: Cli) -> Result<()> {
     let json = cli.json;
     let limits = match cli.max_decoded_bytes {
@@ -310,9 +257,16 @@ fn run(cli: Cli) -> Result<()> {
         },
         None => Limits::from_env()?,
     };
+    let globals = Globals {
+        json,
+        quiet: cli.quiet,
+        max_memory: cli.max_memory,
+        limits,
+    };
+    let limits = &globals.limits;
     match cli.command {
         Command::Inspect { mdp } => {
-            let m = read_bundle(&mdp, &limits)?;
+            let m = read_bundle(&mdp, limits)?;
             let t = m.transition();
             let phi = m.features();
             let bytes = t.memory_bytes() + phi.memory_bytes();
@@ -341,10 +295,10 @@ fn run(cli: Cli) -> Result<()> {
             let mut inputs = vec![mdp.as_path(), weights.as_path()];
             inputs.extend(start.as_deref());
             check_outputs(&[&out], &inputs)?;
-            let (t, phi) = read_bundle(&mdp, &limits)?.into_parts();
+            let (t, phi) = read_bundle(&mdp, limits)?.into_parts();
             let model = storage.transition(t)?;
             let s_n = model.n_states();
-            let w = read_weights(&weights, &phi, &limits)?;
+            let w = read_weights(&weights, &phi, limits)?;
             let spec = if stationary {
                 PlanSpec::stationary(horizon, discount, horizon)
             } else {
@@ -354,7 +308,7 @@ fn run(cli: Cli) -> Result<()> {
             let pi = with_transition!(&model, |t| SoftPlanner::new(spec, Par::Rayon)
                 .plan(t, &reward))?;
             let start = match start {
-                Some(p) => read_start(&p, s_n, &limits)?,
+                Some(p) => read_start(&p, s_n, limits)?,
                 None => StartDistribution::uniform(s_n),
             };
             let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
@@ -383,215 +337,7 @@ fn run(cli: Cli) -> Result<()> {
                 format!("wrote {} (value w . mu = {v})", out.display()),
             );
         }
-        Command::Learn {
-            mdp,
-            success,
-            failure,
-            algo,
-            horizon,
-            iterations,
-            optimizer,
-            step,
-            adam_scale,
-            lambda,
-            lambda_decay,
-            lambda_min,
-            tolerance,
-            l2,
-            last,
-            unchecked_demos,
-            dual_tolerance,
-            max_planner_calls,
-            seed,
-            storage,
-            out,
-        } => {
-            check_horizon(horizon, "--horizon")?;
-            // The summary goes beside the result as OUT.json.
-            let summary_path = out.with_extension("json");
-            if summary_path == out {
-                return Err(CliError::Usage(format!(
-                    "--out {} would be overwritten by its own summary (OUT.json); give the result another extension, such as .npz",
-                    out.to_string_lossy()
-                )));
-            }
-            let mut inputs = vec![mdp.as_path(), success.as_path()];
-            inputs.extend(failure.as_deref());
-            check_outputs(&[&out, &summary_path], &inputs)?;
-            let (t, phi) = read_bundle(&mdp, &limits)?.into_parts();
-            let model = storage.transition(t)?;
-            let (s_n, a_n) = (model.n_states(), model.n_actions());
-            let phi = &phi;
-            let demos = |path: &Path| -> Result<Demonstrations, CliError> {
-                let data = read_demos(path, s_n, a_n, &limits)?;
-                let built = if unchecked_demos {
-                    Demonstrations::from_dataset_unchecked(data, phi, s_n, a_n, 1.0)
-                } else {
-                    with_transition!(&model, |t| Demonstrations::from_dataset(data, phi, t, 1.0))
-                };
-                built.map_err(|e| {
-                    let hint = match e {
-                        irl_maxent::IrlError::Model(mdp_core::MdpError::ImpossibleStep {
-                            ..
-                        }) => " (--unchecked-demos skips this check)",
-                        _ => "",
-                    };
-                    CliError::Input {
-                        path: path.to_path_buf(),
-                        message: format!("{e}{hint}"),
-                    }
-                })
-            };
-            let optimizer = match optimizer {
-                OptimizerArg::Fixed => Optimizer::Fixed,
-                OptimizerArg::Adam => Optimizer::Adam(Adam {
-                    step,
-                    scale: match adam_scale {
-                        AdamScaleArg::Auto => AdamScale::Auto,
-                        AdamScaleArg::Absolute => AdamScale::Absolute,
-                        AdamScaleArg::Relative => AdamScale::Relative,
-                    },
-                    ..Adam::default()
-                }),
-                OptimizerArg::Lbfgs => Optimizer::Lbfgs(Lbfgs::default()),
-            };
-            let learn = LearnConfig {
-                learning_rate: step,
-                optimizer,
-                max_iterations: iterations,
-                tolerance,
-                dual_tolerance,
-                max_planner_calls,
-                l2,
-                returned: if last { Returned::Last } else { Returned::Best },
-                initial_weights: match seed {
-                    Some(seed) => InitialWeights::Random { seed, scale: 0.1 },
-                    None => InitialWeights::Zeros,
-                },
-                ..LearnConfig::new(horizon)
-            };
-            // Refused before any buffer of the feature count is allocated.
-            if let Some(budget) = mdp_core::MemoryBudget::resolve(cli.max_memory, "--max-memory")? {
-                budget.check(
-                    "the fit",
-                    learn.feature_vectors_held(failure.is_some()),
-                    phi.n_features(),
-                )?;
-            }
-            let d = demos(&success)?;
-            let f = match &failure {
-                Some(p) => Some(demos(p)?),
-                None => None,
-            };
-            if matches!(algo, Algo::Irlf) && f.is_none() {
-                return Err(CliError::Usage("--algo irlf needs --failure".into()));
-            }
-            if matches!(algo, Algo::Maxent) && f.is_some() {
-                return Err(CliError::Usage(
-                    "--failure is only used by --algo irlf".into(),
-                ));
-            }
-            let learn_optimizer = learn.optimizer;
-            let bar = progress(cli.quiet, iterations as u64);
-            let mut observer = |_: &IterationView<'_>| bar.inc(1);
-            let fit = match (algo, &f) {
-                (Algo::Irlf, Some(f)) => {
-                    let schedule = match (lambda_decay, lambda_min) {
-                        (Some(decay), min) => {
-                            Lambda::from_schedule(lambda, decay, min.unwrap_or(lambda))
-                        }
-                        (None, None) => Lambda::Fixed(lambda),
-                        (None, Some(_)) => {
-                            return Err(CliError::Usage("--lambda-min needs --lambda-decay".into()))
-                        }
-                    };
-                    let irlf = Irlf::new(IrlfConfig {
-                        learn,
-                        lambda: schedule,
-                    });
-                    let failures = Some(Failures::new(phi, f));
-                    with_transition!(&model, |t| irlf.fit_with(
-                        t,
-                        phi,
-                        &d,
-                        failures,
-                        &[],
-                        &mut observer
-                    ))?
-                }
-                _ => with_transition!(&model, |t| MaxEntIrl::new(learn).fit_with(
-                    t,
-                    phi,
-                    &d,
-                    &[],
-                    &mut observer
-                ))?,
-            };
-            bar.finish_and_clear();
-            let occ = with_transition!(&model, |t| ForwardPass::new(Par::Rayon).occupancy(
-                t,
-                &fit.policy,
-                &[d.start()],
-                1.0
-            ))?;
-            let mu = feature_expectations(&occ, phi, Par::Rayon)?.remove(0);
-            let visitation = occ.state_action(0);
-            let mut arrays: Vec<Out> = policy_arrays(&fit.policy).into_iter().collect();
-            arrays.extend([
-                Out::f64s("state_action_visitation", &[visitation.len()], &visitation),
-                Out::f64s("feature_expectations", &[mu.len()], &mu),
-                Out::f64s("weights", &[fit.weights.len()], &fit.weights),
-            ]);
-            if let Some(wf) = &fit.weights_failure {
-                arrays.push(Out::f64s("weights_failure", &[wf.len()], wf));
-            }
-            check_finite(&arrays)?;
-            let summary = LearnSummary {
-                algo: match algo {
-                    Algo::Maxent => "maxent",
-                    Algo::Irlf => "irlf",
-                },
-                best_iteration: fit.best_iteration,
-                failure: fit.failure.as_ref(),
-                failure_message: fit.failure.as_ref().map(|f| f.to_string()),
-                history: &fit.history,
-                iterations: fit.history.len(),
-                l2,
-                mu_policy_success: &mu,
-                mu_tilde_success: d.mu_tilde(),
-                optimizer: learn_optimizer.to_string(),
-                planner_calls: fit.planner_calls,
-                returned_iteration: fit.returned_iteration,
-                stop: fit.stop.name(),
-                stop_detail: &fit.stop,
-                weights: &fit.weights,
-                weights_failure: fit.weights_failure.as_deref(),
-            };
-            write_outputs(vec![
-                (&out, Output::Npz(&arrays)),
-                (&summary_path, Output::Json(&summary)),
-            ])?;
-            let chosen = &fit.history[fit.returned_iteration];
-            if let Some(failure) = &fit.failure {
-                if !cli.quiet || json {
-                    eprintln!("warning: {failure}");
-                }
-            }
-            emit(
-                json,
-                json!({"out": out.to_string_lossy(), "summary": summary_path.to_string_lossy(), "iterations": fit.history.len(), "planner_calls": fit.planner_calls, "best_iteration": fit.best_iteration, "returned_iteration": fit.returned_iteration, "feature_mismatch": chosen.feature_mismatch, "stop": fit.stop.name(), "failure": fit.failure.as_ref().map(|f| f.to_string())}),
-                format!(
-                    "wrote {} and {} after {} iterations and {} planner calls ({}; returned iteration {}, feature mismatch {:.3e})",
-                    out.display(),
-                    summary_path.display(),
-                    fit.history.len(),
-                    fit.planner_calls,
-                    fit.stop,
-                    fit.returned_iteration,
-                    chosen.feature_mismatch
-                ),
-            );
-        }
+        Command::Learn(args) => learn::learn(args, &globals)?,
         Command::Evaluate {
             mdp,
             weights,
@@ -599,10 +345,10 @@ fn run(cli: Cli) -> Result<()> {
             start,
             storage,
         } => {
-            let m = read_bundle(&mdp, &limits)?;
-            let w = read_weights(&weights, m.features(), &limits)?;
-            let pi = read_policy(&policy, &m, &limits)?;
-            let start = read_start(&start, m.n_states(), &limits)?;
+            let m = read_bundle(&mdp, limits)?;
+            let w = read_weights(&weights, m.features(), limits)?;
+            let pi = read_policy(&policy, &m, limits)?;
+            let start = read_start(&start, m.n_states(), limits)?;
             let (t, phi) = m.into_parts();
             let model = storage.transition(t)?;
             let mu = with_transition!(&model, |t| feature_expect::of_policy(

@@ -147,6 +147,8 @@ pub struct LearnSummary<'a> {
     pub best_iteration: usize,
     /// Why the fit cannot succeed, when it was found.
     pub failure: Option<&'a FitFailure>,
+    /// One entry per kind of failure (IRLF; one for one set of failures).
+    pub failure_kinds: Vec<KindSummary<'a>>,
     /// The failure as a sentence.
     pub failure_message: Option<String>,
     /// One record per iteration.
@@ -171,6 +173,24 @@ pub struct LearnSummary<'a> {
     pub stop_detail: &'a StopReason,
     /// `w^D` of the returned iterate.
     pub weights: &'a [f64],
-    /// `w^F` of the returned iterate (IRLF only).
+    /// The failures' multipliers of the returned iterate (IRLF): `w^F` for
+    /// one set of failures, every kind's `w^{F_k}` one after another for
+    /// several (each kind's is in its entry of `failure_kinds`).
     pub weights_failure: Option<&'a [f64]>,
+}
+
+/// One kind of failure in the summary of `irlf learn`.
+#[derive(Serialize)]
+pub struct KindSummary<'a> {
+    /// The kind's name (`--failure NAME=FILE`, or the file's stem).
+    pub name: &'a str,
+    /// The file its demonstrations came from.
+    pub file: String,
+    /// Its schedule of `lambda_k`, as a sentence.
+    pub schedule: String,
+    /// `w^{F_k}` of the returned iterate.
+    pub weights: &'a [f64],
+    /// The returned iterate's `lambda_k`, `||w^{F_k}||` and mismatch.
+    #[serde(flatten)]
+    pub record: &'a irl_maxent::FailureKindRecord,
 }

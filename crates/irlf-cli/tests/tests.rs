@@ -1407,3 +1407,121 @@ fn the_registry_s_example_domain_is_exported() {
     let (code, _, e) = irlf(&["export", "example", "--out", path.to_str().unwrap()]);
     assert_eq!(code, 2, "{e}");
 }
+
+#[test]
+fn kinds_of_failure_from_repeated_failure_flags() {
+    let d = dir();
+    let mdp = d.join("factory.npz");
+    let (code, _, e) = irlf(&["export", "factory", "--out", mdp.to_str().unwrap()]);
+    assert_eq!(code, 0, "{e}");
+    // Three files of 15-step runs of the 512-state model (read unchecked).
+    let runs = |path: &Path, shift: u32| {
+        let lines: Vec<String> = (0..4u32)
+            .map(|i| {
+                let s: Vec<u32> = (0..15).map(|t| (i * 7 + t * 3 + shift) % 512).collect();
+                let a: Vec<u32> = (0..15).map(|t| (i + t + shift) % 10).collect();
+                serde_json::json!({"states": s, "actions": a}).to_string()
+            })
+            .collect();
+        std::fs::write(path, lines.join("\n")).unwrap();
+    };
+    let (success, hit, block) = (
+        d.join("ok.jsonl"),
+        d.join("hit.jsonl"),
+        d.join("block.jsonl"),
+    );
+    runs(&success, 0);
+    runs(&hit, 100);
+    runs(&block, 200);
+    let out = d.join("kinds.npz");
+    let learn = |extra: &[&str]| {
+        let mut args = vec![
+            "learn",
+            mdp.to_str().unwrap(),
+            "--unchecked-demos",
+            "--success",
+            success.to_str().unwrap(),
+            "--algo",
+            "irlf",
+            "--horizon",
+            "15",
+            "--iterations",
+            "4",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend(extra);
+        irlf(&args)
+    };
+    let summary = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap()
+    };
+
+    // Two kinds: one named on the command line, one after its file; a
+    // lambda for every kind and one for the named kind.
+    let named = format!("collide={}", hit.to_str().unwrap());
+    let (code, _, e) = learn(&[
+        "--failure",
+        &named,
+        "--failure",
+        block.to_str().unwrap(),
+        "--lambda",
+        "2",
+        "--lambda",
+        "collide=5",
+    ]);
+    assert_eq!(code, 0, "{e}");
+    let s = summary();
+    let kinds = s["failure_kinds"].as_array().unwrap();
+    let got: Vec<(&str, &str)> = (kinds.iter())
+        .map(|k| (k["name"].as_str().unwrap(), k["schedule"].as_str().unwrap()))
+        .collect();
+    assert_eq!(got, [("collide", "lambda 5"), ("block", "lambda 2")]);
+    let mut npz = Npz::open(&out, &Limits::default()).unwrap();
+    assert!(!npz.has("weights_failure"));
+    let returned = s["returned_iteration"].as_u64().unwrap() as usize;
+    for (i, (k, name)) in kinds.iter().zip(["collide", "block"]).enumerate() {
+        let w = npz
+            .f64s_of(&format!("weights_failure_{name}"))
+            .unwrap()
+            .data;
+        let in_summary: Vec<f64> = serde_json::from_value(k["weights"].clone()).unwrap();
+        assert_eq!(w, in_summary);
+        let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert_eq!(k["weights_norm"].as_f64().unwrap(), norm);
+        let lambda = s["history"][returned]["failure_kinds"][i]["lambda"].as_f64();
+        assert_eq!(lambda, Some([5.0, 2.0][i]));
+    }
+    // Several kinds' multipliers lie one after another in weights_failure.
+    assert_eq!(s["weights_failure"].as_array().unwrap().len(), 10);
+
+    // One set keeps the paper's array name and has one entry.
+    let (code, _, e) = learn(&["--failure", hit.to_str().unwrap(), "--lambda", "3"]);
+    assert_eq!(code, 0, "{e}");
+    let s = summary();
+    assert_eq!(s["failure_kinds"].as_array().unwrap().len(), 1);
+    assert_eq!(s["failure_kinds"][0]["name"], "hit");
+    let mut npz = Npz::open(&out, &Limits::default()).unwrap();
+    assert_eq!(
+        npz.f64s_of("weights_failure").unwrap().data,
+        serde_json::from_value::<Vec<f64>>(s["weights_failure"].clone()).unwrap()
+    );
+
+    // A kind named twice, and a lambda for a kind no --failure names.
+    let twice = format!("hit={}", block.to_str().unwrap());
+    for (extra, want) in [
+        (
+            vec!["--failure", hit.to_str().unwrap(), "--failure", &twice],
+            "already given",
+        ),
+        (
+            vec!["--failure", hit.to_str().unwrap(), "--lambda", "walk=2"],
+            "no --failure names",
+        ),
+    ] {
+        let (code, _, e) = learn(&extra);
+        assert_eq!(code, 2, "{e}");
+        assert!(e.contains(want), "{e}");
+    }
+}
