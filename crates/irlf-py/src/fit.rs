@@ -4,7 +4,7 @@
 use irl_maxent::{
     Adam, InitialWeights, IterationView, LearnConfig, MaxEntIrl, Observer, Optimizer,
 };
-use irlf::{Failures, Irlf, IrlfConfig, Lambda};
+use irlf::{FailureKind, Failures, Irlf, IrlfConfig, Lambda};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use std::sync::Weak;
 
@@ -62,25 +62,33 @@ impl Observer for PyObserver {
     }
 }
 
-/// MCE IRL (`failures = None`) or IRLF. `optimizer` is `"fixed"`, `"adam"`
-/// or `"lbfgs"`; `lam` is `(initial, decay, min)` (decay 1: fixed
-/// `lambda = initial`); `l2` the L2 penalty on `w^D`; `return_last` returns
+/// One kind of failure as Python passes it: its name, demonstrations and
+/// `lambda` schedule `(initial, decay, min)`.
+type KindArg<'py> = (String, PyRef<'py, PyDemos>, (f64, f64, f64));
+
+/// MCE IRL (`failures` empty) or IRLF with one entry of `failures` per
+/// kind of failure: `(name, demonstrations, lam)`, `lam` the kind's
+/// `(initial, decay, min)` (decay 1: fixed `lambda = initial`); one entry
+/// is the paper's IRLF. `optimizer` is `"fixed"`, `"adam"` or `"lbfgs"`;
+/// `l2` the L2 penalty on `w^D`; `return_last` returns
 /// the last iterate rather than the best; `adam_relative` measures Adam's
 /// step in units of the initial gradient's max-norm (`None`: for IRLF
 /// only); `max_memory` the budget of the fit's feature-sized vectors
 /// (`None`: `IRLF_MAX_MEMORY`, else the memory available), beyond which it
 /// is a `MemoryError` before they are allocated. Returns a dict: `weights`,
-/// `weights_failure`, `history` (a dict of arrays), `stop` (a sentence),
+/// `weights_failure` (an array for one kind, a dict by name for several),
+/// `history` (a dict of arrays; `failure_kinds` a dict by name of each
+/// kind's `lambda`, `weights_norm` and `mismatch`), `stop` (a sentence),
 /// `stop_reason` (a short name), `failure` (a sentence, or `None`),
 /// `best_iteration`, `returned_iteration`, `planner_calls`, `policy`.
 #[pyfunction]
-#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, lam, discount, callback, l2 = 0.0, return_last = false, adam_relative = None, max_memory = None))]
+#[pyo3(signature = (model, demos, failures, horizon, learning_rate, max_iter, tol, dual_tol, max_planner_calls, optimizer, adam, discount, callback, l2 = 0.0, return_last = false, adam_relative = None, max_memory = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit<'py>(
     py: Python<'py>,
     model: &PyModel,
     demos: &PyDemos,
-    failures: Option<&PyDemos>,
+    failures: Vec<KindArg<'py>>,
     horizon: usize,
     learning_rate: f64,
     max_iter: usize,
@@ -89,7 +97,6 @@ pub(crate) fn fit<'py>(
     max_planner_calls: Option<usize>,
     optimizer: &str,
     adam: (f64, f64, f64, f64),
-    lam: (f64, f64, f64),
     discount: f64,
     callback: Option<Py<PyAny>>,
     l2: f64,
@@ -138,7 +145,7 @@ pub(crate) fn fit<'py>(
         budget
             .check(
                 "the fit",
-                learn.feature_vectors_held(failures.is_some()),
+                learn.feature_vectors_held_kinds(failures.len()),
                 phi.n_features(),
             )
             .map_err(|e| PyMemoryError::new_err(e.to_string()))?;
@@ -149,7 +156,13 @@ pub(crate) fn fit<'py>(
         stop: false,
     };
     let d = &demos.demos;
-    let result = py.detach(|| match failures {
+    let kinds: Vec<FailureKind<'_>> = (failures.iter())
+        .map(|(name, f, lam)| {
+            let lambda = Lambda::from_schedule(lam.0, lam.1, lam.2);
+            FailureKind::new(name, Failures::new(phi, &f.demos), lambda)
+        })
+        .collect();
+    let result = py.detach(|| match kinds.first() {
         None => with_dynamics!(model, |t| MaxEntIrl::new(learn).fit_with(
             t,
             phi,
@@ -157,15 +170,16 @@ pub(crate) fn fit<'py>(
             &[],
             &mut observer
         )),
-        Some(f) => {
-            let lambda = Lambda::from_schedule(lam.0, lam.1, lam.2);
-            let irlf = Irlf::new(IrlfConfig { learn, lambda });
-            let failures = Some(Failures::new(phi, &f.demos));
-            with_dynamics!(model, |t| irlf.fit_with(
+        Some(first) => {
+            let irlf = Irlf::new(IrlfConfig {
+                learn,
+                lambda: first.lambda,
+            });
+            with_dynamics!(model, |t| irlf.fit_kinds_with(
                 t,
                 phi,
                 d,
-                failures,
+                &kinds,
                 &[],
                 &mut observer
             ))
@@ -203,23 +217,64 @@ pub(crate) fn fit<'py>(
     )?;
     let weights: Vec<f64> = fit.history.iter().flat_map(|r| r.weights.clone()).collect();
     history.set_item("weights", weights.into_pyarray(py).reshape([n, k])?)?;
-    if failures.is_some() {
+    let names: Vec<&str> = failures.iter().map(|(n, _, _)| n.as_str()).collect();
+    if names.len() == 1 {
         history.set_item(
             "lambda",
             col(&|r| r.lambda.unwrap_or(f64::NAN)).into_pyarray(py),
         )?;
+    }
+    if !names.is_empty() {
+        // Every kind's multipliers lie one after another in each record.
+        let kk = names.len();
         let wf: Vec<f64> = fit
             .history
             .iter()
             .flat_map(|r| r.weights_failure.clone().unwrap_or_default())
             .collect();
-        history.set_item("weights_failure", wf.into_pyarray(py).reshape([n, k])?)?;
+        let wf = wf.into_pyarray(py).reshape([n, kk, k])?;
+        let per_kind = PyDict::new(py);
+        let by_name = PyDict::new(py);
+        for (j, name) in names.iter().enumerate() {
+            let kind = PyDict::new(py);
+            let field = |f: &dyn Fn(&irl_maxent::FailureKindRecord) -> f64| -> Vec<f64> {
+                fit.history.iter().map(|r| f(&r.failure_kinds[j])).collect()
+            };
+            kind.set_item("lambda", field(&|x| x.lambda).into_pyarray(py))?;
+            kind.set_item("weights_norm", field(&|x| x.weights_norm).into_pyarray(py))?;
+            kind.set_item("mismatch", field(&|x| x.mismatch).into_pyarray(py))?;
+            per_kind.set_item(*name, kind)?;
+            let wf_j: Vec<f64> = fit
+                .history
+                .iter()
+                .flat_map(|r| {
+                    r.weights_failure.as_deref().unwrap_or_default()[j * k..(j + 1) * k].to_vec()
+                })
+                .collect();
+            by_name.set_item(*name, wf_j.into_pyarray(py).reshape([n, k])?)?;
+        }
+        history.set_item("failure_kinds", per_kind)?;
+        if kk == 1 {
+            history.set_item("weights_failure", wf.reshape([n, k])?)?;
+        } else {
+            history.set_item("weights_failure", by_name)?;
+        }
     }
     out.set_item("weights", fit.weights.clone().into_pyarray(py))?;
-    out.set_item(
-        "weights_failure",
-        fit.weights_failure.clone().map(|w| w.into_pyarray(py)),
-    )?;
+    match names.len() {
+        0 => out.set_item("weights_failure", py.None())?,
+        1 => out.set_item(
+            "weights_failure",
+            fit.weights_failure.clone().map(|w| w.into_pyarray(py)),
+        )?,
+        _ => {
+            let by_name = PyDict::new(py);
+            for (name, w) in names.iter().zip(&fit.weights_failure_kinds) {
+                by_name.set_item(*name, w.clone().into_pyarray(py))?;
+            }
+            out.set_item("weights_failure", by_name)?;
+        }
+    }
     out.set_item("history", history)?;
     out.set_item("stop", fit.stop.to_string())?;
     out.set_item("stop_reason", fit.stop.name())?;

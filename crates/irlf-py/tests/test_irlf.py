@@ -256,6 +256,45 @@ def test_irlf_fixed_and_annealed_lambda(mdp):
     assert not inf.weights_failure_.any()
 
 
+def test_irlf_with_kinds_of_failure(mdp):
+    _, _, model = mdp
+    start = np.full(40, 1 / 40)
+    d = expert(model, np.array([1.0, -1.0, 0.5, 0.0, -0.5]), start, 6)
+    f = expert(model, np.array([-1.0, 1.0, 0.0, 0.5, 0.5]), start, 6)
+    g = expert(model, np.array([0.5, 0.5, -1.0, -0.5, 0.0]), start, 6)
+    one = irlf.IRLF(horizon=6, max_iter=12).fit(model, d, f)
+    # One kind in a list is the pooled fit, bit for bit, reported by name.
+    listed = irlf.IRLF(horizon=6, max_iter=12).fit(model, d, [f])
+    np.testing.assert_array_equal(listed.weights_, one.weights_)
+    np.testing.assert_array_equal(listed.weights_failure_[0], one.weights_failure_)
+    np.testing.assert_array_equal(listed.history_["weights_failure"][0],
+                                  one.history_["weights_failure"])
+    # Two kinds by name, each with its own schedule.
+    lam = {"hit": 2.0, "block": irlf.Annealed(5.0, 0.9, 1.5)}
+    both = irlf.IRLF(horizon=6, max_iter=12, lam=lam).fit(model, d, {"hit": f, "block": g})
+    assert set(both.weights_failure_) == {"hit", "block"}
+    kinds = both.history_["failure_kinds"]
+    np.testing.assert_array_equal(kinds["hit"]["lambda"], 2.0)
+    assert kinds["block"]["lambda"][0] == 5.0 and kinds["block"]["lambda"].min() >= 1.5
+    wf = both.history_["weights_failure"]["hit"]
+    np.testing.assert_allclose(kinds["hit"]["weights_norm"], np.linalg.norm(wf, axis=1), rtol=1e-15)
+    np.testing.assert_array_equal(
+        both.planning_weights_, both.weights_ + both.weights_failure_["hit"] + both.weights_failure_["block"])
+    # Two copies of one set at twice lambda follow the pooled fit at lambda.
+    twice = irlf.IRLF(horizon=6, max_iter=12, lam=2 / 0.9).fit(model, d, {"a": f, "b": f})
+    np.testing.assert_allclose(twice.weights_, one.weights_, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(twice.weights_failure_["a"] + twice.weights_failure_["b"],
+                               one.weights_failure_, rtol=1e-9, atol=1e-12)
+    # A dict of schedules names every kind once.
+    for bad in [{"hit": 2.0}, {"hit": 2.0, "block": 2.0, "walk": 2.0}]:
+        with pytest.raises(irlf.Error, match="every kind of failure once"):
+            irlf.IRLF(horizon=6, max_iter=2, lam=bad).fit(model, d, {"hit": f, "block": g})
+    with pytest.raises(irlf.Error, match="needs failures by kind"):
+        irlf.IRLF(horizon=6, max_iter=2, lam={"hit": 2.0}).fit(model, d, f)
+    with pytest.raises(irlf.Error, match="non-empty list or dict"):
+        irlf.IRLF(horizon=6, max_iter=2).fit(model, d, [])
+
+
 def test_callback_sees_every_iteration_and_can_stop(mdp):
     _, _, model = mdp
     d = expert(model, np.array([0.5, 0.0, -0.5, 1.0, 0.0]), np.full(40, 1 / 40), 4)

@@ -20,7 +20,7 @@ counts ``h`` state-action pairs, ``probs[t, s, a] = pi_t(a | s)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import os
 import warnings
@@ -434,17 +434,19 @@ class _Learner:
         self.adam_relative = adam_relative
         self.max_memory = max_memory
 
-    def _fit(self, model: Model, demos: Demonstrations, failures: Optional[Demonstrations],
-             lam: Tuple[float, float, float]) -> Any:
+    def _fit(self, model: Model, demos: Demonstrations,
+             kinds: List[Tuple[str, Demonstrations, Tuple[float, float, float]]]) -> Any:
+        """Fits MCE IRL (no ``kinds``) or IRLF with one ``(name,
+        demonstrations, lambda schedule)`` per kind of failure."""
         if not isinstance(model, Model):
             raise Error(f"model: expected an irlf.Model, got {type(model).__name__}")
         out = _irlf.fit(
             model._native, demos._for(model),
-            None if failures is None else failures._for(model),
+            [(name, f._for(model), lam) for name, f, lam in kinds],
             _count(self.horizon, "horizon"), float(self.learning_rate),
             _count(self.max_iter, "max_iter"), float(self.tol),
             float(self.dual_tol), self.max_planner_calls, str(self.optimizer),
-            tuple(float(x) for x in self.adam), lam, float(self.discount), self.callback,
+            tuple(float(x) for x in self.adam), float(self.discount), self.callback,
             float(self.l2), bool(self.return_last),
             None if self.adam_relative is None else bool(self.adam_relative),
             None if self.max_memory is None else int(self.max_memory),
@@ -472,6 +474,8 @@ class _Learner:
         if not hasattr(self, "weights_"):
             raise AttributeError("planning_weights_ is set by fit()")
         wf = getattr(self, "weights_failure_", None)
+        if isinstance(wf, dict):
+            return self.weights_ + sum(wf.values())
         return self.weights_ if wf is None else self.weights_ + wf
 
     @property
@@ -505,31 +509,87 @@ class MaxEntIRL(_Learner):
     allocates them."""
 
     def fit(self, model: Model, demos: Demonstrations) -> "MaxEntIRL":
-        self._fit(model, demos, None, (float("inf"), 1.0, float("inf")))
+        self._fit(model, demos, [])
         return self
+
+
+Schedule = Union[float, Annealed]
+
+
+def _schedule(lam: Schedule) -> Tuple[float, float, float]:
+    """``lam`` as ``(initial, decay, min)``."""
+    if isinstance(lam, Annealed):
+        spec = (float(lam.initial), float(lam.decay), float(lam.min))
+        return (spec[0], 1.0, spec[0]) if spec[1] == 1.0 else spec
+    return (float(lam), 1.0, float(lam))
 
 
 class IRLF(_Learner):
     """IRL from failure (Algorithm 1): ``fit(model, demos, failures)``
     learns ``weights_`` (``w^D``) and ``weights_failure_`` (``w^F``, eq. 38)
-    with ``lam`` fixed or :class:`Annealed`."""
+    with ``lam`` fixed or :class:`Annealed`.
 
-    def __init__(self, *args: Any, lam: Union[float, Annealed] = _irlf.DEFAULT_LAMBDA,
+    ``failures`` is one :class:`Demonstrations` (the paper's pooled set),
+    or several kinds of failure: a list (kinds named by their index) or a
+    dict ``{name: Demonstrations}``. Each kind gets its own ``w^{F_k} =
+    (mu_pi|F_k - mu~^{F_k}) / lambda_k``, from its own start distribution,
+    and the planner's reward is ``(w^D + sum_k w^{F_k}) . phi``;
+    ``weights_failure_`` is then a dict by name, and ``history_
+    ["failure_kinds"]`` holds each kind's ``lambda``, ``weights_norm`` and
+    ``mismatch`` per iteration. ``lam`` is one schedule for every kind or a
+    dict by name. With one feature map, kinds of equal size at ``lam =
+    K lambda`` follow pooled IRLF at ``lambda`` (the per-kind terms add up
+    to the pooled one; the Rust crate ``irlf``'s docs derive it)."""
+
+    def __init__(self, *args: Any, lam: Union[Schedule, Dict[Any, Schedule]] = _irlf.DEFAULT_LAMBDA,
                  **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.lam = lam
 
     def fit(self, model: Model, demos: Demonstrations,
-            failures: Demonstrations) -> "IRLF":
-        lam = self.lam
-        if isinstance(lam, Annealed):
-            spec = (float(lam.initial), float(lam.decay), float(lam.min))
-            if spec[1] == 1.0:
-                spec = (spec[0], 1.0, spec[0])
+            failures: Union[Demonstrations, List[Demonstrations], Dict[Any, Demonstrations]]
+            ) -> "IRLF":
+        if isinstance(failures, Demonstrations):
+            if isinstance(self.lam, dict):
+                raise Error("lam: a dict of schedules needs failures by kind (a list or a dict)")
+            kinds = [("failed", failures, _schedule(self.lam))]
+            keys: List[Any] = []
         else:
-            spec = (float(lam), 1.0, float(lam))
-        out = self._fit(model, demos, failures, spec)
-        self.weights_failure_ = out["weights_failure"]
+            named = dict(enumerate(failures)) if isinstance(failures, (list, tuple)) else failures
+            if not isinstance(named, dict) or not named:
+                raise Error("failures: expected Demonstrations, or a non-empty list or dict of "
+                            f"Demonstrations, got {type(failures).__name__}")
+            keys = list(named)
+            if isinstance(self.lam, dict):
+                missing = [k for k in keys if k not in self.lam]
+                extra = [k for k in self.lam if k not in named]
+                if missing or extra:
+                    raise Error(f"lam: the dict of schedules must name every kind of failure "
+                                f"once (missing {missing}, unknown {extra})")
+                lams = {k: _schedule(self.lam[k]) for k in keys}
+            else:
+                lams = {k: _schedule(self.lam) for k in keys}
+            for k, f in named.items():
+                if not isinstance(f, Demonstrations):
+                    raise Error(f"failures[{k!r}]: expected irlf.Demonstrations, got "
+                                f"{type(f).__name__}")
+            kinds = [(str(k), named[k], lams[k]) for k in keys]
+            if len({name for name, _, _ in kinds}) != len(kinds):
+                raise Error("failures: two kinds have the same name once written as text")
+        out = self._fit(model, demos, kinds)
+        if keys:
+            by_name = out["weights_failure"]
+            if len(keys) == 1:
+                by_name = {kinds[0][0]: by_name}
+            self.weights_failure_ = {k: by_name[str(k)] for k in keys}
+            per_kind = self.history_["failure_kinds"]
+            self.history_["failure_kinds"] = {k: per_kind[str(k)] for k in keys}
+            wf = self.history_["weights_failure"]
+            if not isinstance(wf, dict):
+                wf = {kinds[0][0]: wf}
+            self.history_["weights_failure"] = {k: wf[str(k)] for k in keys}
+        else:
+            self.weights_failure_ = out["weights_failure"]
         return self
 
 
