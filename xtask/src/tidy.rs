@@ -43,7 +43,22 @@ fn level(name: &str) -> Option<usize> {
 
 pub fn run(args: &[String]) -> Result<()> {
     crate::Flags::new(args).finish()?;
-    let root = project_root();
+    let problems = check(&project_root())?;
+    if !problems.is_empty() {
+        bail!(
+            "tidy found {} problem(s):\n  {}",
+            problems.len(),
+            problems.join("\n  ")
+        );
+    }
+    println!("tidy: crate stack, file docs and sizes, package metadata, front ends through the registry, ARCHITECTURE.md's crate map and unsafe list ok");
+    Ok(())
+}
+
+/// Every check on the tree at `root`: the problems found (none for a tidy
+/// tree). `cargo xtask tidy` reports them; the test `the_tree_is_tidy`
+/// fails on them, so `cargo test` keeps the tree tidy too.
+pub fn check(root: &Path) -> Result<Vec<String>> {
     let mut problems = Vec::new();
     for entry in std::fs::read_dir(root.join("crates"))? {
         let dir = entry?.path();
@@ -74,16 +89,108 @@ pub fn run(args: &[String]) -> Result<()> {
     }
     check_docs(&root.join("xtask/src"), &mut problems)?;
     check_python(&root.join("crates/irlf-py/python"), &mut problems)?;
-    check_front_ends(&root, &mut problems)?;
-    if !problems.is_empty() {
-        bail!(
-            "tidy found {} problem(s):\n  {}",
-            problems.len(),
-            problems.join("\n  ")
-        );
+    check_front_ends(root, &mut problems)?;
+    let architecture = std::fs::read_to_string(root.join("docs/ARCHITECTURE.md"))?;
+    problems.extend(crate_map_problems(&architecture, &crate_dirs(root)?));
+    problems.extend(unsafe_list_problems(
+        &architecture,
+        &files_with_unsafe(root)?,
+    ));
+    Ok(problems)
+}
+
+/// The folders of `crates/` that hold a crate.
+fn crate_dirs(root: &Path) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(root.join("crates"))? {
+        let dir = entry?.path();
+        if dir.join("Cargo.toml").exists() {
+            out.push(dir.file_name().unwrap().to_string_lossy().to_string());
+        }
     }
-    println!("tidy: crate stack, file docs and sizes, package metadata, front ends through the registry ok");
-    Ok(())
+    out.sort();
+    Ok(out)
+}
+
+/// ARCHITECTURE.md's code map has one `### \`crates/NAME\`` section per
+/// crate of `crates/`, and none for a crate that is not there.
+fn crate_map_problems(architecture: &str, crates: &[String]) -> Vec<String> {
+    let mapped: Vec<&str> = architecture
+        .lines()
+        .filter_map(|l| l.strip_prefix("### `crates/")?.strip_suffix('`'))
+        .collect();
+    let mut problems = Vec::new();
+    for c in crates.iter().filter(|c| !mapped.contains(&c.as_str())) {
+        problems.push(format!(
+            "docs/ARCHITECTURE.md: no section \"### `crates/{c}`\" in the code map"
+        ));
+    }
+    for m in mapped.iter().filter(|m| !crates.iter().any(|c| c == *m)) {
+        problems.push(format!(
+            "docs/ARCHITECTURE.md: the code map has crates/{m}, which is not in crates/"
+        ));
+    }
+    problems
+}
+
+/// The Rust files (relative to `root`, `/`-separated) that allow
+/// `unsafe_code`: with the lint denied workspace-wide, the only files that
+/// can hold `unsafe`.
+fn files_with_unsafe(root: &Path) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.join("crates"), root.join("xtask")];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir)? {
+            let p = entry?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "rs") {
+                let text = std::fs::read_to_string(&p)?;
+                let allows = text.lines().any(|l| {
+                    let l = l.trim_start();
+                    l.starts_with("#") && l.contains("allow(") && l.contains("unsafe_code")
+                });
+                if allows {
+                    let rel = p.strip_prefix(root).expect("below the root");
+                    out.push(rel.to_string_lossy().replace('\\', "/"));
+                }
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// The sentence that opens ARCHITECTURE.md's list of the files with
+/// `unsafe`, one `` - `path` `` bullet each after it.
+const UNSAFE_LIST: &str = "`unsafe` appears only in these files";
+
+/// ARCHITECTURE.md's list of the files with `unsafe` is the code's.
+fn unsafe_list_problems(architecture: &str, in_code: &[String]) -> Vec<String> {
+    let Some(start) = architecture.find(UNSAFE_LIST) else {
+        return vec![format!(
+            "docs/ARCHITECTURE.md: no list of the files with unsafe (a line with \"{UNSAFE_LIST}\", then one bullet per file)"
+        )];
+    };
+    let listed: Vec<&str> = architecture[start..]
+        .lines()
+        .skip(1)
+        .skip_while(|l| !l.starts_with("- `"))
+        .take_while(|l| l.starts_with("- `") || l.starts_with("  "))
+        .filter_map(|l| l.strip_prefix("- `")?.split('`').next())
+        .collect();
+    let mut problems = Vec::new();
+    for f in in_code.iter().filter(|f| !listed.contains(&f.as_str())) {
+        problems.push(format!(
+            "{f}: allows unsafe_code but docs/ARCHITECTURE.md's list of the files with unsafe does not name it"
+        ));
+    }
+    for f in listed.iter().filter(|f| !in_code.iter().any(|c| c == *f)) {
+        problems.push(format!(
+            "docs/ARCHITECTURE.md: lists {f} among the files with unsafe, but it allows no unsafe_code"
+        ));
+    }
+    problems
 }
 
 /// What crates.io and docs.rs show of a package, which every crate that may
@@ -312,6 +419,30 @@ mod tests {
         );
         // An attribute inside an item is not the module.
         assert_eq!(source_lines("//! a\n    #[cfg(test)]\nfn f() {}\n"), 3);
+    }
+
+    #[test]
+    fn the_tree_is_tidy() {
+        let problems = check(&project_root()).unwrap();
+        assert!(problems.is_empty(), "tidy:\n  {}", problems.join("\n  "));
+    }
+
+    #[test]
+    fn a_stale_unsafe_list_or_crate_map_is_a_problem() {
+        let doc = "text\n\n`unsafe` appears only in these files (checked):\n\n- `a/x.rs`: gathers\n  more words\n- `a/y.rs`\n\nafter\n- `a/z.rs`\n";
+        let code = |files: &[&str]| files.iter().map(|f| f.to_string()).collect::<Vec<_>>();
+        assert!(unsafe_list_problems(doc, &code(&["a/x.rs", "a/y.rs"])).is_empty());
+        // A file the list misses, and a listed file with no unsafe.
+        let p = unsafe_list_problems(doc, &code(&["a/x.rs", "a/w.rs"]));
+        assert_eq!(p.len(), 2, "{p:?}");
+        assert!(p[0].starts_with("a/w.rs: allows unsafe_code"));
+        assert!(p[1].contains("lists a/y.rs"));
+        assert_eq!(unsafe_list_problems("no list", &[]).len(), 1);
+        // The code map against the crates.
+        let map = "### `crates/a`\n### `crates/b`\n";
+        assert!(crate_map_problems(map, &code(&["a", "b"])).is_empty());
+        let p = crate_map_problems(map, &code(&["a", "c"]));
+        assert_eq!(p.len(), 2, "{p:?}");
     }
 
     #[test]
