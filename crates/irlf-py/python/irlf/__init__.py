@@ -475,7 +475,10 @@ class _Learner:
             raise AttributeError("planning_weights_ is set by fit()")
         wf = getattr(self, "weights_failure_", None)
         if isinstance(wf, dict):
-            return self.weights_ + sum(wf.values())
+            w = self.weights_
+            for w_k in wf.values():
+                w = w + w_k
+            return w
         return self.weights_ if wf is None else self.weights_ + wf
 
     @property
