@@ -69,7 +69,8 @@ pub const GROUND_TRUTH_L2: f64 = 0.01;
 impl Settings {
     /// The specification's protocol: the 15 x 15 grid (810,000 states), h = 30,
     /// 47 + 59 generated runs, the ground truth to a max-norm mismatch of
-    /// 0.05 (at most 300 iterates and 400 planner calls per fit, no L2),
+    /// 0.05 (at most 300 iterates and 400 planner calls per fit, with the
+    /// L2 penalty [`GROUND_TRUTH_L2`]),
     /// the learners' step from the data (the largest of 0.005, 0.01, 0.02,
     /// 0.04, 0.08 that lowers the dual at each of 30 iterations), 100 test
     /// starts, 6 runs x 30 iterations with 47 D and 59 F starts.

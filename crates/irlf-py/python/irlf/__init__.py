@@ -202,8 +202,9 @@ class Model:
 
     def transition_matrix(self) -> Any:
         """The transition as a SciPy CSR matrix ``(S*A, S)``, rows
-        ``s*A + a`` (for a factored model the product is built: at 810,000
-        states that is 51.3 million entries, 0.65 GB in SciPy, built in about 2 s)."""
+        ``s*A + a`` (for a factored model the product is built: the
+        810,000-state navigation model has 298.3 million entries, 3.6 GB in
+        SciPy)."""
         import scipy.sparse as sp
 
         ip, ix, d = self._native.transition_csr()

@@ -103,9 +103,11 @@ def _weights_for(features: Any, support: str, reward: np.ndarray) -> Optional[np
     )
     if is_identity:
         return np.array(target, dtype=np.float64)
-    dense = features.toarray() if sp.issparse(features) else np.asarray(features, dtype=np.float64)
-    if dense.size > _LSTSQ_MAX_ENTRIES:
+    # The size is checked on the shape, before a sparse map is densified.
+    rows, cols = np.shape(features)
+    if rows * cols > _LSTSQ_MAX_ENTRIES:
         return None
+    dense = features.toarray() if sp.issparse(features) else np.asarray(features, dtype=np.float64)
     w, *_ = np.linalg.lstsq(dense, target, rcond=None)
     scale = max(1.0, float(np.max(np.abs(target))) if target.size else 1.0)
     if float(np.max(np.abs(dense @ w - target), initial=0.0)) > 1e-12 * scale:
