@@ -109,7 +109,7 @@ pub fn finals_table(results: &std::collections::BTreeMap<String, ScenarioResult>
     }
     if !failed.is_empty() {
         t.push_str(&format!(
-            "\nFits that cannot succeed (found on the way; each run still went on to the protocol's last iteration): {}. `unbounded`: no policy of the model produces the demonstrations' feature expectations (sampled demonstrations usually), so the learned weights grow without end; `diverged`: the step is too large for the features' scale (README, \"When a fit cannot succeed\").\n",
+            "\nFits that cannot succeed (found on the way; each run still went on to the protocol's last iteration): {}. `unbounded`: no policy of the model produces the demonstrations' feature expectations (sampled demonstrations usually), so the learned weights grow without end; `diverged`: the step is too large for the features' scale (docs/optimizers.md, \"When a fit cannot succeed\").\n",
             failed.join("; ")
         ));
     }

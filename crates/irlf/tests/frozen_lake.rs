@@ -242,7 +242,7 @@ fn a_slow_w_d_lets_eq_38_reward_the_holes_under_adam_and_the_fixed_step_alike() 
     assert!(outcome(&t, &fit.policy).0 > 0.2);
 }
 
-/// The step sweep behind README's "Choosing an optimizer": IRLF and MCE IRL
+/// The step sweep behind docs/optimizers.md's "Choosing an optimizer": IRLF and MCE IRL
 /// at each step, 100 iterations read at the last (as the paper's protocol
 /// does), at the defaults (the best iterate, stopping on a failure), and at
 /// the defaults with an L2 penalty of 0.01.
