@@ -76,14 +76,22 @@ enum OptimizerArg {
 #[derive(Subcommand)]
 enum Command {
     /// Validate a bundle and print its sizes.
-    Inspect { mdp: PathBuf },
+    Inspect {
+        /// The model bundle (.npz: a SciPy CSR transition and its features).
+        mdp: PathBuf,
+    },
     /// Soft value iteration and a forward pass.
     Plan {
+        /// The model bundle (.npz: a SciPy CSR transition and its features).
         mdp: PathBuf,
+        /// The reward weights w (.npy float64 (K,) or a JSON list).
         #[arg(long)]
         weights: PathBuf,
+        /// The horizon h: the number of decisions (of discounted sweeps with
+        /// --stationary).
         #[arg(long)]
         horizon: usize,
+        /// The discount gamma in (0, 1] of the values and the visitation.
         #[arg(long, default_value_t = 1.0)]
         discount: f64,
         /// A stationary policy from `horizon` discounted sweeps.
@@ -98,6 +106,7 @@ enum Command {
         /// expectations only; the policy is the largest array by far).
         #[arg(long)]
         no_policy: bool,
+        /// Where the result goes (.npz).
         #[arg(long)]
         out: PathBuf,
     },
@@ -105,11 +114,15 @@ enum Command {
     Learn(learn::LearnArgs),
     /// The value w . mu of a policy from a start distribution.
     Evaluate {
+        /// The model bundle (.npz: a SciPy CSR transition and its features).
         mdp: PathBuf,
+        /// The reward weights w (.npy float64 (K,) or a JSON list).
         #[arg(long)]
         weights: PathBuf,
+        /// A policy as `plan` or `learn` wrote it (.npz with `policy`).
         #[arg(long)]
         policy: PathBuf,
+        /// The start distribution (.npy (S,) or JSON list of states).
         #[arg(long)]
         start: PathBuf,
         #[command(flatten)]
@@ -120,8 +133,11 @@ enum Command {
         /// A domain of the registry.
         #[arg(value_parser = clap::builder::PossibleValuesParser::new(irlf_domains::names()))]
         domain: String,
+        /// The domain's scenario (the gridworld's contrasting, overlapping or
+        /// complementary); its default if absent.
         #[arg(long)]
         scenario: Option<String>,
+        /// Where the bundle goes (.npz).
         #[arg(long)]
         out: PathBuf,
         /// socialnav: the quick preset's 9 x 9 grid instead of the full 15 x 15.
@@ -437,4 +453,23 @@ fn read_policy(path: &Path, m: &Mdp, limits: &Limits) -> Result<Policy> {
     let p = npz.f64s_of("policy")?;
     Policy::from_probs(m.n_states(), m.n_actions(), h, stationary, p.data)
         .map_err(|e| CliError::input(path, e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn every_argument_of_every_subcommand_has_a_help_line() {
+        let cli = super::Cli::command();
+        let mut missing = Vec::new();
+        for sub in cli.get_subcommands() {
+            for arg in sub.get_arguments() {
+                if arg.get_help().is_none() && arg.get_id() != "help" {
+                    missing.push(format!("irlf {} {}", sub.get_name(), arg.get_id()));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "no help line: {missing:?}");
+    }
 }
