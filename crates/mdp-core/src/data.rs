@@ -197,17 +197,14 @@ impl Dataset {
             let Some(last) = last else { continue };
             let step = t.len() - 1;
             let successor = state_index(last, n_states, || format!("trajectory {i}, final state"))?;
-            let (s, a) = (t.states[step], t.actions[step]);
-            let p = dynamics.probability(s as usize, a as usize, successor as usize);
-            if p.is_nan() || p <= 0.0 {
-                return Err(MdpError::ImpossibleStep {
-                    trajectory: i,
-                    step,
-                    state: s,
-                    action: a,
-                    successor,
-                });
-            }
+            check_step(
+                dynamics,
+                i,
+                step,
+                t.states[step],
+                t.actions[step],
+                successor,
+            )?;
         }
         Ok(data)
     }
@@ -272,17 +269,7 @@ impl Dataset {
                 }
             }
             for (step, w) in t.states.windows(2).enumerate() {
-                let (s, s2, a) = (w[0], w[1], t.actions[step]);
-                let p = dynamics.probability(s as usize, a as usize, s2 as usize);
-                if p.is_nan() || p <= 0.0 {
-                    return Err(MdpError::ImpossibleStep {
-                        trajectory: i,
-                        step,
-                        state: s,
-                        action: a,
-                        successor: s2,
-                    });
-                }
+                check_step(dynamics, i, step, w[0], t.actions[step], w[1])?;
             }
         }
         Ok(())
@@ -339,6 +326,32 @@ impl Dataset {
         }
         Ok(mu)
     }
+}
+
+/// Step `step` of trajectory `trajectory`, `state` under `action` to
+/// `successor`, has positive probability in the model.
+///
+/// # Errors
+/// [`MdpError::ImpossibleStep`] naming them otherwise.
+fn check_step<D: crate::Dynamics + ?Sized>(
+    dynamics: &D,
+    trajectory: usize,
+    step: usize,
+    state: u32,
+    action: u32,
+    successor: u32,
+) -> Result<()> {
+    let p = dynamics.probability(state as usize, action as usize, successor as usize);
+    if p.is_nan() || p <= 0.0 {
+        return Err(MdpError::ImpossibleStep {
+            trajectory,
+            step,
+            state,
+            action,
+            successor,
+        });
+    }
+    Ok(())
 }
 
 /// `s` as a stored state index, or the error [`Dataset::new`] gives.
